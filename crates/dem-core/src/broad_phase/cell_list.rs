@@ -1,0 +1,142 @@
+//! A uniform cell grid rebuilt each step by counting sort.
+//!
+//! The cell edge is at least the largest diameter, so overlapping spheres lie in the same or
+//! adjacent cells. The grid spans the particles' bounding box; if that would need far more cells
+//! than particles (a few particles spread far apart), the edge is enlarged. Pairs come out
+//! ordered by the lower array index, then the higher: deterministic for any thread count.
+
+use crate::math::Vec3;
+use rayon::prelude::*;
+
+/// Reusable buffers of the cell grid.
+#[derive(Debug, Clone, Default)]
+pub struct CellList {
+    cell_of: Vec<usize>,
+    start: Vec<usize>,
+    sorted: Vec<u32>,
+}
+
+impl CellList {
+    /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
+    pub fn overlapping_pairs(&mut self, pos: &[Vec3], radius: &[f64], out: &mut Vec<(u32, u32)>) {
+        out.clear();
+        let n = pos.len();
+        if n < 2 {
+            return;
+        }
+        let mut lo = pos[0];
+        let mut hi = pos[0];
+        let mut rmax: f64 = 0.0;
+        for (x, &r) in pos.iter().zip(radius) {
+            lo = lo.inf(x);
+            hi = hi.sup(x);
+            rmax = rmax.max(r);
+        }
+        let mut h = 2.0 * rmax;
+        let extent = hi - lo;
+        let max_cells = 8 * n + 64;
+        let dims = loop {
+            let d = [0, 1, 2].map(|k| (extent[k] / h).floor() as usize + 1);
+            if d[0].saturating_mul(d[1]).saturating_mul(d[2]) <= max_cells {
+                break d;
+            }
+            h *= 2.0;
+        };
+        let inv_h = 1.0 / h;
+        let coord = |x: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((x[k] - lo[k]) * inv_h) as usize).min(dims[k] - 1)) };
+        let ncell = dims[0] * dims[1] * dims[2];
+        self.cell_of.clear();
+        self.cell_of.extend(pos.iter().map(|x| {
+            let c = coord(x);
+            (c[2] * dims[1] + c[1]) * dims[0] + c[0]
+        }));
+        self.start.clear();
+        self.start.resize(ncell + 1, 0);
+        for &c in &self.cell_of {
+            self.start[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.start[c + 1] += self.start[c];
+        }
+        self.sorted.clear();
+        self.sorted.resize(n, 0);
+        let mut fill = self.start.clone();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            self.sorted[fill[c]] = i as u32;
+            fill[c] += 1;
+        }
+        let (start, sorted) = (&self.start, &self.sorted);
+        let per_particle: Vec<Vec<(u32, u32)>> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|a| {
+                let c = coord(&pos[a]);
+                let mut found = Vec::new();
+                for dz in -1i64..=1 {
+                    let z = c[2] as i64 + dz;
+                    if z < 0 || z >= dims[2] as i64 {
+                        continue;
+                    }
+                    for dy in -1i64..=1 {
+                        let y = c[1] as i64 + dy;
+                        if y < 0 || y >= dims[1] as i64 {
+                            continue;
+                        }
+                        for dx in -1i64..=1 {
+                            let x = c[0] as i64 + dx;
+                            if x < 0 || x >= dims[0] as i64 {
+                                continue;
+                            }
+                            let cell = ((z as usize) * dims[1] + y as usize) * dims[0] + x as usize;
+                            for &b in &sorted[start[cell]..start[cell + 1]] {
+                                let b = b as usize;
+                                if b <= a {
+                                    continue;
+                                }
+                                let rs = radius[a] + radius[b];
+                                if (pos[a] - pos[b]).norm_squared() < rs * rs {
+                                    found.push((a as u32, b as u32));
+                                }
+                            }
+                        }
+                    }
+                }
+                found.sort_unstable();
+                found
+            })
+            .collect();
+        for v in per_particle {
+            out.extend(v);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matches_brute_force_on_a_polydisperse_cloud() {
+        // A deterministic pseudo-random cloud, diameters 1–3 mm.
+        let mut s: u64 = 12345;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 2000;
+        let pos: Vec<Vec3> = (0..n).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 0.05).collect();
+        let rad: Vec<f64> = (0..n).map(|_| 0.0005 + 0.001 * rnd()).collect();
+        let mut out = Vec::new();
+        CellList::default().overlapping_pairs(&pos, &rad, &mut out);
+        let mut brute = Vec::new();
+        for a in 0..n {
+            for b in a + 1..n {
+                if (pos[a] - pos[b]).norm() < rad[a] + rad[b] {
+                    brute.push((a as u32, b as u32));
+                }
+            }
+        }
+        assert!(!brute.is_empty());
+        assert_eq!(out, brute);
+    }
+}

@@ -1,0 +1,118 @@
+//! Contact laws: the call order normal → tangential → rolling is written once, in [`resolve`].
+//!
+//! Frames and signs (SPEC §2): n points from j to i (from the wall into the particle), the
+//! overlap is δ = R_i + R_j − |x_i − x_j|, the relative velocity at the contact point is
+//! v = (v_i + ω_i × r_i) − (v_j + ω_j × r_j). Forces returned act on i; j receives the opposite.
+
+pub mod normal;
+pub mod rolling;
+pub mod tangential;
+
+use crate::material::EffectiveModuli;
+use crate::math::Vec3;
+pub use normal::NormalModel;
+pub use rolling::RollingSpec;
+use tangential::mindlin::{self, TangentialHistory};
+
+/// Coefficients of one material pair, compiled once per step from the interaction table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairParams {
+    /// E* and G*.
+    pub moduli: EffectiveModuli,
+    /// β of the restitution (≤ 0).
+    pub beta: f64,
+    /// Sliding friction μ_s.
+    pub friction: f64,
+    /// Normal law.
+    pub normal: NormalModel,
+    /// Clip attractive normal force.
+    pub no_tension: bool,
+    /// Rolling model.
+    pub rolling: RollingSpec,
+}
+
+/// Everything a contact remembers between steps.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactHistory {
+    /// Tangential spring (Mindlin).
+    pub tangential: TangentialHistory,
+}
+
+/// Geometry and kinematics of one contact, built by the caller (pair or wall).
+#[derive(Debug, Clone, Copy)]
+pub struct ContactInput {
+    /// Unit normal n, from j (or the wall) to i.
+    pub normal: Vec3,
+    /// Overlap δ > 0, m.
+    pub overlap: f64,
+    /// Lever arm r_i = x_c − x_i, m.
+    pub lever_i: Vec3,
+    /// Lever arm r_j = x_c − x_j, m (unused for walls).
+    pub lever_j: Vec3,
+    /// Relative velocity at the contact point, m/s.
+    pub velocity: Vec3,
+    /// R*, m.
+    pub radius: f64,
+    /// m*, kg.
+    pub mass: f64,
+}
+
+/// What one contact exerts.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactForces {
+    /// Normal force on i, N.
+    pub normal_force: Vec3,
+    /// Tangential force on i, N.
+    pub tangential_force: Vec3,
+    /// Torque on i, N·m.
+    pub torque_i: Vec3,
+    /// Torque on j, N·m.
+    pub torque_j: Vec3,
+}
+
+impl ContactForces {
+    /// Total force on i, N.
+    #[inline]
+    pub fn force(&self) -> Vec3 {
+        self.normal_force + self.tangential_force
+    }
+}
+
+/// Evaluates one contact: normal, then tangential (with history update), then rolling.
+///
+/// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
+#[inline]
+pub fn resolve(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
+    let n = c.normal;
+    let vn = c.velocity.dot(&n);
+    let vt = c.velocity - n * vn;
+    let nout = p.normal.evaluate(
+        &normal::NormalInput {
+            overlap: c.overlap,
+            normal_velocity: vn,
+            radius: c.radius,
+            mass: c.mass,
+            youngs: p.moduli.youngs,
+            shear: p.moduli.shear,
+            beta: p.beta,
+        },
+        p.no_tension,
+    );
+    let normal_load = nout.force.max(0.0);
+    let ft = mindlin::evaluate(
+        &mut hist.tangential,
+        &mindlin::TangentialInput {
+            normal: n,
+            velocity: vt,
+            stiffness: nout.tangential_stiffness,
+            damping: nout.tangential_damping,
+            friction: p.friction,
+            normal_load,
+            dt,
+        },
+    );
+    match p.rolling {
+        RollingSpec::None => {}
+    }
+    ContactForces { normal_force: n * nout.force, tangential_force: ft, torque_i: c.lever_i.cross(&ft), torque_j: c.lever_j.cross(&(-ft)) }
+}

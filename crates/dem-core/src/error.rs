@@ -1,0 +1,63 @@
+//! One error type for the whole engine.
+//!
+//! Every variant names what went wrong in words a user can act on: the parameter and its value,
+//! or the step and particle where a run diverged. The Python bindings map this enum onto the
+//! `demcal.DemError` exception tree in one place.
+
+use thiserror::Error;
+
+/// Errors raised by the engine.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DemError {
+    /// A parameter has a value outside its valid range. The simulation is left unchanged.
+    #[error("{name} = {value}: {reason}")]
+    Parameter {
+        /// Name of the parameter as the user typed it (e.g. `radius`, `restitution`).
+        name: String,
+        /// The offending value, formatted.
+        value: String,
+        /// What the valid range is.
+        reason: String,
+    },
+    /// The state became non-finite (or otherwise unphysical) during a step. The simulation keeps
+    /// the last good state: the one at the start of the failing step.
+    #[error("simulation diverged at step {step} (t = {time} s): particle {particle} has non-finite {quantity}; the state before this step is kept")]
+    Diverged {
+        /// Index of the failing step (the number of steps completed before it).
+        step: u64,
+        /// Simulated time at the start of the failing step, in s.
+        time: f64,
+        /// Stable id of the first offending particle.
+        particle: u64,
+        /// Which quantity went bad (`position`, `velocity`, `angular velocity`).
+        quantity: String,
+    },
+}
+
+impl DemError {
+    /// Shorthand for a [`DemError::Parameter`].
+    pub fn param(name: impl Into<String>, value: impl std::fmt::Display, reason: impl Into<String>) -> Self {
+        DemError::Parameter { name: name.into(), value: value.to_string(), reason: reason.into() }
+    }
+}
+
+/// Result type of the engine.
+pub type Result<T> = std::result::Result<T, DemError>;
+
+/// Checks that `value` is finite and strictly positive.
+pub(crate) fn positive(name: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(DemError::param(name, value, "must be finite and > 0"))
+    }
+}
+
+/// Checks that `value` is finite and not negative.
+pub(crate) fn non_negative(name: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(DemError::param(name, value, "must be finite and >= 0"))
+    }
+}

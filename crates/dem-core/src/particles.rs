@@ -1,0 +1,112 @@
+//! Particles stored as arrays (structure of arrays) with stable ids.
+
+use crate::material::MaterialId;
+use crate::math::Vec3;
+
+/// Stable id of a particle, unchanged for the life of a simulation (array indices may change).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ParticleId(pub u64);
+
+/// The dynamic state of all particles: what the integrator advances.
+#[derive(Debug, Clone, Default)]
+pub struct ParticleState {
+    /// Centre positions, m.
+    pub position: Vec<Vec3>,
+    /// Velocities, m/s.
+    pub velocity: Vec<Vec3>,
+    /// Angular velocities, rad/s.
+    pub angular_velocity: Vec<Vec3>,
+    /// Total force (contacts + gravity) at `position`, N.
+    pub force: Vec<Vec3>,
+    /// Total torque at `position`, N·m.
+    pub torque: Vec<Vec3>,
+}
+
+impl ParticleState {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    fn push(&mut self, x: Vec3, v: Vec3, w: Vec3) {
+        self.position.push(x);
+        self.velocity.push(v);
+        self.angular_velocity.push(w);
+        self.force.push(Vec3::zeros());
+        self.torque.push(Vec3::zeros());
+    }
+}
+
+/// Constant properties of the particles, indexed like [`ParticleState`].
+#[derive(Debug, Clone, Default)]
+pub struct ParticleSet {
+    /// Stable ids.
+    pub id: Vec<ParticleId>,
+    /// Radii R, m.
+    pub radius: Vec<f64>,
+    /// Masses m = ρ (4/3) π R³, kg.
+    pub mass: Vec<f64>,
+    /// Moments of inertia I = (2/5) m R², kg·m².
+    pub inertia: Vec<f64>,
+    /// Material of each particle.
+    pub material: Vec<MaterialId>,
+    /// The state at the current time.
+    pub state: ParticleState,
+    next_id: u64,
+}
+
+/// A particle to insert.
+#[derive(Debug, Clone, Copy)]
+pub struct NewParticle {
+    /// Centre, m.
+    pub position: Vec3,
+    /// Radius, m.
+    pub radius: f64,
+    /// Velocity, m/s.
+    pub velocity: Vec3,
+    /// Angular velocity, rad/s.
+    pub angular_velocity: Vec3,
+}
+
+impl ParticleSet {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Appends a sphere of the given density (inputs already validated) and returns its id.
+    pub(crate) fn push(&mut self, p: &NewParticle, density: f64, material: MaterialId) -> ParticleId {
+        let id = ParticleId(self.next_id);
+        self.next_id += 1;
+        let m = density * 4.0 / 3.0 * std::f64::consts::PI * p.radius.powi(3);
+        self.id.push(id);
+        self.radius.push(p.radius);
+        self.mass.push(m);
+        self.inertia.push(0.4 * m * p.radius * p.radius);
+        self.material.push(material);
+        self.state.push(p.position, p.velocity, p.angular_velocity);
+        id
+    }
+
+    /// Translational and rotational kinetic energy, J.
+    pub fn kinetic_energy(&self) -> (f64, f64) {
+        let s = &self.state;
+        let mut t = 0.0;
+        let mut r = 0.0;
+        for k in 0..self.len() {
+            t += 0.5 * self.mass[k] * s.velocity[k].norm_squared();
+            r += 0.5 * self.inertia[k] * s.angular_velocity[k].norm_squared();
+        }
+        (t, r)
+    }
+}

@@ -1,0 +1,112 @@
+//! Time-step guidance (SPEC §7).
+//!
+//! Criteria, each for the smallest particle of each material in use:
+//! - Rayleigh time T_R = π R √(ρ/G) / (0.1631 ν + 0.8766) (the time a Rayleigh wave needs to
+//!   cross a particle);
+//! - Hertz contact time T_H = 2.87 (m*² / (R* E*² v))^{1/5} for an impact at `v_impact`, for
+//!   every pair of materials that interact (and particle–wall); for Hooke pairs the linear
+//!   contact time π √(m*/k_n) / √(1 − ζ²) instead.
+//!
+//! Recommended Δt = min(0.2 T_R, T_H / 30): the usual 20 % of Rayleigh, and at least 30 steps
+//! per contact so restitution and peak force stay within about 1 % (the foundation tests measure
+//! this). A Δt above the recommendation is reported as a warning by the callers.
+
+use crate::contact::normal::{damping_beta, NormalModel};
+use crate::error::{positive, DemError, Result};
+use crate::material::{EffectiveModuli, MaterialId};
+use crate::world::Simulation;
+
+/// Fraction of the Rayleigh time recommended as the largest step.
+pub const RAYLEIGH_FRACTION: f64 = 0.2;
+/// Minimum number of steps per contact recommended.
+pub const STEPS_PER_CONTACT: f64 = 30.0;
+
+/// The criteria and the recommended step, all in seconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DtSuggestion {
+    /// Rayleigh time of the smallest particle, s.
+    pub rayleigh_time: f64,
+    /// Shortest contact duration at the given impact velocity, s.
+    pub hertz_time: f64,
+    /// Impact velocity used, m/s.
+    pub impact_velocity: f64,
+    /// Recommended largest step, s.
+    pub recommended: f64,
+    /// Which criterion limits (`rayleigh` or `hertz`).
+    pub limited_by: &'static str,
+}
+
+impl DtSuggestion {
+    /// A plain-words warning if `dt` exceeds the recommendation.
+    pub fn warning(&self, dt: f64) -> Option<String> {
+        (dt > self.recommended).then(|| {
+            format!(
+                "dt = {dt:.3e} s exceeds the recommended {:.3e} s ({} limited: Rayleigh time {:.3e} s, contact time {:.3e} s at {} m/s); \
+                 contacts are resolved with {:.1} steps, results may be inaccurate or unstable",
+                self.recommended,
+                self.limited_by,
+                self.rayleigh_time,
+                self.hertz_time,
+                self.impact_velocity,
+                self.hertz_time / dt
+            )
+        })
+    }
+}
+
+/// Computes the criteria for the particles and interactions of `sim`.
+pub fn suggest_dt(sim: &Simulation, v_impact: f64) -> Result<DtSuggestion> {
+    positive("v_impact", v_impact)?;
+    let parts = sim.particles();
+    if parts.is_empty() {
+        return Err(DemError::param("n_particles", 0, "suggest_dt needs at least one particle"));
+    }
+    // Smallest particle of each material in use: (material, radius, mass).
+    let mut smallest: Vec<(MaterialId, f64, f64)> = Vec::new();
+    for k in 0..parts.len() {
+        let m = parts.material[k];
+        match smallest.iter_mut().find(|s| s.0 == m) {
+            Some(s) if parts.radius[k] < s.1 => *s = (m, parts.radius[k], parts.mass[k]),
+            Some(_) => {}
+            None => smallest.push((m, parts.radius[k], parts.mass[k])),
+        }
+    }
+    let mats = sim.materials();
+    let mut t_r = f64::INFINITY;
+    for &(m, r, _) in &smallest {
+        let mat = mats.get(m, "material")?;
+        let t = std::f64::consts::PI * r * (mat.density / mat.shear_modulus()).sqrt() / (0.1631 * mat.poisson_ratio + 0.8766);
+        t_r = t_r.min(t);
+    }
+    let contact_time = |ma: MaterialId, mb: MaterialId, rstar: f64, mstar: f64| -> Option<f64> {
+        let p = sim.interactions().get(ma, mb)?;
+        let e = EffectiveModuli::of(mats.get(ma, "material").ok()?, mats.get(mb, "material").ok()?).ok()?;
+        Some(match p.normal {
+            NormalModel::Hertz => 2.87 * (mstar * mstar / (rstar * e.youngs * e.youngs * v_impact)).powf(0.2),
+            NormalModel::Hooke(k) => {
+                let kn = k.k_n(rstar, mstar, e.youngs);
+                let zeta = -damping_beta(p.restitution);
+                std::f64::consts::PI * (mstar / kn).sqrt() / (1.0 - zeta * zeta).sqrt()
+            }
+        })
+    };
+    let mut t_h = f64::INFINITY;
+    for (a, &(ma, ra, ma_mass)) in smallest.iter().enumerate() {
+        for &(mb, rb, mb_mass) in &smallest[a..] {
+            let rstar = ra * rb / (ra + rb);
+            let mstar = ma_mass * mb_mass / (ma_mass + mb_mass);
+            if let Some(t) = contact_time(ma, mb, rstar, mstar) {
+                t_h = t_h.min(t);
+            }
+        }
+        for w in sim.walls() {
+            if let Some(t) = contact_time(ma, w.material, ra, ma_mass) {
+                t_h = t_h.min(t);
+            }
+        }
+    }
+    let by_r = RAYLEIGH_FRACTION * t_r;
+    let by_h = t_h / STEPS_PER_CONTACT;
+    let (recommended, limited_by) = if by_r <= by_h { (by_r, "rayleigh") } else { (by_h, "hertz") };
+    Ok(DtSuggestion { rayleigh_time: t_r, hertz_time: t_h, impact_velocity: v_impact, recommended, limited_by })
+}

@@ -1,0 +1,388 @@
+//! The simulation: data sets, the force pipeline and the integrator loop.
+
+use crate::broad_phase::CellList;
+use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
+use crate::error::{positive, DemError, Result};
+use crate::integrator;
+use crate::interaction::{CompiledInteractions, InteractionParams, InteractionTable};
+use crate::material::{Material, MaterialId, MaterialSet};
+use crate::math::Vec3;
+use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
+use crate::timestep::{suggest_dt, DtSuggestion};
+use crate::walls::{Plane, Wall, WallId, WallShape};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// The other side of a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Partner {
+    /// Another particle.
+    Particle(ParticleId),
+    /// A wall.
+    Wall(WallId),
+}
+
+/// Key of a contact's history: the particle with the smaller id first, then its partner.
+pub type ContactKey = (ParticleId, Partner);
+
+/// One active contact as seen in the last force evaluation. Forces act on particle `i`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactRecord {
+    /// The particle the forces act on (the smaller id for particle pairs).
+    pub i: ParticleId,
+    /// Its partner (receives the opposite force).
+    pub j: Partner,
+    /// Overlap δ, m.
+    pub overlap: f64,
+    /// Unit normal from j to i.
+    pub normal: Vec3,
+    /// Contact point x_c, m.
+    pub point: Vec3,
+    /// Forces and torques.
+    pub forces: ContactForces,
+    /// History after this evaluation.
+    pub history: ContactHistory,
+    idx_i: u32,
+    idx_j: u32,
+}
+
+/// A discrete element simulation of spheres.
+#[derive(Debug, Default)]
+pub struct Simulation {
+    dt: f64,
+    gravity: Vec3,
+    time: f64,
+    steps: u64,
+    materials: MaterialSet,
+    interactions: InteractionTable,
+    compiled: CompiledInteractions,
+    particles: ParticleSet,
+    next: ParticleState,
+    walls: Vec<Wall>,
+    histories: HashMap<ContactKey, ContactHistory>,
+    contacts: Vec<ContactRecord>,
+    cells: CellList,
+    pairs: Vec<(u32, u32)>,
+    ready: bool,
+    warnings: Vec<String>,
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+fn finite3(name: &str, v: &Vec3) -> Result<()> {
+    if v.iter().all(|c| c.is_finite()) {
+        Ok(())
+    } else {
+        Err(DemError::param(name, format!("[{}, {}, {}]", v.x, v.y, v.z), "must be finite"))
+    }
+}
+
+impl Simulation {
+    /// A new, empty simulation with time step `dt` (s) and gravity (m/s²).
+    pub fn new(dt: f64, gravity: Vec3) -> Result<Self> {
+        positive("dt", dt)?;
+        finite3("gravity", &gravity)?;
+        Ok(Simulation { dt, gravity, ..Default::default() })
+    }
+
+    /// Runs the force loops on a pool of `threads` threads (`None`: rayon's global pool, all
+    /// cores). Results are bit-identical for any thread count.
+    pub fn set_threads(&mut self, threads: Option<usize>) -> Result<()> {
+        self.pool = match threads {
+            None => None,
+            Some(0) => return Err(DemError::param("threads", 0, "must be >= 1 (or None for all cores)")),
+            Some(n) => Some(Arc::new(
+                rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| DemError::param("threads", n, e.to_string()))?,
+            )),
+        };
+        Ok(())
+    }
+
+    /// Adds a material and returns its id.
+    pub fn add_material(&mut self, m: Material) -> MaterialId {
+        self.ready = false;
+        self.materials.insert(m)
+    }
+
+    /// Sets the interaction of two materials (order does not matter).
+    pub fn set_interaction(&mut self, a: MaterialId, b: MaterialId, p: InteractionParams) -> Result<()> {
+        self.materials.get(a, "m1")?;
+        self.materials.get(b, "m2")?;
+        self.interactions.set(a, b, p);
+        self.ready = false;
+        Ok(())
+    }
+
+    /// Adds spheres of one material; all are checked before any is added.
+    pub fn add_particles(&mut self, new: &[NewParticle], material: MaterialId) -> Result<Vec<ParticleId>> {
+        let mat = *self.materials.get(material, "material")?;
+        if mat.is_rigid() {
+            return Err(DemError::param("material", material.0, "is rigid (youngs_modulus = inf); rigid materials are for walls only"));
+        }
+        for p in new {
+            positive("radius", p.radius)?;
+            finite3("positions", &p.position)?;
+            finite3("velocities", &p.velocity)?;
+            finite3("angular_velocities", &p.angular_velocity)?;
+        }
+        self.ready = false;
+        Ok(new.iter().map(|p| self.particles.push(p, mat.density, material)).collect())
+    }
+
+    /// Adds an infinite plane wall.
+    pub fn add_plane(&mut self, plane: Plane, material: MaterialId) -> Result<WallId> {
+        self.materials.get(material, "material")?;
+        self.walls.push(Wall { shape: WallShape::Plane(plane), material, force: Vec3::zeros(), torque: Vec3::zeros() });
+        self.ready = false;
+        Ok(WallId(self.walls.len() as u32 - 1))
+    }
+
+    /// Time step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Gravity, m/s².
+    pub fn gravity(&self) -> Vec3 {
+        self.gravity
+    }
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Steps completed.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// The particles and their state.
+    pub fn particles(&self) -> &ParticleSet {
+        &self.particles
+    }
+    /// The materials.
+    pub fn materials(&self) -> &MaterialSet {
+        &self.materials
+    }
+    /// The interaction table.
+    pub fn interactions(&self) -> &InteractionTable {
+        &self.interactions
+    }
+    /// The walls.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+    /// Contacts of the last force evaluation.
+    pub fn contacts(&self) -> &[ContactRecord] {
+        &self.contacts
+    }
+    /// Warnings raised since the last call (e.g. an unsafe time step); drains them.
+    pub fn take_warnings(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.warnings)
+    }
+
+    /// Time-step criteria at an impact velocity `v_impact` (m/s).
+    pub fn suggest_dt(&self, v_impact: f64) -> Result<DtSuggestion> {
+        suggest_dt(self, v_impact)
+    }
+
+    /// Checks that every material pair that can meet has an interaction, compiles the table,
+    /// warns about the step, and evaluates the forces of the current state.
+    fn prepare(&mut self) -> Result<()> {
+        if self.ready {
+            return Ok(());
+        }
+        let mut used: Vec<MaterialId> = self.particles.material.clone();
+        used.sort_unstable();
+        used.dedup();
+        let mut wall_mats: Vec<MaterialId> = self.walls.iter().map(|w| w.material).collect();
+        wall_mats.sort_unstable();
+        wall_mats.dedup();
+        self.compiled = self.interactions.compile(&self.materials);
+        for (k, &a) in used.iter().enumerate() {
+            for &b in used[k..].iter().chain(&wall_mats) {
+                if self.compiled.get(a, b).is_none() {
+                    return Err(DemError::param(
+                        "interaction",
+                        format!("({}, {})", a.0, b.0),
+                        "no interaction set for these materials: call set_interaction",
+                    ));
+                }
+            }
+        }
+        if !self.particles.is_empty() {
+            let vmax = self.particles.state.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+            let s = suggest_dt(self, (2.0 * vmax).max(1.0))?;
+            self.warnings.extend(s.warning(self.dt));
+        }
+        let mut state = std::mem::take(&mut self.particles.state);
+        let result = self.evaluate_forces(&mut state, 0.0);
+        self.particles.state = state;
+        result?;
+        self.commit_contacts();
+        self.ready = true;
+        Ok(())
+    }
+
+    fn commit_contacts(&mut self) {
+        self.histories.clear();
+        self.histories.extend(self.contacts.iter().map(|c| ((c.i, c.j), c.history)));
+        for w in &mut self.walls {
+            w.force = Vec3::zeros();
+            w.torque = Vec3::zeros();
+        }
+        for c in &self.contacts {
+            if let Partner::Wall(w) = c.j {
+                let f = -c.forces.force();
+                let wall = &mut self.walls[w.0 as usize];
+                wall.force += f;
+                wall.torque += c.point.cross(&f);
+            }
+        }
+    }
+
+    /// Computes the contact list and total forces of `state`, advancing the springs by
+    /// `spring_dt`. Writes `state.force`/`torque` and `self.contacts`; histories are read only.
+    fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
+        let mut records = std::mem::take(&mut self.contacts);
+        let Simulation { pool, cells, pairs, particles, compiled, histories, walls, .. } = self;
+        in_pool(pool, || {
+            cells.overlapping_pairs(&state.position, &particles.radius, pairs);
+            records.clear();
+            let ctx = ForceContext { parts: particles, state, params: compiled, hist: histories, walls, dt: spring_dt };
+            records.par_extend(pairs.par_iter().with_min_len(64).filter_map(|&(a, b)| ctx.pair(a as usize, b as usize)));
+            let wall_records: Vec<ContactRecord> =
+                (0..ctx.parts.len()).into_par_iter().with_min_len(256).flat_map_iter(|a| ctx.walls_of(a)).collect();
+            records.extend(wall_records);
+        });
+        let parts = &self.particles;
+        for k in 0..parts.len() {
+            state.force[k] = self.gravity * parts.mass[k];
+            state.torque[k] = Vec3::zeros();
+        }
+        for c in &records {
+            let (a, b) = (c.idx_i as usize, c.idx_j as usize);
+            let f = c.forces.force();
+            state.force[a] += f;
+            state.torque[a] += c.forces.torque_i;
+            if let Partner::Particle(_) = c.j {
+                state.force[b] -= f;
+                state.torque[b] += c.forces.torque_j;
+            }
+        }
+        self.contacts = records;
+        Ok(())
+    }
+
+    /// Advances one step of velocity Verlet. On divergence the state, histories and contacts
+    /// stay those of the start of the step.
+    pub fn step(&mut self) -> Result<()> {
+        self.prepare()?;
+        let dt = self.dt;
+        let mut next = std::mem::take(&mut self.next);
+        integrator::first_half(&self.particles, &mut next, dt);
+        let saved_contacts = self.contacts.clone();
+        self.evaluate_forces(&mut next, dt)?;
+        integrator::second_half(&self.particles, &mut next, dt);
+        if let Some((k, quantity)) = integrator::first_non_finite(&next) {
+            self.contacts = saved_contacts;
+            self.next = next;
+            return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
+        }
+        std::mem::swap(&mut self.particles.state, &mut next);
+        self.next = next;
+        self.commit_contacts();
+        self.steps += 1;
+        self.time += dt;
+        Ok(())
+    }
+
+    /// Runs `n` steps, stopping at the first error.
+    pub fn step_n(&mut self, n: u64) -> Result<()> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Number of steps that `duration` (s) takes, rounded to the nearest step.
+    pub fn steps_for(&self, duration: f64) -> Result<u64> {
+        if !(duration.is_finite() && duration >= 0.0) {
+            return Err(DemError::param("duration", duration, "must be finite and >= 0"));
+        }
+        Ok((duration / self.dt).round() as u64)
+    }
+
+    /// Runs for `duration` seconds (rounded to whole steps).
+    pub fn run(&mut self, duration: f64) -> Result<()> {
+        let n = self.steps_for(duration)?;
+        self.step_n(n)
+    }
+}
+
+/// Runs `f` on `pool`, or on rayon's global pool.
+fn in_pool<R: Send>(pool: &Option<Arc<rayon::ThreadPool>>, f: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(p) => p.install(f),
+        None => f(),
+    }
+}
+
+/// Read-only view the parallel force loop works on.
+struct ForceContext<'a> {
+    parts: &'a ParticleSet,
+    state: &'a ParticleState,
+    params: &'a CompiledInteractions,
+    hist: &'a HashMap<ContactKey, ContactHistory>,
+    walls: &'a [Wall],
+    dt: f64,
+}
+
+impl ForceContext<'_> {
+    fn params(&self, a: MaterialId, b: MaterialId) -> &PairParams {
+        // `prepare` has checked every pair in use.
+        self.params.get(a, b).expect("interaction checked in prepare")
+    }
+
+    /// Contact of particles at indices a, b (|x_a − x_b| < R_a + R_b holds).
+    #[inline]
+    fn pair(&self, a: usize, b: usize) -> Option<ContactRecord> {
+        let (p, s) = (self.parts, self.state);
+        // The particle with the smaller id is i, so the history frame is stable under reordering.
+        let (i, j) = if p.id[a] < p.id[b] { (a, b) } else { (b, a) };
+        let d = s.position[i] - s.position[j];
+        let dist = d.norm();
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let overlap = ri + rj - dist;
+        if overlap <= 0.0 || dist == 0.0 {
+            return None;
+        }
+        let n = d / dist;
+        let point = s.position[i] - n * (ri - 0.5 * overlap);
+        let lever_i = point - s.position[i];
+        let lever_j = point - s.position[j];
+        let velocity = (s.velocity[i] + s.angular_velocity[i].cross(&lever_i)) - (s.velocity[j] + s.angular_velocity[j].cross(&lever_j));
+        let (mi, mj) = (p.mass[i], p.mass[j]);
+        let input = ContactInput { normal: n, overlap, lever_i, lever_j, velocity, radius: ri * rj / (ri + rj), mass: mi * mj / (mi + mj) };
+        let key = (p.id[i], Partner::Particle(p.id[j]));
+        let mut history = self.hist.get(&key).copied().unwrap_or_default();
+        let forces = contact::resolve(self.params(p.material[i], p.material[j]), &input, &mut history, self.dt);
+        Some(ContactRecord { i: key.0, j: key.1, overlap, normal: n, point, forces, history, idx_i: i as u32, idx_j: j as u32 })
+    }
+
+    /// Contacts of particle `a` with the walls.
+    fn walls_of(&self, a: usize) -> impl Iterator<Item = ContactRecord> + '_ {
+        let (p, s) = (self.parts, self.state);
+        self.walls.iter().enumerate().filter_map(move |(w, wall)| {
+            let x = s.position[a];
+            let r = p.radius[a];
+            let wc = wall.contact(&x, r)?;
+            let n = wc.normal;
+            let point = x - n * (r - 0.5 * wc.overlap);
+            let lever_i = point - x;
+            let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i) - wall.velocity_at(&point);
+            let input = ContactInput { normal: n, overlap: wc.overlap, lever_i, lever_j: Vec3::zeros(), velocity, radius: r, mass: p.mass[a] };
+            let key = (p.id[a], Partner::Wall(WallId(w as u32)));
+            let mut history = self.hist.get(&key).copied().unwrap_or_default();
+            let forces = contact::resolve(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
+            Some(ContactRecord { i: key.0, j: key.1, overlap: wc.overlap, normal: n, point, forces, history, idx_i: a as u32, idx_j: w as u32 })
+        })
+    }
+}
