@@ -209,8 +209,9 @@ impl Simulation {
         }
         if !self.particles.is_empty() {
             let vmax = self.particles.state.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
-            let s = suggest_dt(self, (2.0 * vmax).max(1.0))?;
-            self.warnings.extend(s.warning(self.dt));
+            if let Ok(s) = suggest_dt(self, (2.0 * vmax).clamp(1.0, f64::MAX)) {
+                self.warnings.extend(s.warning(self.dt));
+            }
         }
         let mut state = std::mem::take(&mut self.particles.state);
         let result = self.evaluate_forces(&mut state, 0.0);
@@ -278,11 +279,19 @@ impl Simulation {
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
         integrator::first_half(&self.particles, &mut next, dt);
-        let saved_contacts = self.contacts.clone();
-        self.evaluate_forces(&mut next, dt)?;
-        integrator::second_half(&self.particles, &mut next, dt);
-        if let Some((k, quantity)) = integrator::first_non_finite(&next) {
-            self.contacts = saved_contacts;
+        // Positions are checked before the neighbour search sees them, velocities after the kick.
+        let mut bad = integrator::first_non_finite(&next);
+        let mut saved_contacts = None;
+        if bad.is_none() {
+            saved_contacts = Some(self.contacts.clone());
+            self.evaluate_forces(&mut next, dt)?;
+            integrator::second_half(&self.particles, &mut next, dt);
+            bad = integrator::first_non_finite(&next);
+        }
+        if let Some((k, quantity)) = bad {
+            if let Some(c) = saved_contacts {
+                self.contacts = c;
+            }
             self.next = next;
             return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
         }

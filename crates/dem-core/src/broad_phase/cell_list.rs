@@ -32,18 +32,19 @@ impl CellList {
             hi = hi.sup(x);
             rmax = rmax.max(r);
         }
-        let mut h = 2.0 * rmax;
         let extent = hi - lo;
+        // Non-finite extents (the world checks positions first) fall back to one cell.
+        let mut h = if extent.iter().all(|e| e.is_finite()) { (2.0 * rmax).max(f64::MIN_POSITIVE) } else { f64::INFINITY };
         let max_cells = 8 * n + 64;
         let dims = loop {
-            let d = [0, 1, 2].map(|k| (extent[k] / h).floor() as usize + 1);
+            let d = [0, 1, 2].map(|k| (extent[k] / h).floor().min(1e12) as usize + 1);
             if d[0].saturating_mul(d[1]).saturating_mul(d[2]) <= max_cells {
                 break d;
             }
             h *= 2.0;
         };
         let inv_h = 1.0 / h;
-        let coord = |x: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((x[k] - lo[k]) * inv_h) as usize).min(dims[k] - 1)) };
+        let coord = |x: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((x[k] - lo[k]) * inv_h).min(1e12) as usize).min(dims[k] - 1)) };
         let ncell = dims[0] * dims[1] * dims[2];
         self.cell_of.clear();
         self.cell_of.extend(pos.iter().map(|x| {
