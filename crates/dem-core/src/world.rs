@@ -196,8 +196,11 @@ impl Simulation {
         wall_mats.sort_unstable();
         wall_mats.dedup();
         self.compiled = self.interactions.compile(&self.materials);
+        // A pair of particles of one material can only meet if there are two of them.
+        let count = |m: MaterialId| self.particles.material.iter().filter(|&&x| x == m).count();
         for (k, &a) in used.iter().enumerate() {
-            for &b in used[k..].iter().chain(&wall_mats) {
+            let self_pair = (count(a) > 1).then_some(&a);
+            for &b in self_pair.into_iter().chain(&used[k + 1..]).chain(&wall_mats) {
                 if self.compiled.get(a, b).is_none() {
                     return Err(DemError::param(
                         "interaction",

@@ -1,1 +1,396 @@
-//! placeholder
+//! Python bindings of dem-core: argument conversion and error mapping only, no physics.
+//!
+//! The compiled module is `demcal._core`; the `demcal` package re-exports it. Engine errors map
+//! onto the exception tree of `demcal.errors` in [`to_py_err`], the one place that does so.
+
+use dem_core::{
+    DemError, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, Partner, Plane, RollingSpec, Vec3,
+};
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+use std::time::{Duration, Instant};
+
+/// Maps an engine error onto `demcal.errors` (ParameterError, SimulationDiverged).
+fn to_py_err(py: Python<'_>, e: DemError) -> PyErr {
+    let make = || -> PyResult<PyErr> {
+        let errors = py.import("demcal.errors")?;
+        let msg = e.to_string();
+        let exc = match &e {
+            DemError::Parameter { name, value, .. } => {
+                let exc = errors.getattr("ParameterError")?.call1((msg,))?;
+                exc.setattr("parameter", name)?;
+                exc.setattr("value", value)?;
+                exc
+            }
+            DemError::Diverged { step, time, particle, quantity } => {
+                let exc = errors.getattr("SimulationDiverged")?.call1((msg,))?;
+                exc.setattr("step", step)?;
+                exc.setattr("time", time)?;
+                exc.setattr("particle", particle)?;
+                exc.setattr("quantity", quantity)?;
+                exc
+            }
+        };
+        Ok(PyErr::from_value(exc))
+    };
+    make().unwrap_or_else(|err| err)
+}
+
+fn param_err(py: Python<'_>, name: &str, value: impl std::fmt::Display, reason: &str) -> PyErr {
+    to_py_err(py, DemError::param(name, value, reason))
+}
+
+/// `obj` as an owned float64 array, via `numpy.asarray`, with its shape checked against `shape`
+/// (`None` = any length). Errors name the argument.
+fn float_array(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, shape: &[Option<usize>]) -> PyResult<numpy::ndarray::ArrayD<f64>> {
+    let np = py.import("numpy")?;
+    let arr = np.call_method1("asarray", (obj,)).and_then(|a| a.call_method1("astype", ("float64",)));
+    let arr = match arr {
+        Ok(a) => a,
+        Err(_) => return Err(param_err(py, name, obj.repr()?, "must be convertible to a float array")),
+    };
+    let arr = arr.downcast_into::<PyArrayDyn<f64>>().map_err(|_| param_err(py, name, "?", "must be a float array"))?;
+    let a = arr.readonly().as_array().to_owned();
+    let ok = a.ndim() == shape.len() && a.shape().iter().zip(shape).all(|(&got, want)| want.is_none_or(|w| w == got));
+    if !ok {
+        let want: Vec<String> = shape.iter().map(|s| s.map_or("N".to_string(), |v| v.to_string())).collect();
+        return Err(param_err(py, name, format!("array of shape {:?}", a.shape()), &format!("must have shape ({})", want.join(", "))));
+    }
+    Ok(a)
+}
+
+fn vec3(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
+    let a = float_array(py, obj, name, &[Some(3)])?;
+    Ok(Vec3::new(a[0], a[1], a[2]))
+}
+
+fn rows(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, n: usize) -> PyResult<Vec<Vec3>> {
+    match obj {
+        None => Ok(vec![Vec3::zeros(); n]),
+        Some(o) if o.is_none() => Ok(vec![Vec3::zeros(); n]),
+        Some(o) => {
+            let a = float_array(py, o, name, &[Some(n), Some(3)])?;
+            Ok(a.outer_iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect())
+        }
+    }
+}
+
+fn material_id(py: Python<'_>, id: i64, name: &str, n: usize) -> PyResult<MaterialId> {
+    if id < 0 || id as usize >= n {
+        return Err(param_err(py, name, id, &format!("unknown material id (have {n})")));
+    }
+    Ok(MaterialId(id as u32))
+}
+
+fn vec3_array<'py>(py: Python<'py>, v: impl ExactSizeIterator<Item = Vec3>) -> Bound<'py, PyAny> {
+    let n = v.len();
+    let mut flat = Vec::with_capacity(3 * n);
+    for x in v {
+        flat.extend_from_slice(x.as_slice());
+    }
+    Array2::from_shape_vec((n, 3), flat).expect("n×3").into_pyarray(py).into_any()
+}
+
+/// A discrete element simulation of spheres. SI units, z up.
+#[pyclass(module = "demcal._core")]
+pub struct Simulation {
+    inner: dem_core::Simulation,
+}
+
+impl Simulation {
+    /// Runs `n` steps with the GIL released, in chunks of about 0.1 s between which Ctrl-C is
+    /// checked and `on_chunk(steps_done)` is called.
+    fn run_steps(&mut self, py: Python<'_>, n: u64, mut on_chunk: impl FnMut(u64) -> PyResult<()>) -> PyResult<()> {
+        let mut done = 0u64;
+        let mut chunk = 16u64;
+        while done < n {
+            let k = chunk.min(n - done);
+            let t0 = Instant::now();
+            let inner = &mut self.inner;
+            let result = py.allow_threads(|| inner.step_n(k));
+            self.emit_warnings(py)?;
+            result.map_err(|e| to_py_err(py, e))?;
+            done += k;
+            on_chunk(k)?;
+            py.check_signals()?;
+            let elapsed = t0.elapsed();
+            if elapsed < Duration::from_millis(50) {
+                chunk = (chunk * 2).min(1 << 20);
+            } else if elapsed > Duration::from_millis(200) && chunk > 1 {
+                chunk /= 2;
+            }
+        }
+        Ok(())
+    }
+
+    fn emit_warnings(&mut self, py: Python<'_>) -> PyResult<()> {
+        let msgs = self.inner.take_warnings();
+        if msgs.is_empty() {
+            return Ok(());
+        }
+        let errors = py.import("demcal.errors")?;
+        let cat = errors.getattr("TimeStepWarning")?;
+        let warnings = py.import("warnings")?;
+        for m in msgs {
+            warnings.call_method1("warn", (m, &cat, 3))?;
+        }
+        Ok(())
+    }
+}
+
+#[pymethods]
+impl Simulation {
+    #[new]
+    #[pyo3(signature = (dt, gravity = None, threads = None))]
+    fn new(py: Python<'_>, dt: f64, gravity: Option<&Bound<'_, PyAny>>, threads: Option<i64>) -> PyResult<Self> {
+        let g = match gravity {
+            Some(g) => vec3(py, g, "gravity")?,
+            None => Vec3::new(0.0, 0.0, -9.81),
+        };
+        let mut inner = dem_core::Simulation::new(dt, g).map_err(|e| to_py_err(py, e))?;
+        let threads = match threads {
+            Some(t) if t < 1 => return Err(param_err(py, "threads", t, "must be >= 1 (or None for all cores)")),
+            Some(t) => Some(t as usize),
+            None => std::env::var("DEMCAL_NUM_THREADS").ok().and_then(|s| s.trim().parse::<usize>().ok()).filter(|&t| t >= 1),
+        };
+        inner.set_threads(threads).map_err(|e| to_py_err(py, e))?;
+        Ok(Simulation { inner })
+    }
+
+    /// Adds a material; returns its id.
+    #[pyo3(signature = (density, youngs_modulus, poisson_ratio))]
+    fn add_material(&mut self, py: Python<'_>, density: f64, youngs_modulus: f64, poisson_ratio: f64) -> PyResult<i64> {
+        let m = Material::new(density, youngs_modulus, poisson_ratio).map_err(|e| to_py_err(py, e))?;
+        Ok(self.inner.add_material(m).0 as i64)
+    }
+
+    /// Sets the contact law between materials `m1` and `m2`.
+    #[pyo3(signature = (m1, m2, restitution, sliding_friction, normal = "hertz", no_tension = false, rolling = None, k_n = None, characteristic_velocity = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn set_interaction(
+        &mut self,
+        py: Python<'_>,
+        m1: i64,
+        m2: i64,
+        restitution: f64,
+        sliding_friction: f64,
+        normal: &str,
+        no_tension: bool,
+        rolling: Option<&Bound<'_, PyAny>>,
+        k_n: Option<f64>,
+        characteristic_velocity: Option<f64>,
+    ) -> PyResult<()> {
+        let n = self.inner.materials().len();
+        let a = material_id(py, m1, "m1", n)?;
+        let b = material_id(py, m2, "m2", n)?;
+        let normal = match (normal, k_n, characteristic_velocity) {
+            ("hertz", None, None) => NormalModel::Hertz,
+            ("hertz", _, _) => return Err(param_err(py, "k_n", "given", "k_n and characteristic_velocity apply to normal='hooke' only")),
+            ("hooke", Some(k), None) => NormalModel::Hooke(HookeStiffness::Given(k)),
+            ("hooke", None, Some(v)) => NormalModel::Hooke(HookeStiffness::FromImpactVelocity(v)),
+            ("hooke", _, _) => {
+                return Err(param_err(py, "k_n", format!("{k_n:?}"), "normal='hooke' needs exactly one of k_n or characteristic_velocity"))
+            }
+            (other, _, _) => return Err(param_err(py, "normal", other, "unknown normal model; valid: hertz, hooke")),
+        };
+        let rolling = match rolling {
+            None => RollingSpec::None,
+            Some(r) if r.is_none() => RollingSpec::None,
+            Some(r) => match r.extract::<String>() {
+                Ok(key) => RollingSpec::from_key(&key).map_err(|e| to_py_err(py, e))?,
+                Err(_) => return Err(param_err(py, "rolling", r.repr()?, "must be None or a rolling model key")),
+            },
+        };
+        let p = InteractionParams::new(restitution, sliding_friction, normal, no_tension, rolling).map_err(|e| to_py_err(py, e))?;
+        self.inner.set_interaction(a, b, p).map_err(|e| to_py_err(py, e))
+    }
+
+    /// Adds spheres; returns their ids.
+    #[pyo3(signature = (positions, radii, material, velocities = None, angular_velocities = None))]
+    fn add_particles<'py>(
+        &mut self,
+        py: Python<'py>,
+        positions: &Bound<'py, PyAny>,
+        radii: &Bound<'py, PyAny>,
+        material: i64,
+        velocities: Option<&Bound<'py, PyAny>>,
+        angular_velocities: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let mat = material_id(py, material, "material", self.inner.materials().len())?;
+        let x = float_array(py, positions, "positions", &[None, Some(3)])?;
+        let n = x.shape()[0];
+        let r = float_array(py, radii, "radii", &[Some(n)])?;
+        let v = rows(py, velocities, "velocities", n)?;
+        let w = rows(py, angular_velocities, "angular_velocities", n)?;
+        let new: Vec<NewParticle> = (0..n)
+            .map(|k| NewParticle { position: Vec3::new(x[[k, 0]], x[[k, 1]], x[[k, 2]]), radius: r[k], velocity: v[k], angular_velocity: w[k] })
+            .collect();
+        let ids = self.inner.add_particles(&new, mat).map_err(|e| to_py_err(py, e))?;
+        Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any())
+    }
+
+    /// Adds an infinite plane through `point` whose `normal` points into the free side; returns
+    /// the wall id.
+    #[pyo3(signature = (point, normal, material))]
+    fn add_plane(&mut self, py: Python<'_>, point: &Bound<'_, PyAny>, normal: &Bound<'_, PyAny>, material: i64) -> PyResult<i64> {
+        let mat = material_id(py, material, "material", self.inner.materials().len())?;
+        let plane = Plane::new(vec3(py, point, "point")?, vec3(py, normal, "normal")?).map_err(|e| to_py_err(py, e))?;
+        Ok(self.inner.add_plane(plane, mat).map_err(|e| to_py_err(py, e))?.0 as i64)
+    }
+
+    /// Advances `n` steps (GIL released; Ctrl-C stops between chunks).
+    #[pyo3(signature = (n = 1))]
+    fn step(&mut self, py: Python<'_>, n: i64) -> PyResult<()> {
+        if n < 0 {
+            return Err(param_err(py, "n", n, "must be >= 0"));
+        }
+        self.run_steps(py, n as u64, |_| Ok(()))
+    }
+
+    /// Runs for `duration` seconds (rounded to whole steps), optionally with a progress bar.
+    #[pyo3(signature = (duration, progress = false))]
+    fn run(&mut self, py: Python<'_>, duration: f64, progress: bool) -> PyResult<()> {
+        let n = self.inner.steps_for(duration).map_err(|e| to_py_err(py, e))?;
+        if !progress {
+            return self.run_steps(py, n, |_| Ok(()));
+        }
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("total", n)?;
+        kwargs.set_item("unit", "step")?;
+        kwargs.set_item("desc", "demcal")?;
+        let bar = py.import("tqdm")?.getattr("tqdm")?.call((), Some(&kwargs))?;
+        let result = self.run_steps(py, n, |k| bar.call_method1("update", (k,)).map(|_| ()));
+        bar.call_method0("close")?;
+        result
+    }
+
+    /// Simulated time, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+    /// Time step, s.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+    /// Steps completed.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps()
+    }
+    /// Gravity, m/s².
+    #[getter]
+    fn gravity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let g = self.inner.gravity();
+        PyTuple::new(py, [g.x, g.y, g.z])
+    }
+    /// Number of particles.
+    #[getter]
+    fn n_particles(&self) -> usize {
+        self.inner.particles().len()
+    }
+    /// Number of walls.
+    #[getter]
+    fn n_walls(&self) -> usize {
+        self.inner.walls().len()
+    }
+    /// Stable particle ids (copy).
+    #[getter]
+    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        Array1::from_iter(self.inner.particles().id.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any()
+    }
+    /// Positions (N, 3), m (copy).
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        vec3_array(py, self.inner.particles().state.position.iter().copied())
+    }
+    /// Velocities (N, 3), m/s (copy).
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        vec3_array(py, self.inner.particles().state.velocity.iter().copied())
+    }
+    /// Angular velocities (N, 3), rad/s (copy).
+    #[getter]
+    fn angular_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        vec3_array(py, self.inner.particles().state.angular_velocity.iter().copied())
+    }
+    /// Total forces (contacts + gravity) of the last evaluation (N, 3), N (copy).
+    #[getter]
+    fn forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        vec3_array(py, self.inner.particles().state.force.iter().copied())
+    }
+    /// Radii (N,), m (copy).
+    #[getter]
+    fn radii<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        Array1::from_vec(self.inner.particles().radius.clone()).into_pyarray(py).into_any()
+    }
+    /// Masses (N,), kg (copy).
+    #[getter]
+    fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        Array1::from_vec(self.inner.particles().mass.clone()).into_pyarray(py).into_any()
+    }
+    /// Material id of each particle (N,) (copy).
+    #[getter]
+    fn materials<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        Array1::from_iter(self.inner.particles().material.iter().map(|m| m.0 as i64)).into_pyarray(py).into_any()
+    }
+
+    /// (translational, rotational) kinetic energy, J.
+    fn kinetic_energy(&self) -> (f64, f64) {
+        self.inner.particles().kinetic_energy()
+    }
+
+    /// Active contacts of the last force evaluation as equal-length arrays. `j` is a particle id,
+    /// or −1 − wall id for walls. Forces act on particle `i`.
+    fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.contacts();
+        let d = PyDict::new(py);
+        d.set_item("i", Array1::from_iter(c.iter().map(|c| c.i.0 as i64)).into_pyarray(py))?;
+        let j = c.iter().map(|c| match c.j {
+            Partner::Particle(p) => p.0 as i64,
+            Partner::Wall(w) => -1 - w.0 as i64,
+        });
+        d.set_item("j", Array1::from_iter(j).into_pyarray(py))?;
+        d.set_item("overlap", Array1::from_iter(c.iter().map(|c| c.overlap)).into_pyarray(py))?;
+        d.set_item("normal", vec3_array(py, c.iter().map(|c| c.normal)))?;
+        d.set_item("point", vec3_array(py, c.iter().map(|c| c.point)))?;
+        d.set_item("normal_force", vec3_array(py, c.iter().map(|c| c.forces.normal_force)))?;
+        d.set_item("tangential_force", vec3_array(py, c.iter().map(|c| c.forces.tangential_force)))?;
+        Ok(d)
+    }
+
+    /// Time-step criteria for an impact at `v_impact` m/s, and the recommended step.
+    fn suggest_dt<'py>(&self, py: Python<'py>, v_impact: f64) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.inner.suggest_dt(v_impact).map_err(|e| to_py_err(py, e))?;
+        let d = PyDict::new(py);
+        d.set_item("rayleigh_time", s.rayleigh_time)?;
+        d.set_item("hertz_time", s.hertz_time)?;
+        d.set_item("impact_velocity", s.impact_velocity)?;
+        d.set_item("recommended", s.recommended)?;
+        d.set_item("limited_by", s.limited_by)?;
+        d.set_item("dt", self.inner.dt())?;
+        d.set_item("warning", s.warning(self.inner.dt()))?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Simulation(dt={:e}, n_particles={}, n_walls={}, time={})",
+            self.inner.dt(),
+            self.inner.particles().len(),
+            self.inner.walls().len(),
+            self.inner.time()
+        )
+    }
+}
+
+/// The compiled core of demcal.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Simulation>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,19 @@
+"""demcal: a fast, verified Discrete Element Method engine for calibrating bulk materials.
+
+The engine is compiled Rust (``demcal._core``); this package re-exports it and adds the Python
+side (scenes, measurement, calibration, the ``demcal`` command line).
+"""
+
+from __future__ import annotations
+
+from demcal._core import Simulation, __version__
+from demcal.errors import DemError, ParameterError, SimulationDiverged, TimeStepWarning
+
+__all__ = [
+    "Simulation",
+    "DemError",
+    "ParameterError",
+    "SimulationDiverged",
+    "TimeStepWarning",
+    "__version__",
+]

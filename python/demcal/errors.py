@@ -1,0 +1,43 @@
+"""The exception tree of demcal.
+
+Every error the engine raises is a :class:`DemError`. Bad parameters raise
+:class:`ParameterError`, which is also a :class:`ValueError`, with ``parameter`` and ``value``
+attributes; a run that diverges raises :class:`SimulationDiverged` naming the step and the
+particle, and the simulation keeps the state it had before the failing step.
+"""
+
+from __future__ import annotations
+
+__all__ = ["DemError", "ParameterError", "SimulationDiverged", "TimeStepWarning"]
+
+
+class DemError(Exception):
+    """Base class of all demcal errors."""
+
+
+class ParameterError(DemError, ValueError):
+    """A parameter is out of range; the simulation is unchanged.
+
+    Attributes: ``parameter`` (the argument's name) and ``value`` (the offending value, as text).
+    """
+
+    parameter: str
+    value: str
+
+
+class SimulationDiverged(DemError):
+    """The state became non-finite during a step.
+
+    Attributes: ``step`` (steps completed before the failing one), ``time`` (s), ``particle``
+    (stable id) and ``quantity`` (``position``, ``velocity`` or ``angular velocity``). The
+    simulation keeps the last good state.
+    """
+
+    step: int
+    time: float
+    particle: int
+    quantity: str
+
+
+class TimeStepWarning(UserWarning):
+    """The time step exceeds the recommendation of ``Simulation.suggest_dt``."""
