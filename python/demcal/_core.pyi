@@ -1,8 +1,10 @@
 # Hand-kept stub of the compiled module; CI checks it with `python -m mypy.stubtest demcal._core`.
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = ["Simulation", "__version__"]
 
 __version__: str
 
@@ -10,6 +12,7 @@ _ArrayLike = npt.ArrayLike
 _F = npt.NDArray[np.float64]
 _I = npt.NDArray[np.int64]
 
+@final
 class Simulation:
     """A discrete element simulation of spheres. SI units, z up."""
 

@@ -21,7 +21,7 @@ impl Material {
     /// Builds a material, refusing non-physical values with the parameter's name.
     pub fn new(density: f64, youngs_modulus: f64, poisson_ratio: f64) -> Result<Self> {
         positive("density", density)?;
-        if !(youngs_modulus > 0.0) || youngs_modulus.is_nan() {
+        if youngs_modulus.is_nan() || youngs_modulus <= 0.0 {
             return Err(DemError::param("youngs_modulus", youngs_modulus, "must be > 0 (inf is allowed for rigid walls)"));
         }
         if !(poisson_ratio > -1.0 && poisson_ratio < 0.5) {

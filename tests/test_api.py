@@ -1,0 +1,133 @@
+"""The Python surface of the engine: names, shapes, copies, energies and contacts."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import demcal
+from conftest import jittered_lattice
+
+
+def test_particles_round_trip_and_are_copies(glass_sim):
+    sim, m, _ = glass_sim
+    x = np.array([[0.0, 0.0, 0.1], [0.1, 0.0, 0.1]])
+    ids = sim.add_particles(x, np.array([0.01, 0.02]), material=m, velocities=[[1, 0, 0], [0, 2, 0]])
+    assert list(ids) == [0, 1] and sim.n_particles == 2
+    np.testing.assert_array_equal(sim.positions, x)
+    np.testing.assert_array_equal(sim.ids, ids)
+    np.testing.assert_allclose(sim.masses, 2500.0 * 4 / 3 * math.pi * np.array([0.01, 0.02]) ** 3, rtol=1e-15)
+    assert sim.positions.shape == (2, 3) and sim.radii.shape == (2,)
+    p = sim.positions
+    p[:] = 0.0
+    assert sim.positions[0, 2] == 0.1, "getters return copies"
+    assert sim.kinetic_energy() == pytest.approx((0.5 * sim.masses[0] * 1.0 + 0.5 * sim.masses[1] * 4.0, 0.0), rel=1e-14)
+
+
+def test_free_fall_is_exact_under_velocity_verlet(glass_sim):
+    # Constant acceleration is integrated exactly: z = z0 − g t²/2, v = −g t (to round-off).
+    sim, m, _ = glass_sim
+    sim.add_particles([[0.0, 0.0, 1.0]], [0.01], material=m)
+    sim.step(1000)
+    t = sim.time
+    assert t == pytest.approx(0.01, rel=1e-12)
+    assert sim.positions[0, 2] == pytest.approx(1.0 - 0.5 * 9.81 * t * t, rel=1e-12)
+    assert sim.velocities[0, 2] == pytest.approx(-9.81 * t, rel=1e-12)
+
+
+def test_run_rounds_duration_to_whole_steps(glass_sim):
+    sim, m, _ = glass_sim
+    sim.add_particles([[0.0, 0.0, 1.0]], [0.01], material=m)
+    sim.run(0.0012, progress=False)
+    assert sim.steps == 120
+
+
+def test_contacts_report_forces_on_i_with_wall_ids(glass_sim):
+    sim, m, w = glass_sim
+    wall = sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
+    r = 0.01
+    sim.add_particles([[0, 0, r - 1e-5], [0, 0, 3 * r - 2e-5]], [r, r], material=m)
+    sim.step()
+    c = sim.contacts()
+    assert set(c) >= {"i", "j", "overlap", "normal_force", "tangential_force"}
+    n = len(c["i"])
+    assert n == 2 and all(len(c[k]) == n for k in c)
+    order = np.argsort(c["j"])
+    j = c["j"][order]
+    assert list(j) == [-1 - wall, 1], "the wall is −1 − wall id, the pair is (0, 1) with i the smaller id"
+    wall_row = order[0]
+    assert c["i"][wall_row] == 0
+    assert c["normal_force"][wall_row][2] > 0, "the plane pushes the sphere up"
+    pair_row = order[1]
+    assert c["i"][pair_row] == 0 and c["normal_force"][pair_row][2] < 0, "particle 1 pushes particle 0 down"
+
+
+def test_suggest_dt_values_match_formulas(glass_sim):
+    sim, m, w = glass_sim
+    sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
+    r = 0.004
+    sim.add_particles([[0, 0, 0.1], [0, 0, 0.2]], [r, 2 * r], material=m)
+    s = sim.suggest_dt(2.0)
+    g = 1e7 / (2 * 1.25)
+    rayleigh = math.pi * r * math.sqrt(2500 / g) / (0.1631 * 0.25 + 0.8766)
+    assert s["rayleigh_time"] == pytest.approx(rayleigh, rel=1e-12)
+    mass = 2500 * 4 / 3 * math.pi * r**3
+    # Shortest contact: the small sphere against its own kind (R* = r/2, m* = m/2, E* = E/(2(1−ν²))).
+    e_star = 1e7 / (2 * (1 - 0.0625))
+    pair = 2.87 * ((mass / 2) ** 2 / (r / 2 * e_star**2 * 2.0)) ** 0.2
+    # ... and against the rigid plane (R* = r, m* = m, E* = E/(1−ν²)), which is shorter.
+    wall = 2.87 * (mass**2 / (r * (2 * e_star) ** 2 * 2.0)) ** 0.2
+    hertz = min(pair, wall)
+    assert wall < pair
+    assert s["hertz_time"] == pytest.approx(hertz, rel=1e-12)
+    assert s["recommended"] == pytest.approx(min(0.2 * rayleigh, hertz / 30), rel=1e-12)
+    assert s["limited_by"] in ("rayleigh", "hertz")
+
+
+def test_large_dt_warns_in_plain_words(glass_sim):
+    sim, m, _ = glass_sim
+    big = demcal.Simulation(1e-3, threads=1)
+    a = big.add_material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.25)
+    big.set_interaction(a, a, restitution=0.5, sliding_friction=0.5)
+    big.add_particles([[0, 0, 0]], [0.001], material=a)
+    with pytest.warns(demcal.TimeStepWarning, match="exceeds the recommended"):
+        big.step()
+    sim.add_particles([[0, 0, 0]], [0.01], material=m)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sim.step()  # 1e-5 s is safe here: no warning
+
+
+def test_threads_give_identical_bits(glass_sim):
+    def settle(threads: int) -> np.ndarray:
+        sim = demcal.Simulation(2e-5, threads=threads)
+        m = sim.add_material(density=2500.0, youngs_modulus=5e6, poisson_ratio=0.25)
+        sim.set_interaction(m, m, restitution=0.5, sliding_friction=0.5)
+        sim.add_plane((0, 0, -0.01), (0, 0, 1), material=m)
+        x = jittered_lattice(8, 0.0098, seed=4)
+        rng = np.random.default_rng(5)
+        sim.add_particles(x, rng.uniform(0.0045, 0.0052, len(x)), material=m, velocities=rng.uniform(-0.5, 0.5, (len(x), 3)))
+        seen = 0
+        for _ in range(15):
+            sim.step(100)
+            seen += len(sim.contacts()["i"])
+        assert seen > 1000, f"a dense, interacting bed ({seen} contacts seen)"
+        return sim.positions
+
+    a, b = settle(1), settle(2)
+    assert a.tobytes() == b.tobytes()
+
+
+def test_num_threads_environment_variable(monkeypatch):
+    monkeypatch.setenv("DEMCAL_NUM_THREADS", "1")
+    sim = demcal.Simulation(1e-5)
+    assert sim.n_particles == 0
+
+
+def test_repr_and_version():
+    assert demcal.__version__
+    assert "Simulation(dt=" in repr(demcal.Simulation(1e-4))
