@@ -7,11 +7,16 @@
 //!   every pair of materials that interact (and particle–wall); for Hooke pairs the linear
 //!   contact time π √(m*/k_n) / √(1 − ζ²) instead.
 //!
-//! Recommended Δt = min(0.2 T_R, T_H / 30): the usual 20 % of Rayleigh, and at least 30 steps
+//! - rolling spring period T_roll = 2π √(I / k_r) where model C or C-modified is used, with k_r
+//!   evaluated at the peak of the same impact (the stiffest the spring gets; for C, I = I_r and
+//!   R_r = R*; for C-modified, I = (2/5) m R² and R_p = R).
+//!
+//! Recommended Δt = min(0.2 T_R, T_H / 30, T_roll / 30): the usual 20 % of Rayleigh, and at least 30 steps
 //! per contact so restitution and peak force stay within about 1 % (the foundation tests measure
 //! this). A Δt above the recommendation is reported as a warning by the callers.
 
 use crate::contact::normal::{damping_beta, NormalModel};
+use crate::contact::rolling::{EpsdParams, RollingSpec};
 use crate::error::{positive, DemError, Result};
 use crate::material::{EffectiveModuli, MaterialId};
 use crate::world::Simulation;
@@ -28,11 +33,13 @@ pub struct DtSuggestion {
     pub rayleigh_time: f64,
     /// Shortest contact duration at the given impact velocity, s.
     pub hertz_time: f64,
+    /// Shortest rolling-spring period (models C, C-modified), s; `None` if no such model.
+    pub rolling_time: Option<f64>,
     /// Impact velocity used, m/s.
     pub impact_velocity: f64,
     /// Recommended largest step, s.
     pub recommended: f64,
-    /// Which criterion limits (`rayleigh` or `hertz`).
+    /// Which criterion limits (`rayleigh`, `hertz` or `rolling`).
     pub limited_by: &'static str,
 }
 
@@ -41,13 +48,14 @@ impl DtSuggestion {
     pub fn warning(&self, dt: f64) -> Option<String> {
         (dt > self.recommended).then(|| {
             format!(
-                "dt = {dt:.3e} s exceeds the recommended {:.3e} s ({} limited: Rayleigh time {:.3e} s, contact time {:.3e} s at {} m/s); \
+                "dt = {dt:.3e} s exceeds the recommended {:.3e} s ({} limited: Rayleigh time {:.3e} s, contact time {:.3e} s at {:.3} m/s{}); \
                  contacts are resolved with {:.1} steps, results may be inaccurate or unstable",
                 self.recommended,
                 self.limited_by,
                 self.rayleigh_time,
                 self.hertz_time,
                 self.impact_velocity,
+                self.rolling_time.map_or(String::new(), |t| format!(", rolling spring period {t:.3e} s")),
                 self.hertz_time / dt
             )
         })
@@ -78,35 +86,67 @@ pub fn suggest_dt(sim: &Simulation, v_impact: f64) -> Result<DtSuggestion> {
         let t = std::f64::consts::PI * r * (mat.density / mat.shear_modulus()).sqrt() / (0.1631 * mat.poisson_ratio + 0.8766);
         t_r = t_r.min(t);
     }
-    let contact_time = |ma: MaterialId, mb: MaterialId, rstar: f64, mstar: f64| -> Option<f64> {
+    // (contact time, rolling period) of a contact of the smallest particles of two materials;
+    // for particle pairs `other` is the partner's (radius, mass), for walls None.
+    let contact_time = |ma: MaterialId, mb: MaterialId, own: (f64, f64), other: Option<(f64, f64)>| -> Option<(f64, Option<f64>)> {
         let p = sim.interactions().get(ma, mb)?;
         let e = EffectiveModuli::of(mats.get(ma, "material").ok()?, mats.get(mb, "material").ok()?).ok()?;
-        Some(match p.normal {
-            NormalModel::Hertz => 2.87 * (mstar * mstar / (rstar * e.youngs * e.youngs * v_impact)).powf(0.2),
+        let (rstar, mstar) = match other {
+            Some((rb, mb)) => (own.0 * rb / (own.0 + rb), own.1 * mb / (own.1 + mb)),
+            None => own,
+        };
+        let (t, delta, k_n) = match p.normal {
+            NormalModel::Hertz => {
+                let delta = (15.0 * mstar * v_impact * v_impact / (16.0 * e.youngs * rstar.sqrt())).powf(0.4);
+                let t = 2.87 * (mstar * mstar / (rstar * e.youngs * e.youngs * v_impact)).powf(0.2);
+                (t, delta, 4.0 / 3.0 * e.youngs * (rstar * delta).sqrt())
+            }
             NormalModel::Hooke(k) => {
                 let kn = k.k_n(rstar, mstar, e.youngs);
                 let zeta = -damping_beta(p.restitution);
-                std::f64::consts::PI * (mstar / kn).sqrt() / (1.0 - zeta * zeta).sqrt()
+                (std::f64::consts::PI * (mstar / kn).sqrt() / (1.0 - zeta * zeta).sqrt(), v_impact * (mstar / kn).sqrt(), kn)
             }
-        })
+        };
+        let load = k_n * delta;
+        let s_t = 8.0 * e.shear * (rstar * delta).sqrt();
+        let period = |q: &EpsdParams, r: f64, inertia: f64| {
+            let k_r = q.stiffness.k_r(q, r, load, k_n, s_t);
+            (k_r > 0.0).then(|| 2.0 * std::f64::consts::PI * (inertia / k_r).sqrt())
+        };
+        let (ri, mi) = own;
+        let roll = match &p.rolling {
+            RollingSpec::C(q) => {
+                let inv = 1.0 / (1.4 * mi * ri * ri) + other.map_or(0.0, |(rb, mb)| 1.0 / (1.4 * mb * rb * rb));
+                period(q, rstar, 1.0 / inv)
+            }
+            RollingSpec::CModified(q) => period(q, ri, 0.4 * mi * ri * ri),
+            _ => None,
+        };
+        Some((t, roll))
     };
     let mut t_h = f64::INFINITY;
-    for (a, &(ma, ra, ma_mass)) in smallest.iter().enumerate() {
-        for &(mb, rb, mb_mass) in &smallest[a..] {
-            let rstar = ra * rb / (ra + rb);
-            let mstar = ma_mass * mb_mass / (ma_mass + mb_mass);
-            if let Some(t) = contact_time(ma, mb, rstar, mstar) {
-                t_h = t_h.min(t);
+    let mut t_roll: Option<f64> = None;
+    let mut note = |found: Option<(f64, Option<f64>)>| {
+        if let Some((t, roll)) = found {
+            t_h = t_h.min(t);
+            if let Some(r) = roll {
+                t_roll = Some(t_roll.map_or(r, |x: f64| x.min(r)));
             }
         }
+    };
+    for (a, &(ma, ra, ma_mass)) in smallest.iter().enumerate() {
+        for &(mb, rb, mb_mass) in &smallest[a..] {
+            note(contact_time(ma, mb, (ra, ma_mass), Some((rb, mb_mass))));
+        }
         for w in sim.walls() {
-            if let Some(t) = contact_time(ma, w.material, ra, ma_mass) {
-                t_h = t_h.min(t);
-            }
+            note(contact_time(ma, w.material, (ra, ma_mass), None));
         }
     }
     let by_r = RAYLEIGH_FRACTION * t_r;
     let by_h = t_h / STEPS_PER_CONTACT;
-    let (recommended, limited_by) = if by_r <= by_h { (by_r, "rayleigh") } else { (by_h, "hertz") };
-    Ok(DtSuggestion { rayleigh_time: t_r, hertz_time: t_h, impact_velocity: v_impact, recommended, limited_by })
+    let by_roll = t_roll.map_or(f64::INFINITY, |t| t / STEPS_PER_CONTACT);
+    let (recommended, limited_by) = [(by_r, "rayleigh"), (by_h, "hertz"), (by_roll, "rolling")]
+        .into_iter()
+        .fold((f64::INFINITY, "rayleigh"), |best, c| if c.0 < best.0 { c } else { best });
+    Ok(DtSuggestion { rayleigh_time: t_r, hertz_time: t_h, rolling_time: t_roll, impact_velocity: v_impact, recommended, limited_by })
 }

@@ -1,6 +1,7 @@
 //! The simulation: data sets, the force pipeline and the integrator loop.
 
 use crate::broad_phase::CellList;
+use crate::contact::rolling::{self, AnyRolling, NoRolling, RollingKind, RollingModel};
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
 use crate::error::{positive, DemError, Result};
 use crate::integrator;
@@ -65,6 +66,7 @@ pub struct Simulation {
     cells: CellList,
     pairs: Vec<(u32, u32)>,
     ready: bool,
+    rolling_kind: Option<RollingKind>,
     warnings: Vec<String>,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -198,18 +200,25 @@ impl Simulation {
         self.compiled = self.interactions.compile(&self.materials);
         // A pair of particles of one material can only meet if there are two of them.
         let count = |m: MaterialId| self.particles.material.iter().filter(|&&x| x == m).count();
+        let mut kind: Option<RollingKind> = None;
         for (k, &a) in used.iter().enumerate() {
             let self_pair = (count(a) > 1).then_some(&a);
             for &b in self_pair.into_iter().chain(&used[k + 1..]).chain(&wall_mats) {
-                if self.compiled.get(a, b).is_none() {
+                let Some(p) = self.compiled.get(a, b) else {
                     return Err(DemError::param(
                         "interaction",
                         format!("({}, {})", a.0, b.0),
                         "no interaction set for these materials: call set_interaction",
                     ));
-                }
+                };
+                kind = match kind {
+                    None => Some(p.rolling.kind()),
+                    Some(k) if k == p.rolling.kind() => Some(k),
+                    Some(_) => Some(RollingKind::Mixed),
+                };
             }
         }
+        self.rolling_kind = kind;
         if !self.particles.is_empty() {
             let vmax = self.particles.state.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
             if let Ok(s) = suggest_dt(self, (2.0 * vmax).clamp(1.0, f64::MAX)) {
@@ -246,15 +255,22 @@ impl Simulation {
     /// `spring_dt`. Writes `state.force`/`torque` and `self.contacts`; histories are read only.
     fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
         let mut records = std::mem::take(&mut self.contacts);
-        let Simulation { pool, cells, pairs, particles, compiled, histories, walls, .. } = self;
+        let Simulation { pool, cells, pairs, particles, compiled, histories, walls, rolling_kind, .. } = self;
         in_pool(pool, || {
             cells.overlapping_pairs(&state.position, &particles.radius, pairs);
-            records.clear();
             let ctx = ForceContext { parts: particles, state, params: compiled, hist: histories, walls, dt: spring_dt };
-            records.par_extend(pairs.par_iter().with_min_len(64).filter_map(|&(a, b)| ctx.pair(a as usize, b as usize)));
-            let wall_records: Vec<ContactRecord> =
-                (0..ctx.parts.len()).into_par_iter().with_min_len(256).flat_map_iter(|a| ctx.walls_of(a)).collect();
-            records.extend(wall_records);
+            // The rolling model is picked here, once; the loops below are generic over it.
+            match rolling_kind.unwrap_or(RollingKind::None) {
+                RollingKind::None => ctx.collect::<NoRolling>(pairs, &mut records),
+                RollingKind::A => ctx.collect::<rolling::type_a::TypeA>(pairs, &mut records),
+                RollingKind::B => ctx.collect::<rolling::type_b::TypeB>(pairs, &mut records),
+                RollingKind::C => ctx.collect::<rolling::type_c::TypeC>(pairs, &mut records),
+                RollingKind::CModified => ctx.collect::<rolling::type_c_modified::TypeCModified>(pairs, &mut records),
+                RollingKind::D => ctx.collect::<rolling::type_d::TypeD>(pairs, &mut records),
+                RollingKind::E => ctx.collect::<rolling::type_e::TypeE>(pairs, &mut records),
+                RollingKind::F => ctx.collect::<rolling::type_f::TypeF>(pairs, &mut records),
+                RollingKind::Mixed => ctx.collect::<AnyRolling>(pairs, &mut records),
+            }
         });
         let parts = &self.particles;
         for k in 0..parts.len() {
@@ -348,6 +364,16 @@ struct ForceContext<'a> {
 }
 
 impl ForceContext<'_> {
+    /// All contacts of the current state with rolling model `R`, into `records`: pairs in
+    /// neighbour-list order, then wall contacts by particle and wall.
+    fn collect<R: RollingModel>(&self, pairs: &[(u32, u32)], records: &mut Vec<ContactRecord>) {
+        records.clear();
+        records.par_extend(pairs.par_iter().with_min_len(64).filter_map(|&(a, b)| self.pair::<R>(a as usize, b as usize)));
+        let wall_records: Vec<ContactRecord> =
+            (0..self.parts.len()).into_par_iter().with_min_len(256).flat_map_iter(|a| self.walls_of::<R>(a)).collect();
+        records.extend(wall_records);
+    }
+
     fn params(&self, a: MaterialId, b: MaterialId) -> &PairParams {
         // `prepare` has checked every pair in use.
         self.params.get(a, b).expect("interaction checked in prepare")
@@ -355,7 +381,7 @@ impl ForceContext<'_> {
 
     /// Contact of particles at indices a, b (|x_a − x_b| < R_a + R_b holds).
     #[inline]
-    fn pair(&self, a: usize, b: usize) -> Option<ContactRecord> {
+    fn pair<R: RollingModel>(&self, a: usize, b: usize) -> Option<ContactRecord> {
         let (p, s) = (self.parts, self.state);
         // The particle with the smaller id is i, so the history frame is stable under reordering.
         let (i, j) = if p.id[a] < p.id[b] { (a, b) } else { (b, a) };
@@ -372,15 +398,32 @@ impl ForceContext<'_> {
         let lever_j = point - s.position[j];
         let velocity = (s.velocity[i] + s.angular_velocity[i].cross(&lever_i)) - (s.velocity[j] + s.angular_velocity[j].cross(&lever_j));
         let (mi, mj) = (p.mass[i], p.mass[j]);
-        let input = ContactInput { normal: n, overlap, lever_i, lever_j, velocity, radius: ri * rj / (ri + rj), mass: mi * mj / (mi + mj) };
+        let input = ContactInput {
+            normal: n,
+            overlap,
+            lever_i,
+            lever_j,
+            velocity,
+            radius: ri * rj / (ri + rj),
+            mass: mi * mj / (mi + mj),
+            omega_i: s.angular_velocity[i],
+            omega_j: s.angular_velocity[j],
+            radius_i: ri,
+            radius_j: rj,
+            mass_i: mi,
+            mass_j: mj,
+            inertia_i: p.inertia[i],
+            inertia_j: p.inertia[j],
+            wall: false,
+        };
         let key = (p.id[i], Partner::Particle(p.id[j]));
         let mut history = self.hist.get(&key).copied().unwrap_or_default();
-        let forces = contact::resolve(self.params(p.material[i], p.material[j]), &input, &mut history, self.dt);
+        let forces = contact::resolve::<R>(self.params(p.material[i], p.material[j]), &input, &mut history, self.dt);
         Some(ContactRecord { i: key.0, j: key.1, overlap, normal: n, point, forces, history, idx_i: i as u32, idx_j: j as u32 })
     }
 
     /// Contacts of particle `a` with the walls.
-    fn walls_of(&self, a: usize) -> impl Iterator<Item = ContactRecord> + '_ {
+    fn walls_of<R: RollingModel>(&self, a: usize) -> impl Iterator<Item = ContactRecord> + '_ {
         let (p, s) = (self.parts, self.state);
         self.walls.iter().enumerate().filter_map(move |(w, wall)| {
             let x = s.position[a];
@@ -390,10 +433,27 @@ impl ForceContext<'_> {
             let point = x - n * (r - 0.5 * wc.overlap);
             let lever_i = point - x;
             let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i) - wall.velocity_at(&point);
-            let input = ContactInput { normal: n, overlap: wc.overlap, lever_i, lever_j: Vec3::zeros(), velocity, radius: r, mass: p.mass[a] };
+            let input = ContactInput {
+                normal: n,
+                overlap: wc.overlap,
+                lever_i,
+                lever_j: Vec3::zeros(),
+                velocity,
+                radius: r,
+                mass: p.mass[a],
+                omega_i: s.angular_velocity[a],
+                omega_j: wall.angular_velocity(),
+                radius_i: r,
+                radius_j: f64::INFINITY,
+                mass_i: p.mass[a],
+                mass_j: f64::INFINITY,
+                inertia_i: p.inertia[a],
+                inertia_j: f64::INFINITY,
+                wall: true,
+            };
             let key = (p.id[a], Partner::Wall(WallId(w as u32)));
             let mut history = self.hist.get(&key).copied().unwrap_or_default();
-            let forces = contact::resolve(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
+            let forces = contact::resolve::<R>(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
             Some(ContactRecord { i: key.0, j: key.1, overlap: wc.overlap, normal: n, point, forces, history, idx_i: a as u32, idx_j: w as u32 })
         })
     }

@@ -11,7 +11,7 @@ pub mod tangential;
 use crate::material::EffectiveModuli;
 use crate::math::Vec3;
 pub use normal::NormalModel;
-pub use rolling::RollingSpec;
+pub use rolling::{RollingHistory, RollingModel, RollingSpec};
 use tangential::mindlin::{self, TangentialHistory};
 
 /// Coefficients of one material pair, compiled once per step from the interaction table.
@@ -36,6 +36,8 @@ pub struct PairParams {
 pub struct ContactHistory {
     /// Tangential spring (Mindlin).
     pub tangential: TangentialHistory,
+    /// Rolling springs, typed by model.
+    pub rolling: RollingHistory,
 }
 
 /// Geometry and kinematics of one contact, built by the caller (pair or wall).
@@ -55,6 +57,24 @@ pub struct ContactInput {
     pub radius: f64,
     /// m*, kg.
     pub mass: f64,
+    /// ω_i, rad/s.
+    pub omega_i: Vec3,
+    /// ω_j, rad/s (the wall's angular velocity at walls).
+    pub omega_j: Vec3,
+    /// R_i, m.
+    pub radius_i: f64,
+    /// R_j, m (∞ at walls).
+    pub radius_j: f64,
+    /// m_i, kg.
+    pub mass_i: f64,
+    /// m_j, kg (∞ at walls).
+    pub mass_j: f64,
+    /// I_i, kg·m².
+    pub inertia_i: f64,
+    /// I_j, kg·m² (∞ at walls).
+    pub inertia_j: f64,
+    /// Whether j is a wall.
+    pub wall: bool,
 }
 
 /// What one contact exerts.
@@ -68,6 +88,10 @@ pub struct ContactForces {
     pub torque_i: Vec3,
     /// Torque on j, N·m.
     pub torque_j: Vec3,
+    /// The rolling-resistance part of `torque_i`, N·m.
+    pub rolling_torque_i: Vec3,
+    /// The rolling-resistance part of `torque_j`, N·m.
+    pub rolling_torque_j: Vec3,
 }
 
 impl ContactForces {
@@ -78,11 +102,12 @@ impl ContactForces {
     }
 }
 
-/// Evaluates one contact: normal, then tangential (with history update), then rolling.
+/// Evaluates one contact: normal, then tangential (with history update), then rolling with
+/// model `R` (the world picks `R` once per step; see [`rolling`]).
 ///
 /// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
 #[inline]
-pub fn resolve(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
+pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
     let n = c.normal;
     let vn = c.velocity.dot(&n);
     let vt = c.velocity - n * vn;
@@ -111,8 +136,39 @@ pub fn resolve(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: 
             dt,
         },
     );
-    match p.rolling {
-        RollingSpec::None => {}
+    let roll = match R::params(&p.rolling) {
+        Some(rp) => {
+            let input = rolling::RollingInput {
+                normal: n,
+                omega_i: c.omega_i,
+                omega_j: c.omega_j,
+                radius_i: c.radius_i,
+                radius_j: c.radius_j,
+                mass_i: c.mass_i,
+                mass_j: c.mass_j,
+                inertia_i: c.inertia_i,
+                inertia_j: c.inertia_j,
+                radius: c.radius,
+                mass: c.mass,
+                normal_load,
+                normal_stiffness: nout.elastic / c.overlap,
+                tangential_stiffness: nout.tangential_stiffness,
+                dt,
+                wall: c.wall,
+            };
+            let mut h = R::load(&hist.rolling);
+            let t = R::torque(rp, &input, &mut h);
+            hist.rolling = R::store(h);
+            t
+        }
+        None => rolling::RollingTorque::default(),
+    };
+    ContactForces {
+        normal_force: n * nout.force,
+        tangential_force: ft,
+        torque_i: c.lever_i.cross(&ft) + roll.on_i,
+        torque_j: c.lever_j.cross(&(-ft)) + roll.on_j,
+        rolling_torque_i: roll.on_i,
+        rolling_torque_j: roll.on_j,
     }
-    ContactForces { normal_force: n * nout.force, tangential_force: ft, torque_i: c.lever_i.cross(&ft), torque_j: c.lever_j.cross(&(-ft)) }
 }

@@ -51,6 +51,12 @@ impl Wall {
         }
     }
 
+    /// Angular velocity of the wall, rad/s (walls are static for now).
+    #[inline]
+    pub fn angular_velocity(&self) -> Vec3 {
+        Vec3::zeros()
+    }
+
     /// Velocity of the wall's material point at `x`, m/s (walls are static for now).
     #[inline]
     pub fn velocity_at(&self, _x: &Vec3) -> Vec3 {

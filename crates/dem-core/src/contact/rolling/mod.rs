@@ -1,25 +1,369 @@
-//! Rolling resistance slot (SPEC §5).
+//! Rolling resistance (SPEC §5): the seven models of the seed paper behind one trait.
 //!
-//! The slot exists so that an interaction names its rolling model once; the seven models of the
-//! seed paper are added behind this enum by the rolling-resistance work. Today only `none`.
+//! Common definitions. ω_rel = ω_i − ω_j (at a wall ω_j is the wall's angular velocity); the
+//! rolling part ω_r = ω_rel − (ω_rel·n) n, so twist about n is never resisted here. R_r = R*
+//! for a pair and R_i at a wall. The torque M acts on i and −M on j, except for the "own"
+//! models (`C-modified`, `D`) which give each particle its own torque and no reaction. Spring
+//! histories are projected into the current tangent plane each step, keeping their length.
+//!
+//! | key | group | file |
+//! |---|---|---|
+//! | `none` | no resistance | (here) |
+//! | `A` | constant directional torque | [`type_a`] |
+//! | `B` | viscous | [`type_b`] |
+//! | `C` | elastic-plastic spring-dashpot (EPSD) | [`type_c`] |
+//! | `C-modified` | EPSD with each particle's own quantities (the seed paper's) | [`type_c_modified`] |
+//! | `D` | individual angular velocity | [`type_d`] |
+//! | `E` | rolling-velocity spring | [`type_e`] |
+//! | `F` | spring-dashpot-slider (LAMMPS `rolling sds`) | [`type_f`] |
+//!
+//! Cross-code note: LIGGGHTS, LAMMPS and EDEM Type C cap the torque with R* = R/2 for two equal
+//! spheres, while `D`, `C-modified` and EDEM's "standard" model use the particle's own radius R.
+//! For equal spheres the same μ_r therefore gives half the torque in the former; to convert,
+//! μ_r(own radius) = μ_r(R*) · R*/R = μ_r(R*)/2.
+//!
+//! Dispatch: the world finds the one model all interactions in use share and runs a force loop
+//! generic over it (the branch sits outside the loop); only scenes that mix models per material
+//! pair go through [`AnyRolling`], which matches per contact.
 
-/// The rolling-resistance model of a material pair.
+mod epsd;
+mod registry;
+mod slider;
+pub mod type_a;
+pub mod type_b;
+pub mod type_c;
+pub mod type_c_modified;
+pub mod type_d;
+pub mod type_e;
+pub mod type_f;
+
+use crate::math::{rotate_into_plane, Vec3};
+pub use epsd::{EpsdHistory, EpsdParams, RollingStiffness};
+pub use registry::{ModelInfo, ParamInfo, ParamValue, REGISTRY};
+pub use slider::{SliderHistory, SliderParams};
+
+/// What a rolling model sees of one contact.
+#[derive(Debug, Clone, Copy)]
+pub struct RollingInput {
+    /// Unit normal n (from j, or the wall, to i).
+    pub normal: Vec3,
+    /// ω_i, rad/s.
+    pub omega_i: Vec3,
+    /// ω_j, rad/s (the wall's angular velocity at walls).
+    pub omega_j: Vec3,
+    /// R_i, m.
+    pub radius_i: f64,
+    /// R_j, m (∞ at walls).
+    pub radius_j: f64,
+    /// m_i, kg.
+    pub mass_i: f64,
+    /// m_j, kg (∞ at walls).
+    pub mass_j: f64,
+    /// I_i, kg·m².
+    pub inertia_i: f64,
+    /// I_j, kg·m² (∞ at walls).
+    pub inertia_j: f64,
+    /// R_r: R* for a pair, R_i at a wall, m.
+    pub radius: f64,
+    /// m*, kg.
+    pub mass: f64,
+    /// F_N = max(0, F_n·n), N.
+    pub normal_load: f64,
+    /// k_n = F_el/δ, N/m.
+    pub normal_stiffness: f64,
+    /// Tangential stiffness S_t, N/m.
+    pub tangential_stiffness: f64,
+    /// Time the springs advance by, s.
+    pub dt: f64,
+    /// Whether j is a wall.
+    pub wall: bool,
+}
+
+impl RollingInput {
+    /// ω_r: the rolling part of ω_i − ω_j.
+    #[inline]
+    pub fn relative_rolling(&self) -> Vec3 {
+        rolling_part(&(self.omega_i - self.omega_j), &self.normal)
+    }
+}
+
+/// The rolling part (perpendicular to n) of an angular velocity.
+#[inline]
+pub fn rolling_part(w: &Vec3, n: &Vec3) -> Vec3 {
+    w - n * w.dot(n)
+}
+
+/// Torques of a rolling model, N·m.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RollingTorque {
+    /// On particle i.
+    pub on_i: Vec3,
+    /// On particle j (ignored at walls).
+    pub on_j: Vec3,
+}
+
+impl RollingTorque {
+    /// M on i and the reaction −M on j.
+    #[inline]
+    pub fn pair(m: Vec3) -> Self {
+        RollingTorque { on_i: m, on_j: -m }
+    }
+}
+
+/// Per-contact rolling state, one typed variant per family of models.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum RollingHistory {
+    /// No state.
+    #[default]
+    None,
+    /// One spring torque (model C).
+    Epsd(EpsdHistory),
+    /// One spring torque per particle (model C-modified).
+    EpsdPair(type_c_modified::EpsdPairHistory),
+    /// A rolling displacement (models E and F).
+    Slider(SliderHistory),
+}
+
+/// A rolling-resistance model: parameters and per-contact input in, typed history updated,
+/// torque out. Implementations are zero-sized markers used as generic parameters.
+pub trait RollingModel: Send + Sync {
+    /// Coefficients.
+    type Params: Copy + std::fmt::Debug;
+    /// Per-contact state.
+    type History: Copy + Default;
+    /// The parameters in `spec`, if it is this model.
+    fn params(spec: &RollingSpec) -> Option<&Self::Params>;
+    /// Reads the typed history (a history of another model starts afresh).
+    fn load(h: &RollingHistory) -> Self::History;
+    /// Wraps the typed history.
+    fn store(h: Self::History) -> RollingHistory;
+    /// Evaluates the torque and updates the history.
+    fn torque(p: &Self::Params, c: &RollingInput, h: &mut Self::History) -> RollingTorque;
+}
+
+/// Parameters of model A, B or D: one coefficient μ_r.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionParams {
+    /// μ_r (dimensionless for A and D; s/m for B).
+    pub mu_r: f64,
+}
+
+/// The rolling-resistance model of a material pair, with its coefficients.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum RollingSpec {
     /// No rolling resistance: no torque, no history, no work in the force loop.
     #[default]
     None,
+    /// Constant directional torque.
+    A(FrictionParams),
+    /// Viscous.
+    B(FrictionParams),
+    /// Elastic-plastic spring-dashpot.
+    C(EpsdParams),
+    /// EPSD with each particle's own quantities.
+    CModified(EpsdParams),
+    /// Individual angular velocity.
+    D(FrictionParams),
+    /// Rolling-velocity spring.
+    E(SliderParams),
+    /// Spring-dashpot-slider.
+    F(SliderParams),
+}
+
+/// Which model family a spec is, for picking the force loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RollingKind {
+    /// `none`.
+    None,
+    /// `A`.
+    A,
+    /// `B`.
+    B,
+    /// `C`.
+    C,
+    /// `C-modified`.
+    CModified,
+    /// `D`.
+    D,
+    /// `E`.
+    E,
+    /// `F`.
+    F,
+    /// Different models for different material pairs.
+    Mixed,
 }
 
 impl RollingSpec {
     /// The keys users can type, in the order they are documented.
-    pub const KEYS: &'static [&'static str] = &["none"];
+    pub const KEYS: &'static [&'static str] = &["none", "A", "B", "C", "C-modified", "D", "E", "F"];
 
-    /// Looks a model up by its key.
+    /// Looks a model up by its key with default parameters where it has them (`none` only
+    /// takes no parameters; the others need `mu_r`).
     pub fn from_key(key: &str) -> crate::Result<Self> {
-        match key {
-            "none" => Ok(RollingSpec::None),
-            _ => Err(crate::DemError::param("rolling", key, format!("unknown rolling model; valid: {}", Self::KEYS.join(", ")))),
+        registry::build(key, &[])
+    }
+
+    /// Builds a model from its key and named parameters (see [`REGISTRY`]).
+    pub fn build(key: &str, params: &[(String, ParamValue)]) -> crate::Result<Self> {
+        registry::build(key, params)
+    }
+
+    /// The model's key.
+    pub fn key(&self) -> &'static str {
+        match self {
+            RollingSpec::None => "none",
+            RollingSpec::A(_) => "A",
+            RollingSpec::B(_) => "B",
+            RollingSpec::C(_) => "C",
+            RollingSpec::CModified(_) => "C-modified",
+            RollingSpec::D(_) => "D",
+            RollingSpec::E(_) => "E",
+            RollingSpec::F(_) => "F",
         }
+    }
+
+    /// The model family.
+    pub fn kind(&self) -> RollingKind {
+        match self {
+            RollingSpec::None => RollingKind::None,
+            RollingSpec::A(_) => RollingKind::A,
+            RollingSpec::B(_) => RollingKind::B,
+            RollingSpec::C(_) => RollingKind::C,
+            RollingSpec::CModified(_) => RollingKind::CModified,
+            RollingSpec::D(_) => RollingKind::D,
+            RollingSpec::E(_) => RollingKind::E,
+            RollingSpec::F(_) => RollingKind::F,
+        }
+    }
+}
+
+/// No rolling resistance.
+#[derive(Debug, Clone, Copy)]
+pub struct NoRolling;
+
+impl RollingModel for NoRolling {
+    type Params = ();
+    type History = ();
+    #[inline(always)]
+    fn params(_: &RollingSpec) -> Option<&()> {
+        Some(&())
+    }
+    #[inline(always)]
+    fn load(_: &RollingHistory) {}
+    #[inline(always)]
+    fn store(_: ()) -> RollingHistory {
+        RollingHistory::None
+    }
+    #[inline(always)]
+    fn torque(_: &(), _: &RollingInput, _: &mut ()) -> RollingTorque {
+        RollingTorque::default()
+    }
+}
+
+/// Per-contact dispatch, for scenes whose material pairs use different models.
+#[derive(Debug, Clone, Copy)]
+pub struct AnyRolling;
+
+fn eval<M: RollingModel>(p: &M::Params, c: &RollingInput, h: &mut RollingHistory) -> RollingTorque {
+    let mut typed = M::load(h);
+    let t = M::torque(p, c, &mut typed);
+    *h = M::store(typed);
+    t
+}
+
+impl RollingModel for AnyRolling {
+    type Params = RollingSpec;
+    type History = RollingHistory;
+    #[inline]
+    fn params(spec: &RollingSpec) -> Option<&RollingSpec> {
+        Some(spec)
+    }
+    #[inline]
+    fn load(h: &RollingHistory) -> RollingHistory {
+        *h
+    }
+    #[inline]
+    fn store(h: RollingHistory) -> RollingHistory {
+        h
+    }
+    fn torque(spec: &RollingSpec, c: &RollingInput, h: &mut RollingHistory) -> RollingTorque {
+        match spec {
+            RollingSpec::None => {
+                *h = RollingHistory::None;
+                RollingTorque::default()
+            }
+            RollingSpec::A(p) => eval::<type_a::TypeA>(p, c, h),
+            RollingSpec::B(p) => eval::<type_b::TypeB>(p, c, h),
+            RollingSpec::C(p) => eval::<type_c::TypeC>(p, c, h),
+            RollingSpec::CModified(p) => eval::<type_c_modified::TypeCModified>(p, c, h),
+            RollingSpec::D(p) => eval::<type_d::TypeD>(p, c, h),
+            RollingSpec::E(p) => eval::<type_e::TypeE>(p, c, h),
+            RollingSpec::F(p) => eval::<type_f::TypeF>(p, c, h),
+        }
+    }
+}
+
+/// Unit vector of `w`, or zero for a zero vector.
+#[inline]
+pub(crate) fn unit_or_zero(w: &Vec3) -> Vec3 {
+    let n = w.norm();
+    if n > 0.0 {
+        w / n
+    } else {
+        Vec3::zeros()
+    }
+}
+
+/// A spring history rotated into the tangent plane of `n` (length kept).
+#[inline]
+pub(crate) fn in_plane(h: &Vec3, n: &Vec3) -> Vec3 {
+    rotate_into_plane(h, n)
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::*;
+
+    /// A pair of equal spheres (R = 5 mm, ρ = 2500) pressed with F_N = 1 N along n = z.
+    pub fn pair_input(omega_i: Vec3, omega_j: Vec3, dt: f64) -> RollingInput {
+        let r = 0.005;
+        let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+        RollingInput {
+            normal: Vec3::z(),
+            omega_i,
+            omega_j,
+            radius_i: r,
+            radius_j: r,
+            mass_i: m,
+            mass_j: m,
+            inertia_i: 0.4 * m * r * r,
+            inertia_j: 0.4 * m * r * r,
+            radius: r / 2.0,
+            mass: m / 2.0,
+            normal_load: 1.0,
+            normal_stiffness: 1e4,
+            tangential_stiffness: 8e3,
+            dt,
+            wall: false,
+        }
+    }
+
+    /// Evaluates a model once from a fresh history.
+    pub fn once<M: RollingModel>(p: &M::Params, c: &RollingInput) -> RollingTorque {
+        let mut h = M::History::default();
+        M::torque(p, c, &mut h)
+    }
+
+    /// The checks every model passes: no torque without rolling; twist about n is free;
+    /// the torque on i opposes i's rolling.
+    pub fn common_checks<M: RollingModel>(p: &M::Params) {
+        let zero = once::<M>(p, &pair_input(Vec3::zeros(), Vec3::zeros(), 1e-5));
+        assert_eq!(zero, RollingTorque::default(), "zero torque at zero rolling");
+        let twist = once::<M>(p, &pair_input(Vec3::new(0.0, 0.0, 30.0), Vec3::new(0.0, 0.0, -30.0), 1e-5));
+        assert_eq!(twist, RollingTorque::default(), "twist about n is not resisted");
+        let w = Vec3::new(3.0, -2.0, 0.0);
+        let t = once::<M>(p, &pair_input(w, -w, 1e-5));
+        assert!(t.on_i.dot(&w) < 0.0, "torque on i opposes rolling: {:?}", t.on_i);
+        assert!(t.on_j.dot(&(-w)) < 0.0, "torque on j opposes its rolling: {:?}", t.on_j);
     }
 }

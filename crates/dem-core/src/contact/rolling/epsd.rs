@@ -1,0 +1,70 @@
+//! The elastic-plastic spring-dashpot (EPSD) core shared by models `C` and `C-modified`.
+//!
+//! M_k ← M_k projected into the tangent plane; M_k += −k_r ω_r Δt; if ‖M_k‖ ≥ M_m the spring is
+//! fully mobilised: M_k ← M_m M_k/‖M_k‖ and no dashpot; otherwise M_d = −C_r ω_r.
+//! M = M_k + M_d. Units: k_r N·m/rad, M_m N·m, C_r N·m·s/rad, ω_r rad/s, Δt s.
+
+use super::in_plane;
+use crate::math::Vec3;
+
+/// How the rolling stiffness k_r is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RollingStiffness {
+    /// The seed paper's: k_r = 2 J_n R_r F_N (N·m/rad).
+    #[default]
+    Seed,
+    /// Ai et al. (2011), LIGGGHTS `epsd`: k_r = 2.25 k_n μ_r² R_r², k_n = F_el/δ.
+    Ai2011,
+    /// Iwashita & Oda (1998), LIGGGHTS `epsd2`: k_r = S_t R_r².
+    Iwashita,
+}
+
+impl RollingStiffness {
+    /// The names users type.
+    pub const KEYS: &'static [&'static str] = &["seed", "ai2011", "iwashita"];
+
+    /// k_r for radius `r` (R_r, or R_p for C-modified), N·m/rad.
+    #[inline]
+    pub fn k_r(&self, p: &EpsdParams, r: f64, normal_load: f64, k_n: f64, s_t: f64) -> f64 {
+        match self {
+            RollingStiffness::Seed => 2.0 * p.j_n * r * normal_load,
+            RollingStiffness::Ai2011 => 2.25 * k_n * p.mu_r * p.mu_r * r * r,
+            RollingStiffness::Iwashita => s_t * r * r,
+        }
+    }
+}
+
+/// Coefficients of models C and C-modified.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpsdParams {
+    /// μ_r, dimensionless.
+    pub mu_r: f64,
+    /// Viscous damping ratio η_r, dimensionless (default 0.3, the seed's).
+    pub eta_r: f64,
+    /// J_n, dimensionless (default 0.4, the seed's; used by `stiffness = seed`).
+    pub j_n: f64,
+    /// Rolling-stiffness rule.
+    pub stiffness: RollingStiffness,
+}
+
+/// Spring torque of one EPSD spring, N·m (global frame, tangent plane).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EpsdHistory {
+    /// M_k, N·m.
+    pub spring: Vec3,
+}
+
+/// One EPSD update: returns the torque and updates the spring.
+#[inline]
+pub fn update(h: &mut EpsdHistory, n: &Vec3, omega_r: &Vec3, k_r: f64, m_max: f64, c_r: f64, dt: f64) -> Vec3 {
+    let mut mk = in_plane(&h.spring, n) - omega_r * (k_r * dt);
+    let len = mk.norm();
+    let torque = if len >= m_max {
+        mk *= if len > 0.0 { m_max / len } else { 0.0 };
+        mk
+    } else {
+        mk - omega_r * c_r
+    };
+    h.spring = mk;
+    torque
+}
