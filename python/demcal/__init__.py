@@ -6,11 +6,13 @@ side (scenes, measurement, calibration, the ``demcal`` command line).
 
 from __future__ import annotations
 
+from demcal import rolling
 from demcal._core import Simulation, __version__
 from demcal.errors import DemError, ParameterError, SimulationDiverged, TimeStepWarning
 
 __all__ = [
     "Simulation",
+    "rolling",
     "DemError",
     "ParameterError",
     "SimulationDiverged",

@@ -4,7 +4,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Simulation", "__version__"]
+__all__ = ["RollingModel", "Simulation", "__version__", "rolling_model", "rolling_registry"]
 
 __version__: str
 
@@ -26,7 +26,7 @@ class Simulation:
         sliding_friction: float,
         normal: str = "hertz",
         no_tension: bool = False,
-        rolling: Any | None = None,
+        rolling: RollingModel | str | None = None,
         k_n: float | None = None,
         characteristic_velocity: float | None = None,
     ) -> None: ...
@@ -72,3 +72,16 @@ class Simulation:
     def kinetic_energy(self) -> tuple[float, float]: ...
     def contacts(self) -> dict[str, Any]: ...
     def suggest_dt(self, v_impact: float) -> dict[str, Any]: ...
+
+@final
+class RollingModel:
+    """A rolling-resistance model with its coefficients; build it with demcal.rolling.model."""
+
+    @property
+    def key(self) -> str: ...
+    @property
+    def params(self) -> dict[str, Any]: ...
+    def __eq__(self, other: object) -> bool: ...
+
+def rolling_model(key: str, params: dict[str, Any]) -> RollingModel: ...
+def rolling_registry() -> list[dict[str, Any]]: ...

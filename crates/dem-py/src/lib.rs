@@ -3,6 +3,7 @@
 //! The compiled module is `demcal._core`; the `demcal` package re-exports it. Engine errors map
 //! onto the exception tree of `demcal.errors` in [`to_py_err`], the one place that does so.
 
+use dem_core::contact::rolling::{ParamValue, REGISTRY};
 use dem_core::{
     DemError, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, Partner, Plane, RollingSpec, Vec3,
 };
@@ -198,10 +199,15 @@ impl Simulation {
         let rolling = match rolling {
             None => RollingSpec::None,
             Some(r) if r.is_none() => RollingSpec::None,
-            Some(r) => match r.extract::<String>() {
-                Ok(key) => RollingSpec::from_key(&key).map_err(|e| to_py_err(py, e))?,
-                Err(_) => return Err(param_err(py, "rolling", r.repr()?, "must be None or a rolling model key")),
-            },
+            Some(r) => {
+                if let Ok(m) = r.downcast::<RollingModel>() {
+                    m.borrow().spec
+                } else if let Ok(key) = r.extract::<String>() {
+                    RollingSpec::from_key(&key).map_err(|e| to_py_err(py, e))?
+                } else {
+                    return Err(param_err(py, "rolling", r.repr()?, "must be None, a key, or demcal.rolling.model(...)"));
+                }
+            }
         };
         let p = InteractionParams::new(restitution, sliding_friction, normal, no_tension, rolling).map_err(|e| to_py_err(py, e))?;
         self.inner.set_interaction(a, b, p).map_err(|e| to_py_err(py, e))
@@ -359,6 +365,8 @@ impl Simulation {
         d.set_item("point", vec3_array(py, c.iter().map(|c| c.point)))?;
         d.set_item("normal_force", vec3_array(py, c.iter().map(|c| c.forces.normal_force)))?;
         d.set_item("tangential_force", vec3_array(py, c.iter().map(|c| c.forces.tangential_force)))?;
+        d.set_item("rolling_torque_i", vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_i)))?;
+        d.set_item("rolling_torque_j", vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_j)))?;
         Ok(d)
     }
 
@@ -370,6 +378,7 @@ impl Simulation {
         d.set_item("hertz_time", s.hertz_time)?;
         d.set_item("impact_velocity", s.impact_velocity)?;
         d.set_item("recommended", s.recommended)?;
+        d.set_item("rolling_time", s.rolling_time)?;
         d.set_item("limited_by", s.limited_by)?;
         d.set_item("dt", self.inner.dt())?;
         d.set_item("warning", s.warning(self.inner.dt()))?;
@@ -387,10 +396,125 @@ impl Simulation {
     }
 }
 
+/// A rolling-resistance model with its coefficients; build it with `demcal.rolling.model`.
+#[pyclass(module = "demcal._core", frozen)]
+pub struct RollingModel {
+    spec: RollingSpec,
+}
+
+#[pymethods]
+impl RollingModel {
+    /// The model's key (`none`, `A`, `B`, `C`, `C-modified`, `D`, `E`, `F`).
+    #[getter]
+    fn key(&self) -> &'static str {
+        self.spec.key()
+    }
+
+    /// The coefficients, with defaults filled in.
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        use dem_core::contact::rolling::RollingStiffness;
+        let d = PyDict::new(py);
+        match &self.spec {
+            RollingSpec::None => {}
+            RollingSpec::A(p) | RollingSpec::B(p) | RollingSpec::D(p) => d.set_item("mu_r", p.mu_r)?,
+            RollingSpec::C(p) | RollingSpec::CModified(p) => {
+                d.set_item("mu_r", p.mu_r)?;
+                d.set_item("eta_r", p.eta_r)?;
+                let rule = match p.stiffness {
+                    RollingStiffness::Seed => "seed",
+                    RollingStiffness::Ai2011 => "ai2011",
+                    RollingStiffness::Iwashita => "iwashita",
+                };
+                if p.stiffness == RollingStiffness::Seed {
+                    d.set_item("j_n", p.j_n)?;
+                }
+                d.set_item("stiffness", rule)?;
+            }
+            RollingSpec::E(p) => {
+                d.set_item("mu_r", p.mu_r)?;
+                d.set_item("k_roll", p.k_roll)?;
+            }
+            RollingSpec::F(p) => {
+                d.set_item("mu_r", p.mu_r)?;
+                d.set_item("k_roll", p.k_roll)?;
+                d.set_item("gamma_roll", p.gamma_roll)?;
+                d.set_item("eta_r", p.eta_r)?;
+            }
+        }
+        Ok(d)
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let params = self.params(py)?;
+        let mut parts = vec![format!("'{}'", self.spec.key())];
+        for (k, v) in params.iter() {
+            parts.push(format!("{}={}", k.str()?, v.repr()?));
+        }
+        Ok(format!("rolling.model({})", parts.join(", ")))
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.downcast::<RollingModel>().is_ok_and(|o| o.get().spec == self.spec)
+    }
+}
+
+/// Builds a rolling model from its key and a dict of parameters (numbers, or a text for
+/// `stiffness`).
+#[pyfunction]
+fn rolling_model(py: Python<'_>, key: &str, params: &Bound<'_, PyDict>) -> PyResult<RollingModel> {
+    let mut given = Vec::new();
+    for (k, v) in params.iter() {
+        let name: String = k.extract()?;
+        let value = if let Ok(t) = v.extract::<String>() {
+            ParamValue::Text(t)
+        } else if let Ok(x) = v.extract::<f64>() {
+            ParamValue::Number(x)
+        } else if v.is_none() {
+            continue;
+        } else {
+            return Err(param_err(py, &name, v.repr()?, "must be a number (or a text for stiffness)"));
+        };
+        given.push((name, value));
+    }
+    let spec = RollingSpec::build(key, &given).map_err(|e| to_py_err(py, e))?;
+    Ok(RollingModel { spec })
+}
+
+/// The registry: for each model its key, group and parameters (name, unit, default, doc).
+#[pyfunction]
+fn rolling_registry<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    REGISTRY
+        .iter()
+        .map(|m| {
+            let d = PyDict::new(py);
+            d.set_item("key", m.key)?;
+            d.set_item("group", m.group)?;
+            let params: PyResult<Vec<Bound<'py, PyDict>>> = m
+                .params
+                .iter()
+                .map(|p| {
+                    let q = PyDict::new(py);
+                    q.set_item("name", p.name)?;
+                    q.set_item("unit", p.unit)?;
+                    q.set_item("default", p.default)?;
+                    q.set_item("doc", p.doc)?;
+                    Ok(q)
+                })
+                .collect();
+            d.set_item("params", params?)?;
+            Ok(d)
+        })
+        .collect()
+}
+
 /// The compiled core of demcal.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Simulation>()?;
+    m.add_class::<RollingModel>()?;
+    m.add_function(wrap_pyfunction!(rolling_model, m)?)?;
+    m.add_function(wrap_pyfunction!(rolling_registry, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
