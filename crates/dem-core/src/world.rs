@@ -12,7 +12,7 @@ use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{Plane, Wall, WallId, WallShape};
 use rayon::prelude::*;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::sync::Arc;
 
 /// The other side of a contact.
@@ -63,6 +63,7 @@ pub struct Simulation {
     walls: Vec<Wall>,
     histories: HashMap<ContactKey, ContactHistory>,
     contacts: Vec<ContactRecord>,
+    next_contacts: Vec<ContactRecord>,
     cells: CellList,
     pairs: Vec<(u32, u32)>,
     ready: bool,
@@ -229,6 +230,7 @@ impl Simulation {
         let result = self.evaluate_forces(&mut state, 0.0);
         self.particles.state = state;
         result?;
+        std::mem::swap(&mut self.contacts, &mut self.next_contacts);
         self.commit_contacts();
         self.ready = true;
         Ok(())
@@ -252,9 +254,10 @@ impl Simulation {
     }
 
     /// Computes the contact list and total forces of `state`, advancing the springs by
-    /// `spring_dt`. Writes `state.force`/`torque` and `self.contacts`; histories are read only.
+    /// `spring_dt`. Writes `state.force`/`torque` and `self.next_contacts`; the current contacts
+    /// and histories are read only.
     fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
-        let mut records = std::mem::take(&mut self.contacts);
+        let mut records = std::mem::take(&mut self.next_contacts);
         let Simulation { pool, cells, pairs, particles, compiled, histories, walls, rolling_kind, .. } = self;
         in_pool(pool, || {
             cells.overlapping_pairs(&state.position, &particles.radius, pairs);
@@ -287,7 +290,7 @@ impl Simulation {
                 state.torque[b] += c.forces.torque_j;
             }
         }
-        self.contacts = records;
+        self.next_contacts = records;
         Ok(())
     }
 
@@ -300,22 +303,18 @@ impl Simulation {
         integrator::first_half(&self.particles, &mut next, dt);
         // Positions are checked before the neighbour search sees them, velocities after the kick.
         let mut bad = integrator::first_non_finite(&next);
-        let mut saved_contacts = None;
         if bad.is_none() {
-            saved_contacts = Some(self.contacts.clone());
             self.evaluate_forces(&mut next, dt)?;
             integrator::second_half(&self.particles, &mut next, dt);
             bad = integrator::first_non_finite(&next);
         }
         if let Some((k, quantity)) = bad {
-            if let Some(c) = saved_contacts {
-                self.contacts = c;
-            }
             self.next = next;
             return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
         }
         std::mem::swap(&mut self.particles.state, &mut next);
         self.next = next;
+        std::mem::swap(&mut self.contacts, &mut self.next_contacts);
         self.commit_contacts();
         self.steps += 1;
         self.time += dt;

@@ -67,46 +67,38 @@ impl CellList {
             fill[c] += 1;
         }
         let (start, sorted) = (&self.start, &self.sorted);
-        let per_particle: Vec<Vec<(u32, u32)>> = (0..n)
+        // Chunks of particles in parallel, each into its own buffer, concatenated in order.
+        const CHUNK: usize = 512;
+        let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .with_min_len(256)
-            .map(|a| {
-                let c = coord(&pos[a]);
+            .map(|chunk| {
                 let mut found = Vec::new();
-                for dz in -1i64..=1 {
-                    let z = c[2] as i64 + dz;
-                    if z < 0 || z >= dims[2] as i64 {
-                        continue;
-                    }
-                    for dy in -1i64..=1 {
-                        let y = c[1] as i64 + dy;
-                        if y < 0 || y >= dims[1] as i64 {
-                            continue;
-                        }
-                        for dx in -1i64..=1 {
-                            let x = c[0] as i64 + dx;
-                            if x < 0 || x >= dims[0] as i64 {
-                                continue;
-                            }
-                            let cell = ((z as usize) * dims[1] + y as usize) * dims[0] + x as usize;
-                            for &b in &sorted[start[cell]..start[cell + 1]] {
+                for a in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
+                    let c = coord(&pos[a]);
+                    let (xa, ra) = (pos[a], radius[a]);
+                    for z in c[2].saturating_sub(1)..(c[2] + 2).min(dims[2]) {
+                        for y in c[1].saturating_sub(1)..(c[1] + 2).min(dims[1]) {
+                            let row = (z * dims[1] + y) * dims[0];
+                            let x0 = c[0].saturating_sub(1);
+                            let x1 = (c[0] + 2).min(dims[0]);
+                            // Cells x0..x1 of a row are contiguous in the sorted array.
+                            for &b in &sorted[start[row + x0]..start[row + x1]] {
                                 let b = b as usize;
                                 if b <= a {
                                     continue;
                                 }
-                                let rs = radius[a] + radius[b];
-                                if (pos[a] - pos[b]).norm_squared() < rs * rs {
+                                let rs = ra + radius[b];
+                                if (xa - pos[b]).norm_squared() < rs * rs {
                                     found.push((a as u32, b as u32));
                                 }
                             }
                         }
                     }
                 }
-                found.sort_unstable();
                 found
             })
             .collect();
-        for v in per_particle {
+        for v in chunks {
             out.extend(v);
         }
     }
@@ -129,6 +121,7 @@ mod tests {
         let rad: Vec<f64> = (0..n).map(|_| 0.0005 + 0.001 * rnd()).collect();
         let mut out = Vec::new();
         CellList::default().overlapping_pairs(&pos, &rad, &mut out);
+        out.sort_unstable();
         let mut brute = Vec::new();
         for a in 0..n {
             for b in a + 1..n {
