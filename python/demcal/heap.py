@@ -32,6 +32,8 @@ class HeapResult:
     """R² of the profile fit."""
     kinetic_energy: float
     """Translational + rotational kinetic energy at the end, J."""
+    median_speed: float = 0.0
+    """Median particle speed at the end, m/s: robust to the odd sphere still rolling on the floor."""
     energy_history: list[tuple[float, float]] = field(default_factory=list)
     """(time, kinetic energy) samples."""
     n_particles: int = 0
@@ -40,7 +42,11 @@ class HeapResult:
 
 def radial_heap_angle(positions: np.ndarray, radii: np.ndarray, bin_width: float,
                       window: tuple[float, float] = (0.15, 0.85)) -> tuple[float, float, float]:
-    """Angle (degrees), height and fit R² of an axisymmetric heap centred on the z axis."""
+    """Angle (degrees), height and fit R² of an axisymmetric heap centred on the z axis.
+
+    The fit window is relative to the height above one mean diameter, the top of the single
+    layer that spheres rolling off the heap leave on the floor, so that layer is not taken for
+    the heap's flank."""
     r = np.hypot(positions[:, 0], positions[:, 1])
     top = positions[:, 2] + radii
     bins = np.floor(r / bin_width).astype(int)
@@ -51,7 +57,9 @@ def radial_heap_angle(positions: np.ndarray, radii: np.ndarray, bin_width: float
     ok = np.isfinite(surface)
     centres, surface = centres[ok], surface[ok]
     height = float(surface.max())
-    sel = (surface >= window[0] * height) & (surface <= window[1] * height)
+    base = 2.0 * float(radii.mean())
+    span = height - base
+    sel = (surface >= base + window[0] * span) & (surface <= base + window[1] * span)
     if sel.sum() < 3:
         return float("nan"), height, float("nan")
     slope, intercept = np.polyfit(centres[sel], surface[sel], 1)
@@ -123,4 +131,5 @@ def poured_heap(rolling: RollingModel | None, *, n: int = 600, radius: float = 0
         history.append((sim.time, sum(sim.kinetic_energy())))
     wall = time.perf_counter() - t0
     angle, height, r2 = radial_heap_angle(sim.positions, sim.radii, bin_width=d)
-    return HeapResult(angle, height, r2, history[-1][1], history, sim.n_particles, wall)
+    median_speed = float(np.median(np.linalg.norm(sim.velocities, axis=1)))
+    return HeapResult(angle, height, r2, history[-1][1], median_speed, history, sim.n_particles, wall)
