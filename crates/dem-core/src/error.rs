@@ -19,6 +19,14 @@ pub enum DemError {
         /// What the valid range is.
         reason: String,
     },
+    /// Wall geometry is unusable (a missing or corrupt file, a mesh without triangles, ...).
+    #[error("{what}: {reason}")]
+    Geometry {
+        /// The file or argument at fault.
+        what: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// The state became non-finite (or otherwise unphysical) during a step. The simulation keeps
     /// the last good state: the one at the start of the failing step.
     #[error("simulation diverged at step {step} (t = {time} s): particle {particle} has non-finite {quantity}; the state before this step is kept")]
@@ -38,6 +46,13 @@ impl DemError {
     /// Shorthand for a [`DemError::Parameter`].
     pub fn param(name: impl Into<String>, value: impl std::fmt::Display, reason: impl Into<String>) -> Self {
         DemError::Parameter { name: name.into(), value: value.to_string(), reason: reason.into() }
+    }
+}
+
+impl DemError {
+    /// Shorthand for a [`DemError::Geometry`].
+    pub fn geometry(what: impl Into<String>, reason: impl Into<String>) -> Self {
+        DemError::Geometry { what: what.into(), reason: reason.into() }
     }
 }
 

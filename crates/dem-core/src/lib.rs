@@ -40,7 +40,7 @@ pub use material::{Material, MaterialId};
 pub use math::Vec3;
 pub use particles::{NewParticle, ParticleId};
 pub use timestep::DtSuggestion;
-pub use walls::{Plane, WallId};
+pub use walls::{AabbBox, MeshReport, Motion, Plane, Rotate, Translate, WallId, WallShape};
 pub use world::{ContactRecord, Partner, Simulation};
 /// The nalgebra version the engine is built on, for downstream crates.
 pub use nalgebra;

@@ -10,7 +10,7 @@ use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::timestep::{suggest_dt, DtSuggestion};
-use crate::walls::{Plane, Wall, WallId, WallShape};
+use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
 use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
 use std::sync::Arc;
@@ -20,8 +20,9 @@ use std::sync::Arc;
 pub enum Partner {
     /// Another particle.
     Particle(ParticleId),
-    /// A wall.
-    Wall(WallId),
+    /// A wall, and which of the particle's contacts with it (0 for planes; the face for boxes;
+    /// matched by normal direction for meshes).
+    Wall(WallId, u8),
 }
 
 /// Key of a contact's history: the particle with the smaller id first, then its partner.
@@ -132,12 +133,45 @@ impl Simulation {
         Ok(new.iter().map(|p| self.particles.push(p, mat.density, material)).collect())
     }
 
-    /// Adds an infinite plane wall.
-    pub fn add_plane(&mut self, plane: Plane, material: MaterialId) -> Result<WallId> {
+    /// Adds a wall of any shape with a prescribed motion.
+    pub fn add_wall(&mut self, shape: WallShape, material: MaterialId, motion: Motion) -> Result<WallId> {
         self.materials.get(material, "material")?;
-        self.walls.push(Wall { shape: WallShape::Plane(plane), material, force: Vec3::zeros(), torque: Vec3::zeros() });
+        self.walls.push(Wall::new(shape, material, motion));
         self.ready = false;
         Ok(WallId(self.walls.len() as u32 - 1))
+    }
+
+    /// Adds an infinite plane wall.
+    pub fn add_plane(&mut self, plane: Plane, material: MaterialId) -> Result<WallId> {
+        self.add_wall(WallShape::Plane(plane), material, Motion::default())
+    }
+
+    /// Adds an axis-aligned box wall.
+    pub fn add_box(&mut self, b: AabbBox, material: MaterialId, motion: Motion) -> Result<WallId> {
+        self.add_wall(WallShape::Box(b), material, motion)
+    }
+
+    /// Adds a triangle-mesh wall; returns its id and what the mesh builder merged or dropped.
+    pub fn add_mesh(&mut self, vertices: &[Vec3], triangles: &[[u32; 3]], material: MaterialId, motion: Motion, what: &str) -> Result<(WallId, MeshReport)> {
+        self.materials.get(material, "material")?;
+        let (mesh, report) = MeshShape::new(vertices, triangles, what)?;
+        Ok((self.add_wall(WallShape::Mesh(mesh), material, motion)?, report))
+    }
+
+    /// Force the particles exert on wall `w` in the last evaluation, N.
+    pub fn wall_force(&self, w: WallId) -> Result<Vec3> {
+        Ok(self.wall(w)?.force)
+    }
+
+    /// Torque of those forces about `about`, N·m.
+    pub fn wall_torque(&self, w: WallId, about: Vec3) -> Result<Vec3> {
+        let wall = self.wall(w)?;
+        Ok(wall.torque - about.cross(&wall.force))
+    }
+
+    /// The wall with this id, or a parameter error.
+    pub fn wall(&self, w: WallId) -> Result<&Wall> {
+        self.walls.get(w.0 as usize).ok_or_else(|| DemError::param("wall_id", w.0, format!("unknown wall (have {})", self.walls.len())))
     }
 
     /// Time step, s.
@@ -244,7 +278,7 @@ impl Simulation {
             w.torque = Vec3::zeros();
         }
         for c in &self.contacts {
-            if let Partner::Wall(w) = c.j {
+            if let Partner::Wall(w, _) = c.j {
                 let f = -c.forces.force();
                 let wall = &mut self.walls[w.0 as usize];
                 wall.force += f;
@@ -258,10 +292,11 @@ impl Simulation {
     /// and histories are read only.
     fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
         let mut records = std::mem::take(&mut self.next_contacts);
+        let time = self.time + spring_dt;
         let Simulation { pool, cells, pairs, particles, compiled, histories, walls, rolling_kind, .. } = self;
         in_pool(pool, || {
             cells.overlapping_pairs(&state.position, &particles.radius, pairs);
-            let ctx = ForceContext { parts: particles, state, params: compiled, hist: histories, walls, dt: spring_dt };
+            let ctx = ForceContext { parts: particles, state, params: compiled, hist: histories, walls, dt: spring_dt, time };
             // The rolling model is picked here, once; the loops below are generic over it.
             match rolling_kind.unwrap_or(RollingKind::None) {
                 RollingKind::None => ctx.collect::<NoRolling>(pairs, &mut records),
@@ -301,6 +336,11 @@ impl Simulation {
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
         integrator::first_half(&self.particles, &mut next, dt);
+        // Walls move to their poses at t + dt; kept to restore if the step fails.
+        let poses: Vec<_> = self.walls.iter().map(|w| w.pose).collect();
+        for w in self.walls.iter_mut().filter(|w| !w.motion.is_static()) {
+            w.pose = w.motion.advance(&w.pose, self.time, dt);
+        }
         // Positions are checked before the neighbour search sees them, velocities after the kick.
         let mut bad = integrator::first_non_finite(&next);
         if bad.is_none() {
@@ -310,6 +350,9 @@ impl Simulation {
         }
         if let Some((k, quantity)) = bad {
             self.next = next;
+            for (w, p) in self.walls.iter_mut().zip(poses) {
+                w.pose = p;
+            }
             return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
         }
         std::mem::swap(&mut self.particles.state, &mut next);
@@ -360,6 +403,8 @@ struct ForceContext<'a> {
     hist: &'a HashMap<ContactKey, ContactHistory>,
     walls: &'a [Wall],
     dt: f64,
+    /// Time of the state being evaluated, s (for wall velocities).
+    time: f64,
 }
 
 impl ForceContext<'_> {
@@ -368,9 +413,21 @@ impl ForceContext<'_> {
     fn collect<R: RollingModel>(&self, pairs: &[(u32, u32)], records: &mut Vec<ContactRecord>) {
         records.clear();
         records.par_extend(pairs.par_iter().with_min_len(64).filter_map(|&(a, b)| self.pair::<R>(a as usize, b as usize)));
-        let wall_records: Vec<ContactRecord> =
-            (0..self.parts.len()).into_par_iter().with_min_len(256).flat_map_iter(|a| self.walls_of::<R>(a)).collect();
-        records.extend(wall_records);
+        if self.walls.is_empty() {
+            return;
+        }
+        // Folded per split and concatenated in order: the same sequence for any thread count.
+        let wall_records: Vec<Vec<ContactRecord>> = (0..self.parts.len())
+            .into_par_iter()
+            .with_min_len(256)
+            .fold(Vec::new, |mut acc, a| {
+                self.walls_of::<R>(a, &mut acc);
+                acc
+            })
+            .collect();
+        for v in wall_records {
+            records.extend(v);
+        }
     }
 
     fn params(&self, a: MaterialId, b: MaterialId) -> &PairParams {
@@ -421,39 +478,79 @@ impl ForceContext<'_> {
         Some(ContactRecord { i: key.0, j: key.1, overlap, normal: n, point, forces, history, idx_i: i as u32, idx_j: j as u32 })
     }
 
-    /// Contacts of particle `a` with the walls.
-    fn walls_of<R: RollingModel>(&self, a: usize) -> impl Iterator<Item = ContactRecord> + '_ {
+    /// History of a wall contact: planes and boxes by their sub-contact id; meshes by matching
+    /// the normal to the particle's previous contacts with that wall, so the history follows a
+    /// sphere from one triangle to its neighbour.
+    fn wall_history(&self, id: ParticleId, w: WallId, sub: u8, normal: &Vec3, mesh: bool, taken: &mut [bool; 8]) -> (u8, ContactHistory) {
+        if !mesh {
+            return (sub, self.hist.get(&(id, Partner::Wall(w, sub))).copied().unwrap_or_default());
+        }
+        let mut best: Option<(f64, u8, ContactHistory)> = None;
+        for s in 0..crate::walls::MAX_MESH_CONTACTS as u8 {
+            if taken[s as usize] {
+                continue;
+            }
+            if let Some(h) = self.hist.get(&(id, Partner::Wall(w, s))) {
+                let d = h.normal.dot(normal);
+                if d > 0.5 && best.is_none_or(|b| d > b.0) {
+                    best = Some((d, s, *h));
+                }
+            }
+        }
+        let (s, h) = match best {
+            Some((_, s, h)) => (s, h),
+            None => {
+                let free = (0..crate::walls::MAX_MESH_CONTACTS as u8)
+                    .find(|&s| !taken[s as usize] && !self.hist.contains_key(&(id, Partner::Wall(w, s))))
+                    .or_else(|| (0..crate::walls::MAX_MESH_CONTACTS as u8).find(|&s| !taken[s as usize]))
+                    .unwrap_or(0);
+                (free, ContactHistory::default())
+            }
+        };
+        taken[s as usize] = true;
+        (s, h)
+    }
+
+    /// Contacts of particle `a` with the walls, appended to `out`.
+    fn walls_of<R: RollingModel>(&self, a: usize, out: &mut Vec<ContactRecord>) {
         let (p, s) = (self.parts, self.state);
-        self.walls.iter().enumerate().filter_map(move |(w, wall)| {
-            let x = s.position[a];
-            let r = p.radius[a];
-            let wc = wall.contact(&x, r)?;
-            let n = wc.normal;
-            let point = x - n * (r - 0.5 * wc.overlap);
-            let lever_i = point - x;
-            let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i) - wall.velocity_at(&point);
-            let input = ContactInput {
-                normal: n,
-                overlap: wc.overlap,
-                lever_i,
-                lever_j: Vec3::zeros(),
-                velocity,
-                radius: r,
-                mass: p.mass[a],
-                omega_i: s.angular_velocity[a],
-                omega_j: wall.angular_velocity(),
-                radius_i: r,
-                radius_j: f64::INFINITY,
-                mass_i: p.mass[a],
-                mass_j: f64::INFINITY,
-                inertia_i: p.inertia[a],
-                inertia_j: f64::INFINITY,
-                wall: true,
-            };
-            let key = (p.id[a], Partner::Wall(WallId(w as u32)));
-            let mut history = self.hist.get(&key).copied().unwrap_or_default();
-            let forces = contact::resolve::<R>(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
-            Some(ContactRecord { i: key.0, j: key.1, overlap: wc.overlap, normal: n, point, forces, history, idx_i: a as u32, idx_j: w as u32 })
-        })
+        let x = s.position[a];
+        let r = p.radius[a];
+        let mut found = Vec::new();
+        for (w, wall) in self.walls.iter().enumerate() {
+            found.clear();
+            wall.contacts(&x, r, &mut found);
+            let mut taken = [false; 8];
+            for &(sub, wc) in &found {
+                let n = wc.normal;
+                let point = x - n * (r - 0.5 * wc.overlap);
+                let lever_i = point - x;
+                let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i) - wall.velocity_at(&point, self.time);
+                let input = ContactInput {
+                    normal: n,
+                    overlap: wc.overlap,
+                    lever_i,
+                    lever_j: Vec3::zeros(),
+                    velocity,
+                    radius: r,
+                    mass: p.mass[a],
+                    omega_i: s.angular_velocity[a],
+                    omega_j: wall.angular_velocity(self.time),
+                    radius_i: r,
+                    radius_j: f64::INFINITY,
+                    mass_i: p.mass[a],
+                    mass_j: f64::INFINITY,
+                    inertia_i: p.inertia[a],
+                    inertia_j: f64::INFINITY,
+                    wall: true,
+                };
+                let wid = WallId(w as u32);
+                let (sub, mut history) = self.wall_history(p.id[a], wid, sub, &n, wall.is_mesh(), &mut taken);
+                let forces = contact::resolve::<R>(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
+                history.normal = n;
+                let key = (p.id[a], Partner::Wall(wid, sub));
+                out.push(ContactRecord { i: key.0, j: key.1, overlap: wc.overlap, normal: n, point, forces, history, idx_i: a as u32, idx_j: w as u32 });
+            }
+        }
     }
 }

@@ -357,7 +357,7 @@ impl Simulation {
         d.set_item("i", Array1::from_iter(c.iter().map(|c| c.i.0 as i64)).into_pyarray(py))?;
         let j = c.iter().map(|c| match c.j {
             Partner::Particle(p) => p.0 as i64,
-            Partner::Wall(w) => -1 - w.0 as i64,
+            Partner::Wall(w, _) => -1 - w.0 as i64,
         });
         d.set_item("j", Array1::from_iter(j).into_pyarray(py))?;
         d.set_item("overlap", Array1::from_iter(c.iter().map(|c| c.overlap)).into_pyarray(py))?;

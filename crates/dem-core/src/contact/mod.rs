@@ -38,6 +38,8 @@ pub struct ContactHistory {
     pub tangential: TangentialHistory,
     /// Rolling springs, typed by model.
     pub rolling: RollingHistory,
+    /// Contact normal when last evaluated (used to match mesh contacts across triangles).
+    pub normal: Vec3,
 }
 
 /// Geometry and kinematics of one contact, built by the caller (pair or wall).

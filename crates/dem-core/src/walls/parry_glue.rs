@@ -1,0 +1,222 @@
+//! Triangle-mesh walls through parry: the only module that names a parry type.
+//!
+//! The mesh keeps its vertices in the wall's own frame. A sphere's candidate triangles come from
+//! parry's bounding-volume hierarchy (only triangles whose box meets the sphere's box are
+//! tested); each candidate's closest point comes from parry's triangle projection, and its
+//! barycentric coordinates say whether it lies inside the face, on an edge or on a vertex.
+//!
+//! One contact per touched feature: every face contact is kept; an edge or vertex contact is kept
+//! once (adjacent triangles report the same edge or vertex) and only if no kept face contact
+//! belongs to a triangle that owns that edge or vertex. So a sphere over a flat region made of
+//! several triangles gets one contact equal to the plane's, a sphere on a convex edge or corner
+//! gets one contact along the line to the closest point, and a sphere in a concave corner gets
+//! one contact per face.
+
+use crate::error::{DemError, Result};
+use crate::math::Vec3;
+use crate::walls::WallContact;
+use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::math::Point;
+use parry3d_f64::query::PointQueryWithLocation;
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+use std::collections::HashMap;
+
+/// What the mesh builder changed in the input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MeshReport {
+    /// Vertices merged with an identical one (STL files repeat every vertex).
+    pub merged_vertices: usize,
+    /// Triangles dropped as degenerate (repeated vertex or zero area).
+    pub dropped_triangles: usize,
+}
+
+/// A triangle mesh in its own frame, with topology for de-duplicating contacts.
+#[derive(Debug, Clone)]
+pub struct MeshShape {
+    mesh: TriMesh,
+}
+
+impl PartialEq for MeshShape {
+    fn eq(&self, other: &Self) -> bool {
+        self.mesh.vertices() == other.mesh.vertices() && self.mesh.indices() == other.mesh.indices()
+    }
+}
+
+/// Where on a triangle a closest point lies, by global vertex ids.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Feature {
+    Face(u32),
+    Edge(u32, u32),
+    Vertex(u32),
+}
+
+impl MeshShape {
+    /// Builds a mesh: checks indices and coordinates, merges coincident vertices (relative
+    /// tolerance 1e-9 of the bounding-box diagonal), drops degenerate triangles. `what` names the
+    /// source (argument or file) in errors.
+    pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]], what: &str) -> Result<(Self, MeshReport)> {
+        if let Some(v) = vertices.iter().find(|v| !v.iter().all(|c| c.is_finite())) {
+            return Err(DemError::geometry(what, format!("non-finite vertex [{}, {}, {}]", v.x, v.y, v.z)));
+        }
+        if let Some(t) = triangles.iter().find(|t| t.iter().any(|&i| i as usize >= vertices.len())) {
+            return Err(DemError::geometry(what, format!("triangle {t:?} refers to a vertex beyond the {} given", vertices.len())));
+        }
+        if triangles.is_empty() {
+            return Err(DemError::geometry(what, "no triangles"));
+        }
+        let (mut lo, mut hi) = (vertices[0], vertices[0]);
+        for v in vertices {
+            lo = lo.inf(v);
+            hi = hi.sup(v);
+        }
+        let tol = 1e-9 * (hi - lo).norm().max(f64::MIN_POSITIVE);
+        let mut index_of: HashMap<[i64; 3], u32> = HashMap::new();
+        let mut welded: Vec<Point<f64>> = Vec::new();
+        let remap: Vec<u32> = vertices
+            .iter()
+            .map(|v| {
+                let key = [0, 1, 2].map(|k| ((v[k] - lo[k]) / tol).round() as i64);
+                *index_of.entry(key).or_insert_with(|| {
+                    welded.push(Point::from(*v));
+                    welded.len() as u32 - 1
+                })
+            })
+            .collect();
+        let mut report = MeshReport { merged_vertices: vertices.len() - welded.len(), dropped_triangles: 0 };
+        let mut tris = Vec::with_capacity(triangles.len());
+        for t in triangles {
+            let t = t.map(|i| remap[i as usize]);
+            let (a, b, c) = (welded[t[0] as usize].coords, welded[t[1] as usize].coords, welded[t[2] as usize].coords);
+            let area2 = (b - a).cross(&(c - a)).norm();
+            if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || area2 <= tol * tol {
+                report.dropped_triangles += 1;
+            } else {
+                tris.push(t);
+            }
+        }
+        if tris.is_empty() {
+            return Err(DemError::geometry(what, format!("all {} triangles are degenerate", triangles.len())));
+        }
+        let mesh = TriMesh::with_flags(welded, tris, TriMeshFlags::empty()).map_err(|e| DemError::geometry(what, e.to_string()))?;
+        Ok((MeshShape { mesh }, report))
+    }
+
+    /// Vertices in the mesh frame.
+    pub fn vertices(&self) -> Vec<Vec3> {
+        self.mesh.vertices().iter().map(|p| p.coords).collect()
+    }
+
+    /// Triangles as vertex indices.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        self.mesh.indices()
+    }
+
+    /// Contacts of a sphere (centre `x` and radius `r` in the mesh frame), appended to `out`.
+    pub fn contacts(&self, x: &Vec3, r: f64, out: &mut Vec<WallContact>) {
+        let p = Point::from(*x);
+        let aabb = Aabb::new(Point::from(x - Vec3::repeat(r)), Point::from(x + Vec3::repeat(r)));
+        let idx = self.mesh.indices();
+        // (feature, closest point, distance, triangle)
+        let mut found: Vec<(Feature, Vec3, f64, u32)> = Vec::new();
+        for t in self.mesh.bvh().intersect_aabb(&aabb) {
+            let tri = self.mesh.triangle(t);
+            let (proj, loc) = tri.project_local_point_and_get_location(&p, false);
+            let q = proj.point.coords;
+            let dist = (x - q).norm();
+            if dist >= r {
+                continue;
+            }
+            let v = idx[t as usize];
+            let bc = loc.barycentric_coordinates().unwrap_or([1.0 / 3.0; 3]);
+            let eps = 1e-12;
+            let on: Vec<usize> = (0..3).filter(|&k| bc[k] > eps).collect();
+            let feature = match on.as_slice() {
+                [a] => Feature::Vertex(v[*a]),
+                [a, b] => {
+                    let (i, j) = (v[*a].min(v[*b]), v[*a].max(v[*b]));
+                    Feature::Edge(i, j)
+                }
+                _ => Feature::Face(t),
+            };
+            found.push((feature, q, dist, t));
+        }
+        let faces: Vec<u32> = found.iter().filter_map(|f| if let Feature::Face(t) = f.0 { Some(t) } else { None }).collect();
+        let owns = |t: u32, vs: &[u32]| vs.iter().all(|v| idx[t as usize].contains(v));
+        let mut kept: Vec<Feature> = Vec::new();
+        for (feature, q, dist, t) in &found {
+            let keep = match feature {
+                Feature::Face(_) => true,
+                Feature::Edge(i, j) => !faces.iter().any(|&f| owns(f, &[*i, *j])) && !kept.contains(feature),
+                Feature::Vertex(i) => !faces.iter().any(|&f| owns(f, &[*i])) && !kept.contains(feature),
+            };
+            if !keep {
+                continue;
+            }
+            kept.push(*feature);
+            let normal = if *dist > 0.0 {
+                (x - q) / *dist
+            } else {
+                let [a, b, c] = idx[*t as usize].map(|k| self.mesh.vertices()[k as usize].coords);
+                (b - a).cross(&(c - a)).normalize()
+            };
+            out.push(WallContact { normal, overlap: r - dist });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The square [0, 2]² at z = 0 made of eight triangles around its centre vertex.
+    fn square() -> MeshShape {
+        let v = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(2.0, 1.0, 0.0),
+            Vec3::new(0.0, 2.0, 0.0),
+            Vec3::new(1.0, 2.0, 0.0),
+            Vec3::new(2.0, 2.0, 0.0),
+        ];
+        let t = vec![[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [3, 4, 7], [3, 7, 6], [4, 5, 8], [4, 8, 7]];
+        MeshShape::new(&v, &t, "square").unwrap().0
+    }
+
+    #[test]
+    fn flat_region_gives_one_plane_contact_at_face_edge_and_vertex() {
+        let m = square();
+        for x in [Vec3::new(0.7, 0.2, 0.3), Vec3::new(1.0, 0.5, 0.3), Vec3::new(0.5, 0.5, 0.3), Vec3::new(1.0, 1.0, 0.3)] {
+            let mut out = Vec::new();
+            m.contacts(&x, 0.4, &mut out);
+            assert_eq!(out.len(), 1, "at {x:?}: {out:?}");
+            assert!((out[0].normal - Vec3::z()).norm() < 1e-12);
+            assert!((out[0].overlap - 0.1).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn convex_edge_and_corner_give_one_contact_towards_the_closest_point() {
+        let m = square();
+        let mut out = Vec::new();
+        m.contacts(&Vec3::new(2.2, 1.3, 0.2), 0.4, &mut out);
+        assert_eq!(out.len(), 1);
+        let d = (0.2f64 * 0.2 + 0.2 * 0.2).sqrt();
+        assert!((out[0].overlap - (0.4 - d)).abs() < 1e-12);
+        out.clear();
+        m.contacts(&Vec3::new(2.1, 2.1, 0.1), 0.4, &mut out);
+        assert_eq!(out.len(), 1);
+        assert!((out[0].normal - Vec3::new(1.0, 1.0, 1.0).normalize()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn welding_and_degenerate_triangles_are_reported() {
+        let v = vec![Vec3::zeros(), Vec3::x(), Vec3::y(), Vec3::x(), Vec3::zeros(), Vec3::new(2.0, 0.0, 0.0)];
+        let (m, rep) = MeshShape::new(&v, &[[0, 1, 2], [3, 4, 5]], "t").unwrap();
+        assert_eq!(rep, MeshReport { merged_vertices: 2, dropped_triangles: 1 });
+        assert_eq!(m.triangles().len(), 1);
+        assert!(matches!(MeshShape::new(&v, &[[0, 1, 9]], "t"), Err(DemError::Geometry { .. })));
+    }
+}
