@@ -6,13 +6,17 @@ side (scenes, measurement, calibration, the ``demcal`` command line).
 
 from __future__ import annotations
 
-from demcal import rolling
+from demcal import motion, rolling, vtk
 from demcal._core import Simulation, __version__
-from demcal.errors import DemError, ParameterError, SimulationDiverged, TimeStepWarning
+from demcal.errors import DemError, GeometryError, GeometryWarning, ParameterError, SimulationDiverged, TimeStepWarning
 
 __all__ = [
     "Simulation",
     "rolling",
+    "motion",
+    "vtk",
+    "GeometryError",
+    "GeometryWarning",
     "DemError",
     "ParameterError",
     "SimulationDiverged",

@@ -8,7 +8,7 @@ particle, and the simulation keeps the state it had before the failing step.
 
 from __future__ import annotations
 
-__all__ = ["DemError", "ParameterError", "SimulationDiverged", "TimeStepWarning"]
+__all__ = ["DemError", "ParameterError", "GeometryError", "SimulationDiverged", "TimeStepWarning", "GeometryWarning"]
 
 
 class DemError(Exception):
@@ -23,6 +23,15 @@ class ParameterError(DemError, ValueError):
 
     parameter: str
     value: str
+
+
+class GeometryError(DemError, ValueError):
+    """Wall geometry is unusable: a missing or corrupt STL file, a mesh with no valid triangle.
+
+    Attribute: ``source`` (the file or argument at fault).
+    """
+
+    source: str
 
 
 class SimulationDiverged(DemError):
@@ -41,3 +50,7 @@ class SimulationDiverged(DemError):
 
 class TimeStepWarning(UserWarning):
     """The time step exceeds the recommendation of ``Simulation.suggest_dt``."""
+
+
+class GeometryWarning(UserWarning):
+    """A mesh was repaired: degenerate triangles dropped (the message says how many)."""

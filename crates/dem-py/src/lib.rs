@@ -4,7 +4,9 @@
 //! onto the exception tree of `demcal.errors` in [`to_py_err`], the one place that does so.
 
 use dem_core::contact::rolling::{ParamValue, REGISTRY};
+use dem_core::walls::{stl, Motion as CoreMotion, Rotate as CoreRotate, Translate as CoreTranslate};
 use dem_core::{
+    AabbBox, WallId,
     DemError, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, Partner, Plane, RollingSpec, Vec3,
 };
 use numpy::ndarray::{Array1, Array2};
@@ -23,6 +25,11 @@ fn to_py_err(py: Python<'_>, e: DemError) -> PyErr {
                 let exc = errors.getattr("ParameterError")?.call1((msg,))?;
                 exc.setattr("parameter", name)?;
                 exc.setattr("value", value)?;
+                exc
+            }
+            DemError::Geometry { what, .. } => {
+                let exc = errors.getattr("GeometryError")?.call1((msg,))?;
+                exc.setattr("source", what)?;
                 exc
             }
             DemError::Diverged { step, time, particle, quantity } => {
@@ -78,6 +85,55 @@ fn rows(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, n: usize) ->
     }
 }
 
+/// `motion=`: None, one Translate/Rotate, or a sequence of them.
+fn motion_of(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<CoreMotion> {
+    let mut m = CoreMotion::default();
+    let Some(obj) = obj else { return Ok(m) };
+    if obj.is_none() {
+        return Ok(m);
+    }
+    let items: Vec<Bound<'_, PyAny>> = if obj.downcast::<Translate>().is_ok() || obj.downcast::<Rotate>().is_ok() {
+        vec![obj.clone()]
+    } else {
+        obj.try_iter().map_err(|_| param_err(py, "motion", "?", "must be None, a motion, or a list of motions"))?.collect::<PyResult<_>>()?
+    };
+    for it in items {
+        if let Ok(t) = it.downcast::<Translate>() {
+            m.translations.push(t.get().inner);
+        } else if let Ok(r) = it.downcast::<Rotate>() {
+            m.rotations.push(r.get().inner);
+        } else {
+            return Err(param_err(py, "motion", it.repr()?, "must be demcal.motion.Translate or demcal.motion.Rotate"));
+        }
+    }
+    Ok(m)
+}
+
+fn wall_id(py: Python<'_>, id: i64, n: usize) -> PyResult<WallId> {
+    if id < 0 || id as usize >= n {
+        return Err(param_err(py, "wall_id", id, &format!("unknown wall (have {n})")));
+    }
+    Ok(WallId(id as u32))
+}
+
+fn vec3s_of(a: &numpy::ndarray::ArrayD<f64>) -> Vec<Vec3> {
+    a.outer_iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect()
+}
+
+fn triangles_of(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<[u32; 3]>> {
+    let a = float_array(py, obj, "triangles", &[None, Some(3)])?;
+    a.outer_iter()
+        .map(|r| {
+            let ok = r.iter().all(|&x| x >= 0.0 && x.fract() == 0.0 && x < u32::MAX as f64);
+            if ok {
+                Ok([r[0] as u32, r[1] as u32, r[2] as u32])
+            } else {
+                Err(param_err(py, "triangles", format!("[{}, {}, {}]", r[0], r[1], r[2]), "must hold non-negative integer vertex indices"))
+            }
+        })
+        .collect()
+}
+
 fn material_id(py: Python<'_>, id: i64, name: &str, n: usize) -> PyResult<MaterialId> {
     if id < 0 || id as usize >= n {
         return Err(param_err(py, name, id, &format!("unknown material id (have {n})")));
@@ -124,6 +180,16 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    fn mesh(&mut self, py: Python<'_>, v: &[Vec3], t: &[[u32; 3]], mat: MaterialId, motion: CoreMotion, what: &str) -> PyResult<i64> {
+        let (id, report) = self.inner.add_mesh(v, t, mat, motion, what).map_err(|e| to_py_err(py, e))?;
+        if report.dropped_triangles > 0 {
+            let cat = py.import("demcal.errors")?.getattr("GeometryWarning")?;
+            let msg = format!("{what}: dropped {} degenerate triangle(s) of {}; merged {} duplicate vertices", report.dropped_triangles, t.len(), report.merged_vertices);
+            py.import("warnings")?.call_method1("warn", (msg, cat, 2))?;
+        }
+        Ok(id.0 as i64)
     }
 
     fn emit_warnings(&mut self, py: Python<'_>) -> PyResult<()> {
@@ -244,6 +310,88 @@ impl Simulation {
         let mat = material_id(py, material, "material", self.inner.materials().len())?;
         let plane = Plane::new(vec3(py, point, "point")?, vec3(py, normal, "normal")?).map_err(|e| to_py_err(py, e))?;
         Ok(self.inner.add_plane(plane, mat).map_err(|e| to_py_err(py, e))?.0 as i64)
+    }
+
+    /// Adds an axis-aligned box `lo`–`hi`; `inside=True` keeps particles in, `False` keeps them
+    /// out. Returns the wall id.
+    #[pyo3(signature = (lo, hi, material, inside = true, motion = None))]
+    fn add_box(&mut self, py: Python<'_>, lo: &Bound<'_, PyAny>, hi: &Bound<'_, PyAny>, material: i64, inside: bool, motion: Option<&Bound<'_, PyAny>>) -> PyResult<i64> {
+        let mat = material_id(py, material, "material", self.inner.materials().len())?;
+        let b = AabbBox::new(vec3(py, lo, "lo")?, vec3(py, hi, "hi")?, inside).map_err(|e| to_py_err(py, e))?;
+        let motion = motion_of(py, motion)?;
+        Ok(self.inner.add_box(b, mat, motion).map_err(|e| to_py_err(py, e))?.0 as i64)
+    }
+
+    /// Adds a triangle mesh (vertices (N, 3) in m, triangles (M, 3) of vertex indices). Coincident
+    /// vertices are merged and degenerate triangles dropped, with a `GeometryWarning` saying how
+    /// many. Returns the wall id.
+    #[pyo3(signature = (vertices, triangles, material, motion = None))]
+    fn add_mesh(&mut self, py: Python<'_>, vertices: &Bound<'_, PyAny>, triangles: &Bound<'_, PyAny>, material: i64, motion: Option<&Bound<'_, PyAny>>) -> PyResult<i64> {
+        let mat = material_id(py, material, "material", self.inner.materials().len())?;
+        let v = vec3s_of(&float_array(py, vertices, "vertices", &[None, Some(3)])?);
+        let t = triangles_of(py, triangles)?;
+        let motion = motion_of(py, motion)?;
+        self.mesh(py, &v, &t, mat, motion, "triangles")
+    }
+
+    /// Adds a triangle mesh read from an ASCII or binary STL file, scaled then offset.
+    #[pyo3(signature = (path, material, scale = 1.0, offset = None, motion = None))]
+    fn add_stl(&mut self, py: Python<'_>, path: std::path::PathBuf, material: i64, scale: f64, offset: Option<&Bound<'_, PyAny>>, motion: Option<&Bound<'_, PyAny>>) -> PyResult<i64> {
+        let mat = material_id(py, material, "material", self.inner.materials().len())?;
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(param_err(py, "scale", scale, "must be finite and > 0"));
+        }
+        let off = match offset {
+            Some(o) if !o.is_none() => vec3(py, o, "offset")?,
+            _ => Vec3::zeros(),
+        };
+        let motion = motion_of(py, motion)?;
+        let (v, t) = stl::read(&path).map_err(|e| to_py_err(py, e))?;
+        let v: Vec<Vec3> = v.into_iter().map(|x| x * scale + off).collect();
+        self.mesh(py, &v, &t, mat, motion, &path.display().to_string())
+    }
+
+    /// Force the particles exerted on a wall in the last step, N (array of 3).
+    fn wall_force<'py>(&self, py: Python<'py>, wall_id: i64) -> PyResult<Bound<'py, PyAny>> {
+        let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
+        let f = self.inner.wall_force(w).map_err(|e| to_py_err(py, e))?;
+        Ok(Array1::from_vec(vec![f.x, f.y, f.z]).into_pyarray(py).into_any())
+    }
+
+    /// Torque of those forces about the point `about`, N·m (array of 3).
+    #[pyo3(signature = (wall_id, about = None))]
+    fn wall_torque<'py>(&self, py: Python<'py>, wall_id: i64, about: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
+        let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
+        let c = match about {
+            Some(a) if !a.is_none() => vec3(py, a, "about")?,
+            _ => Vec3::zeros(),
+        };
+        let t = self.inner.wall_torque(w, c).map_err(|e| to_py_err(py, e))?;
+        Ok(Array1::from_vec(vec![t.x, t.y, t.z]).into_pyarray(py).into_any())
+    }
+
+    /// Current vertex positions of a wall's surface (N, 3), m: a mesh's vertices, a box's eight
+    /// corners, a plane's drawing square (side 1 m).
+    fn wall_vertices<'py>(&self, py: Python<'py>, wall_id: i64) -> PyResult<Bound<'py, PyAny>> {
+        let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
+        let (v, _) = self.inner.wall(w).map_err(|e| to_py_err(py, e))?.surface(1.0);
+        Ok(vec3_array(py, v.into_iter()))
+    }
+
+    /// A wall's surface as (vertices (N, 3), triangles (M, 3)), for output; planes are drawn as
+    /// a square of side `plane_size` m.
+    #[pyo3(signature = (wall_id, plane_size = 1.0))]
+    fn wall_surface<'py>(&self, py: Python<'py>, wall_id: i64, plane_size: f64) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
+        let (v, t) = self.inner.wall(w).map_err(|e| to_py_err(py, e))?.surface(plane_size);
+        let tri = Array2::from_shape_vec((t.len(), 3), t.iter().flatten().map(|&i| i as i64).collect()).expect("m×3");
+        Ok((vec3_array(py, v.into_iter()), tri.into_pyarray(py).into_any()))
+    }
+
+    /// Material id of each wall.
+    #[getter]
+    fn wall_materials<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        Array1::from_iter(self.inner.walls().iter().map(|w| w.material.0 as i64)).into_pyarray(py).into_any()
     }
 
     /// Advances `n` steps (GIL released; Ctrl-C stops between chunks).
@@ -396,6 +544,65 @@ impl Simulation {
     }
 }
 
+/// Translation of a wall at `velocity` (m/s) during [start, stop) s.
+#[pyclass(module = "demcal._core", frozen)]
+pub struct Translate {
+    inner: CoreTranslate,
+}
+
+#[pymethods]
+impl Translate {
+    #[new]
+    #[pyo3(signature = (velocity, start = 0.0, stop = f64::INFINITY))]
+    fn new(py: Python<'_>, velocity: &Bound<'_, PyAny>, start: f64, stop: f64) -> PyResult<Self> {
+        Ok(Translate { inner: CoreTranslate::new(vec3(py, velocity, "velocity")?, start, stop).map_err(|e| to_py_err(py, e))? })
+    }
+    fn __repr__(&self) -> String {
+        let v = self.inner.velocity;
+        format!("Translate(velocity=({}, {}, {}), start={}, stop={})", v.x, v.y, v.z, self.inner.start, self.inner.stop)
+    }
+}
+
+/// Rotation of a wall at `omega` rad/s about `axis` through `axis_point` during [start, stop) s.
+#[pyclass(module = "demcal._core", frozen)]
+pub struct Rotate {
+    inner: CoreRotate,
+}
+
+#[pymethods]
+impl Rotate {
+    #[new]
+    #[pyo3(signature = (axis_point, axis, omega, start = 0.0, stop = f64::INFINITY))]
+    fn new(py: Python<'_>, axis_point: &Bound<'_, PyAny>, axis: &Bound<'_, PyAny>, omega: f64, start: f64, stop: f64) -> PyResult<Self> {
+        let r = CoreRotate::new(vec3(py, axis_point, "axis_point")?, vec3(py, axis, "axis")?, omega, start, stop).map_err(|e| to_py_err(py, e))?;
+        Ok(Rotate { inner: r })
+    }
+    fn __repr__(&self) -> String {
+        let (p, a) = (self.inner.point, self.inner.axis);
+        format!("Rotate(axis_point=({}, {}, {}), axis=({}, {}, {}), omega={}, start={}, stop={})", p.x, p.y, p.z, a.x, a.y, a.z, self.inner.omega, self.inner.start, self.inner.stop)
+    }
+}
+
+/// Reads an ASCII or binary STL file: (vertices (3M, 3), triangles (M, 3)).
+#[pyfunction]
+fn read_stl<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let (v, t) = stl::read(&path).map_err(|e| to_py_err(py, e))?;
+    let tri = Array2::from_shape_vec((t.len(), 3), t.iter().flatten().map(|&i| i as i64).collect()).expect("m×3");
+    Ok((vec3_array(py, v.into_iter()), tri.into_pyarray(py).into_any()))
+}
+
+/// Writes an STL file (binary by default).
+#[pyfunction]
+#[pyo3(signature = (path, vertices, triangles, binary = true))]
+fn write_stl(py: Python<'_>, path: std::path::PathBuf, vertices: &Bound<'_, PyAny>, triangles: &Bound<'_, PyAny>, binary: bool) -> PyResult<()> {
+    let v = vec3s_of(&float_array(py, vertices, "vertices", &[None, Some(3)])?);
+    let t = triangles_of(py, triangles)?;
+    if let Some(bad) = t.iter().find(|t| t.iter().any(|&i| i as usize >= v.len())) {
+        return Err(param_err(py, "triangles", format!("{bad:?}"), &format!("vertex index beyond the {} vertices", v.len())));
+    }
+    stl::write(&path, &v, &t, binary).map_err(|e| to_py_err(py, e))
+}
+
 /// A rolling-resistance model with its coefficients; build it with `demcal.rolling.model`.
 #[pyclass(module = "demcal._core", frozen)]
 pub struct RollingModel {
@@ -513,6 +720,10 @@ fn rolling_registry<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Simulation>()?;
     m.add_class::<RollingModel>()?;
+    m.add_class::<Translate>()?;
+    m.add_class::<Rotate>()?;
+    m.add_function(wrap_pyfunction!(read_stl, m)?)?;
+    m.add_function(wrap_pyfunction!(write_stl, m)?)?;
     m.add_function(wrap_pyfunction!(rolling_model, m)?)?;
     m.add_function(wrap_pyfunction!(rolling_registry, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

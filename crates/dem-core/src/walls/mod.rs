@@ -9,6 +9,7 @@ pub mod aabb_box;
 pub mod motion;
 pub mod parry_glue;
 pub mod plane;
+pub mod stl;
 
 use crate::material::MaterialId;
 use crate::math::Vec3;

@@ -140,25 +140,31 @@ impl MeshShape {
             };
             found.push((feature, q, dist, t));
         }
+        // Closest first; a later candidate is dropped if it repeats a feature, belongs to a touched
+        // face, or lies in the tangent plane of a contact already kept (a flat neighbourhood).
+        found.sort_by(|a, b| a.2.total_cmp(&b.2).then(a.3.cmp(&b.3)));
         let faces: Vec<u32> = found.iter().filter_map(|f| if let Feature::Face(t) = f.0 { Some(t) } else { None }).collect();
         let owns = |t: u32, vs: &[u32]| vs.iter().all(|v| idx[t as usize].contains(v));
-        let mut kept: Vec<Feature> = Vec::new();
+        let tol = 1e-9 * r;
+        let mut kept: Vec<(Feature, Vec3, Vec3)> = Vec::new();
         for (feature, q, dist, t) in &found {
-            let keep = match feature {
-                Feature::Face(_) => true,
-                Feature::Edge(i, j) => !faces.iter().any(|&f| owns(f, &[*i, *j])) && !kept.contains(feature),
-                Feature::Vertex(i) => !faces.iter().any(|&f| owns(f, &[*i])) && !kept.contains(feature),
-            };
-            if !keep {
-                continue;
-            }
-            kept.push(*feature);
             let normal = if *dist > 0.0 {
                 (x - q) / *dist
             } else {
                 let [a, b, c] = idx[*t as usize].map(|k| self.mesh.vertices()[k as usize].coords);
                 (b - a).cross(&(c - a)).normalize()
             };
+            let duplicate = kept.iter().any(|k| k.0 == *feature);
+            let owned = match feature {
+                Feature::Face(_) => false,
+                Feature::Edge(i, j) => faces.iter().any(|&f| owns(f, &[*i, *j])),
+                Feature::Vertex(i) => faces.iter().any(|&f| owns(f, &[*i])),
+            };
+            let in_kept_plane = kept.iter().any(|(_, kq, kn)| kn.dot(&(q - kq)).abs() <= tol);
+            if duplicate || owned || in_kept_plane {
+                continue;
+            }
+            kept.push((*feature, *q, normal));
             out.push(WallContact { normal, overlap: r - dist });
         }
     }

@@ -1,0 +1,265 @@
+"""Walls: planes, boxes, meshes and STL files, moving walls, wall loads, ParaView output."""
+
+from __future__ import annotations
+
+import math
+import warnings
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import demcal
+from conftest import jittered_lattice
+
+R = 0.005
+
+
+def square_mesh(n: int = 4, size: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
+    """The square [−size/2, size/2]² at z = 0 as 2n² triangles (vertices (i, j) on an n×n grid)."""
+    g = np.linspace(-size / 2, size / 2, n + 1)
+    v = np.array([[x, y, 0.0] for y in g for x in g])
+    t = []
+    for j in range(n):
+        for i in range(n):
+            a, b, c, d = j * (n + 1) + i, j * (n + 1) + i + 1, (j + 1) * (n + 1) + i + 1, (j + 1) * (n + 1) + i
+            t += [[a, b, c], [a, c, d]]
+    return v, np.array(t)
+
+
+def impact(add_wall, x0, v0=(0.3, 0.1, -1.0), w0=(0.0, 20.0, 0.0), dt=2e-6):
+    """A sphere thrown at a wall (friction 0.4, e = 0.6); returns (velocity, spin) after."""
+    sim = demcal.Simulation(dt, gravity=(0, 0, 0), threads=1)
+    m = sim.add_material(density=2500.0, youngs_modulus=5e7, poisson_ratio=0.3)
+    w = sim.add_material(density=2500.0, youngs_modulus=math.inf, poisson_ratio=0.3)
+    sim.set_interaction(m, w, restitution=0.6, sliding_friction=0.4)
+    sim.set_interaction(m, m, restitution=0.6, sliding_friction=0.4)
+    add_wall(sim, w, m)
+    sim.add_particles([[x0[0], x0[1], R + 1e-6]], [R], material=m, velocities=[v0], angular_velocities=[w0])
+    seen = False
+    for _ in range(20000):
+        sim.step(10)
+        n = len(sim.contacts()["i"])
+        assert n <= 1, "one contact, never doubled"
+        seen |= n == 1
+        if seen and n == 0:
+            return sim.velocities[-1], sim.angular_velocities[-1]
+    raise AssertionError("no rebound")
+
+
+@pytest.mark.parametrize("where, x0", [("face", (0.013, 0.021)), ("edge", (0.0, 0.021)), ("vertex", (0.05, 0.05)), ("diagonal", (0.012, 0.012))])
+def test_mesh_rebound_equals_plane_rebound(where, x0):
+    v, t = square_mesh()
+    plane = impact(lambda s, w, m: s.add_plane((0, 0, 0), (0, 0, 1), material=w), x0)
+    mesh = impact(lambda s, w, m: s.add_mesh(v, t, material=w), x0)
+    for a, b in zip(plane, mesh):
+        np.testing.assert_allclose(b, a, rtol=1e-3, atol=1e-3 * np.abs(a).max())
+
+
+def test_wall_equals_huge_heavy_sphere():
+    big = 1e5 * R
+    plane = impact(lambda s, w, m: s.add_plane((0, 0, 0), (0, 0, 1), material=m), (0.0, 0.0))
+
+    def partner(sim, w, m):
+        # A sphere 10⁵ times larger and 10⁹ times denser than the projectile, same material law.
+        heavy = sim.add_material(density=2.5e12, youngs_modulus=5e7, poisson_ratio=0.3)
+        sim.set_interaction(m, heavy, restitution=0.6, sliding_friction=0.4)
+        sim.add_particles([[0.0, 0.0, -big]], [big], material=heavy)
+
+    sphere = impact(partner, (0.0, 0.0))
+    for a, b in zip(plane, sphere):
+        np.testing.assert_allclose(b, a, rtol=1e-3, atol=1e-3 * np.abs(a).max())
+
+
+@pytest.mark.parametrize("kind", ["plane", "mesh"])
+def test_rolling_without_resistance_keeps_zero_slip(kind):
+    sim = demcal.Simulation(1e-5, threads=1)
+    m = sim.add_material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.25)
+    w = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.25)
+    sim.set_interaction(m, w, restitution=0.5, sliding_friction=0.5)
+    if kind == "plane":
+        sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
+    else:
+        v, t = square_mesh(8, 2.0)
+        sim.add_mesh(v, t, material=w)
+    delta = (2500 * 4 / 3 * math.pi * R**3 * 9.81 / (4 / 3 * 1e7 / (1 - 0.0625) * math.sqrt(R))) ** (2 / 3)
+    v0 = 0.5
+    sim.add_particles([[0.01, 0.013, R - delta]], [R], material=m, velocities=[[v0, 0, 0]], angular_velocities=[[0, v0 / R, 0]])
+    sim.run(1.0)
+    v, wy = sim.velocities[0, 0], sim.angular_velocities[0, 1]
+    assert abs(v - v0) < 1e-3 * v0, "no resistance: speed kept"
+    assert abs(v - wy * (R - delta / 2)) < 1e-3 * v0, "no slip at the contact point"
+
+
+def bed(sim, m, n_side=6, spacing=0.0105, z0=0.01, seed=0):
+    x = jittered_lattice(n_side, spacing, seed) + np.array([-0.5 * spacing * (n_side - 1), -0.5 * spacing * (n_side - 1), z0])
+    rng = np.random.default_rng(seed)
+    return sim.add_particles(x, rng.uniform(0.0045, 0.005, len(x)), material=m)
+
+
+def test_settled_bed_weighs_m_g_on_its_floor():
+    sim = demcal.Simulation(2e-5, threads=2)
+    m = sim.add_material(density=2500.0, youngs_modulus=5e6, poisson_ratio=0.25)
+    floor_mat = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.25)
+    side_mat = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.25)
+    sim.set_interaction(m, m, restitution=0.3, sliding_friction=0.5)
+    sim.set_interaction(m, floor_mat, restitution=0.3, sliding_friction=0.5)
+    sim.set_interaction(m, side_mat, restitution=0.3, sliding_friction=0.0)  # frictionless sides: no Janssen arching
+    floor = sim.add_plane((0, 0, 0), (0, 0, 1), material=floor_mat)
+    sides = sim.add_box((-0.035, -0.035, -1.0), (0.035, 0.035, 1.0), material=side_mat, inside=True)
+    bed(sim, m)
+    sim.run(0.6)
+    ke = sum(sim.kinetic_energy())
+    weight = sim.masses.sum() * 9.81
+    fz = sim.wall_force(floor)[2]
+    assert ke < 1e-6, f"settled (KE {ke:.2e} J)"
+    assert fz == pytest.approx(-weight, rel=5e-3), "the bed pushes down on the floor with its weight"
+    assert abs(sim.wall_force(sides)[2]) < 1e-3 * weight
+
+
+def test_wall_torque_of_a_resting_sphere():
+    sim = demcal.Simulation(1e-5, threads=1)
+    m = sim.add_material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.25)
+    w = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.25)
+    sim.set_interaction(m, w, restitution=0.3, sliding_friction=0.5)
+    floor = sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
+    sim.add_particles([[0.03, -0.02, R]], [R], material=m)
+    sim.run(0.2)
+    weight = sim.masses[0] * 9.81
+    np.testing.assert_allclose(sim.wall_force(floor), [0, 0, -weight], rtol=1e-6, atol=1e-9)
+    x = sim.contacts()["point"][0]
+    np.testing.assert_allclose(sim.wall_torque(floor), np.cross(x, [0, 0, -weight]), rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(sim.wall_torque(floor, about=x), 0.0, atol=1e-9 * weight)
+
+
+def test_sliding_flap_releases_the_bed():
+    sim = demcal.Simulation(2e-5, threads=2)
+    m = sim.add_material(density=2500.0, youngs_modulus=5e6, poisson_ratio=0.25)
+    w = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.25)
+    for b in (m, w):
+        sim.set_interaction(m, b, restitution=0.3, sliding_friction=0.5)
+    v, t = square_mesh(2, 0.1)
+    flap = sim.add_mesh(v, t, material=w, motion=demcal.motion.Translate((0.0, 1.0, 0.0), start=0.3, stop=0.5))
+    sim.add_box((-0.035, -0.035, -1.0), (0.035, 0.035, 1.0), material=w, inside=True)
+    bed(sim, m, n_side=5)
+    sim.run(0.3)
+    assert sim.positions[:, 2].min() > 0.0, "the flap holds the bed"
+    held = -sim.wall_force(flap)[2]
+    assert held == pytest.approx(sim.masses.sum() * 9.81, rel=0.05)
+    sim.run(0.3)
+    np.testing.assert_allclose(sim.wall_vertices(flap)[:, 1] - v[:, 1], 0.2, atol=1e-9)
+    assert np.all(sim.positions[:, 2] < 0.0), "released: every particle has fallen below the flap"
+
+
+def drum(n=24, radius=0.05, depth=0.04):
+    """A closed cylinder about the y axis: 2n side triangles and two end caps."""
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = np.column_stack([radius * np.cos(a), np.zeros(n), radius * np.sin(a)])
+    v = np.concatenate([ring + [0, -depth / 2, 0], ring + [0, depth / 2, 0], [[0, -depth / 2, 0], [0, depth / 2, 0]]])
+    t = []
+    for k in range(n):
+        k1 = (k + 1) % n
+        t += [[k, k1, n + k1], [k, n + k1, n + k], [2 * n, k1, k], [2 * n + 1, n + k, n + k1]]
+    return v, np.array(t)
+
+
+def drum_run(omega):
+    sim = demcal.Simulation(2e-5, threads=2)
+    m = sim.add_material(density=2500.0, youngs_modulus=5e6, poisson_ratio=0.25)
+    w = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.25)
+    for b in (m, w):
+        sim.set_interaction(m, b, restitution=0.3, sliding_friction=0.6, rolling=demcal.rolling.model("C", mu_r=0.1))
+    v, t = drum()
+    motion = demcal.motion.Rotate((0, 0, 0), (0, 1, 0), omega, start=0.2) if omega else None
+    sim.add_mesh(v, t, material=w, motion=motion)
+    g = np.arange(-0.03, 0.0301, 0.01)
+    x = np.array([[a, b, c] for a in g for b in (-0.01, 0.0, 0.01) for c in np.arange(-0.04, 0.001, 0.01) if math.hypot(a, c) < 0.04])
+    sim.add_particles(x, np.full(len(x), 0.0045), material=m)
+    sim.run(0.8)
+    return sim
+
+
+def test_rotating_drum_lifts_particles():
+    still, turning = drum_run(0.0), drum_run(3.0)
+    # Rotation about +y turns the drum wall from +x towards −z at the bottom... the bed is
+    # carried up on the side the wall rises: with ω along +y, points at the bottom (z < 0)
+    # move along −x (ω × r = ω ŷ × (−z ẑ)), so the bed climbs the −x side.
+    def com(s):
+        return (s.masses[:, None] * s.positions).sum(0) / s.masses.sum()
+    assert com(turning)[2] > com(still)[2] + 1e-3, "the bed's centre of mass is lifted"
+    assert com(turning)[0] < com(still)[0] - 3e-3, "towards the rising side"
+    assert np.all(np.hypot(turning.positions[:, 0], turning.positions[:, 2]) < 0.05), "nobody escapes the drum"
+
+
+def test_stl_round_trip(tmp_path):
+    v, t = drum()
+    for binary in (True, False):
+        path = tmp_path / f"drum_{binary}.stl"
+        demcal._core.write_stl(path, v, t, binary=binary)
+        v2, t2 = demcal._core.read_stl(path)
+        assert len(t2) == len(t)
+        np.testing.assert_allclose(v2.reshape(-1, 3, 3), v[t], atol=1e-7 if binary else 1e-12)
+        sim = demcal.Simulation(1e-5)
+        w = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.3)
+        wid = sim.add_stl(path, material=w, scale=2.0, offset=(1, 0, 0))
+        np.testing.assert_allclose(np.sort(sim.wall_vertices(wid)[:, 0]), np.sort(2 * v[:, 0] + 1), atol=1e-6)
+
+
+def test_bad_geometry_input_is_named(tmp_path):
+    sim = demcal.Simulation(1e-5)
+    w = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.3)
+    with pytest.raises(demcal.GeometryError, match="nope.stl") as err:
+        sim.add_stl(tmp_path / "nope.stl", material=w)
+    assert isinstance(err.value, ValueError)
+    bad = tmp_path / "corrupt.stl"
+    bad.write_bytes(b"\x00\x01garbage" * 20)
+    with pytest.raises(demcal.GeometryError, match="corrupt.stl"):
+        sim.add_stl(bad, material=w)
+    txt = tmp_path / "cut.stl"
+    txt.write_text("solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n")
+    with pytest.raises(demcal.GeometryError, match="cut.stl"):
+        sim.add_stl(txt, material=w)
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]], float)
+    with pytest.warns(demcal.GeometryWarning, match="dropped 1 degenerate"):
+        sim.add_mesh(v, [[0, 1, 2], [0, 1, 3]], material=w)
+    with pytest.raises(demcal.GeometryError, match="degenerate"):
+        sim.add_mesh(v, [[0, 1, 3]], material=w)
+    with pytest.raises(demcal.GeometryError, match="beyond"):
+        sim.add_mesh(v, [[0, 1, 7]], material=w)
+    with pytest.raises(demcal.ParameterError, match="triangles"):
+        sim.add_mesh(v, [[0, 1, -2]], material=w)
+    with pytest.raises(demcal.ParameterError) as e:
+        demcal.motion.Rotate((0, 0, 0), (0, 0, 0), 1.0)
+    assert e.value.parameter == "axis"
+    with pytest.raises(demcal.ParameterError) as e:
+        demcal.motion.Translate((1, 0, 0), start=2.0, stop=1.0)
+    assert e.value.parameter == "stop"
+    with pytest.raises(demcal.ParameterError) as e:
+        sim.add_box((0, 0, 0), (1, 0, 1), material=w)
+    assert e.value.parameter == "lo"
+    with pytest.raises(demcal.ParameterError, match="motion"):
+        sim.add_box((0, 0, 0), (1, 1, 1), material=w, motion="spin")
+    with pytest.raises(demcal.ParameterError, match="wall_id"):
+        sim.wall_force(99)
+    assert sim.n_walls == 1
+
+
+def test_vtk_output(tmp_path, glass_sim):
+    sim, m, w = glass_sim
+    sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
+    sim.add_box((-0.1, -0.1, -0.1), (0.1, 0.1, 0.5), material=w)
+    v, t = square_mesh(2, 0.05)
+    sim.add_mesh(v + [0, 0, 0.2], t, material=w)
+    sim.add_particles([[0, 0, 0.05], [0.02, 0, 0.05]], [0.01, 0.01], material=m)
+    with demcal.vtk.VtkWriter(tmp_path) as out:
+        for _ in range(3):
+            sim.step(10)
+            out.write(sim)
+    pvd = ET.parse(tmp_path / "particles.pvd").getroot()
+    assert len(pvd.findall(".//DataSet")) == 3
+    piece = ET.parse(tmp_path / "particles_00002.vtp").getroot().find(".//Piece")
+    assert piece.get("NumberOfPoints") == "2"
+    names = {d.get("Name") for d in piece.iter("DataArray")}
+    assert {"id", "radius", "velocity", "angular_velocity", "material", "force"} <= names
+    walls = ET.parse(tmp_path / "walls_00000.vtp").getroot().find(".//Piece")
+    assert walls.get("NumberOfPolys") == str(2 + 12 + len(t))
