@@ -23,6 +23,42 @@ def _verify(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _drawdown(args: argparse.Namespace) -> int:
+    import warnings
+    from pathlib import Path
+
+    from demcal.scenes import DrawDown
+    from demcal.vtk import VtkWriter
+
+    kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads)
+    if args.quick:
+        kw.update(scale=0.3, t_max=12.0, settle_time=1.0)
+    if args.scale is not None:
+        kw["scale"] = args.scale
+    if args.n_particles is not None:
+        kw["n_particles"] = args.n_particles
+    if args.t_max is not None:
+        kw["t_max"] = args.t_max
+    warnings.simplefilter("ignore", demcal_errors().TimeStepWarning)
+    scene = DrawDown(**kw)
+    out = Path(args.out)
+    vtk = VtkWriter(out / "vtk") if not args.no_vtk else None
+    result = scene.run(progress=not args.no_progress, vtk=vtk)
+    scene.write(result, out)
+    print(result.table())
+    for w in result.warnings:
+        print(f"note: {w}")
+    print(f"wrote {out / 'criteria.json'}, {out / 'mass_flow.csv'}, {out / 'drawdown.png'}, {out / 'mass_flow.png'}"
+          + (f", {out / 'vtk' / 'particles.pvd'}" if vtk else ""))
+    return 0
+
+
+def demcal_errors():  # imported lazily so `demcal --version` stays instant
+    from demcal import errors
+
+    return errors
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="demcal", description="Fast, verified DEM for calibrating bulk materials.")
     parser.add_argument("--version", action="version", version=f"demcal {__version__}")
@@ -30,6 +66,20 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("verify", help="run the single-contact verification benchmarks (Chung & Ooi 2011) and print the table")
     p.add_argument("--only", nargs="+", metavar="NAME", help="benchmarks to run (default: all)")
     p.set_defaults(func=_verify)
+    d = sub.add_parser("drawdown", help="run the draw-down test (SPEC §8) and measure its four criteria")
+    d.add_argument("--mu-r", type=float, default=0.0007, help="rolling friction (default 0.0007, the seed's calibrated value)")
+    d.add_argument("--mu-s", type=float, default=0.75, help="sliding friction (default 0.75)")
+    d.add_argument("--rolling", default="C-modified", help="rolling model key (default C-modified)")
+    d.add_argument("--n-particles", type=int, default=None, help="particle count (default 32370 x scale^2)")
+    d.add_argument("--scale", type=float, default=None, help="shrink the box width and heights (default 1, seed-sized)")
+    d.add_argument("--seed", type=int, default=0, help="random seed of the PSD sampling and filling")
+    d.add_argument("--t-max", type=float, default=None, help="longest simulated time, s (default 40)")
+    d.add_argument("--quick", action="store_true", help="a scaled scene (scale 0.3, about 2900 particles) for a first look")
+    d.add_argument("--threads", type=int, default=None, help="engine threads (default all cores)")
+    d.add_argument("--out", default="out/drawdown", help="output folder (default out/drawdown)")
+    d.add_argument("--no-vtk", action="store_true", help="skip the ParaView output")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
+    d.set_defaults(func=_drawdown)
     args = parser.parse_args(argv)
     if getattr(args, "only", None):
         from demcal.verify import BENCHMARKS

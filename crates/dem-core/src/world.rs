@@ -158,6 +158,13 @@ impl Simulation {
         Ok((self.add_wall(WallShape::Mesh(mesh), material, motion)?, report))
     }
 
+    /// Replaces the prescribed motion of wall `w` (from the current time on; its pose is kept).
+    pub fn set_wall_motion(&mut self, w: WallId, motion: Motion) -> Result<()> {
+        self.wall(w)?;
+        self.walls[w.0 as usize].motion = motion;
+        Ok(())
+    }
+
     /// Force the particles exert on wall `w` in the last evaluation, N.
     pub fn wall_force(&self, w: WallId) -> Result<Vec3> {
         Ok(self.wall(w)?.force)

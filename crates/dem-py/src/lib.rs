@@ -351,6 +351,14 @@ impl Simulation {
         self.mesh(py, &v, &t, mat, motion, &path.display().to_string())
     }
 
+    /// Replaces a wall's prescribed motion (None: the wall stops); its current pose is kept.
+    #[pyo3(signature = (wall_id, motion))]
+    fn set_wall_motion(&mut self, py: Python<'_>, wall_id: i64, motion: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
+        let m = motion_of(py, motion)?;
+        self.inner.set_wall_motion(w, m).map_err(|e| to_py_err(py, e))
+    }
+
     /// Force the particles exerted on a wall in the last step, N (array of 3).
     fn wall_force<'py>(&self, py: Python<'py>, wall_id: i64) -> PyResult<Bound<'py, PyAny>> {
         let w = self::wall_id(py, wall_id, self.inner.walls().len())?;

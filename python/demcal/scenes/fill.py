@@ -1,0 +1,97 @@
+"""Filling a region with particles from a PSD and letting them settle (reusable by any scene).
+
+Particles rain in: the region's cross-section is covered by a square lattice whose spacing is
+the largest diameter plus 5 %, and two lattice layers at a time are inserted just above the
+highest resting particle (or the region's floor), jittered, with the PSD's diameters shuffled
+over the sites, then given a short time to fall before the next batch. Dropping from about two
+diameters keeps impacts gentle; nothing is ever inserted overlapping another particle.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from demcal._core import Simulation
+from demcal.errors import ParameterError
+
+__all__ = ["rain_fill", "settle"]
+
+
+def _error(name: str, value: object, reason: str) -> ParameterError:
+    e = ParameterError(f"{name} = {value}: {reason}")
+    e.parameter, e.value = name, str(value)
+    return e
+
+
+def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
+              seed: int, layers_per_batch: int = 2, on_batch: Callable[[], None] | None = None) -> np.ndarray:
+    """Inserts spheres of `diameters` into the box lo–hi in batches and returns their ids.
+
+    The batches are inserted above the current bed; the box's top `hi[2]` may be exceeded only
+    by the last batch's drop height. Raises ParameterError if the cross-section holds no lattice
+    site. `on_batch` is called after each batch has been given time to fall.
+    """
+    rng = np.random.default_rng(seed)
+    dmax = float(np.max(diameters))
+    a = 1.05 * dmax
+    nx = int(math.floor((hi[0] - lo[0] - dmax) / a)) + 1
+    ny = int(math.floor((hi[1] - lo[1] - dmax) / a)) + 1
+    if nx < 1 or ny < 1 or hi[0] - lo[0] < dmax or hi[1] - lo[1] < dmax:
+        raise _error("region", f"{lo}–{hi}", f"too narrow for particles of {dmax * 1e3:.1f} mm")
+    xs = lo[0] + 0.5 * (hi[0] - lo[0] - (nx - 1) * a) + a * np.arange(nx)
+    ys = lo[1] + 0.5 * (hi[1] - lo[1] - (ny - 1) * a) + a * np.arange(ny)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    layer = np.column_stack([gx.ravel(), gy.ravel()])
+    per_batch = layers_per_batch * len(layer)
+    fall = math.sqrt(2.0 * (layers_per_batch + 1) * a / 9.81)
+    ids = []
+    first = sim.n_particles
+    done = 0
+    while done < len(diameters):
+        d = diameters[done:done + per_batch]
+        for _ in range(40):
+            if sim.n_particles == first:
+                bed_top, clear = lo[2], True
+                break
+            v = np.linalg.norm(sim.velocities[first:], axis=1)
+            z = sim.positions[first:, 2] + 0.5 * dmax
+            resting = v < 0.05
+            bed_top = float(z[resting].max()) if resting.any() else lo[2]
+            # Wait until nothing is left in the insertion zone (a batch still falling).
+            clear = not np.any(z[~resting] > bed_top + 0.5 * a - 0.5 * dmax)
+            if clear:
+                break
+            sim.run(0.05)
+        z0 = max(bed_top, lo[2]) + 0.5 * a
+        pts = []
+        for k in range(layers_per_batch):
+            pts.append(np.column_stack([layer, np.full(len(layer), z0 + (k + 0.5) * a)]))
+        pts = np.concatenate(pts)[: len(d)]
+        pts[:, :2] += rng.uniform(-0.02, 0.02, (len(pts), 2)) * dmax
+        ids.append(sim.add_particles(pts, 0.5 * d, material=material, velocities=np.tile([0.0, 0.0, -0.1], (len(pts), 1))))
+        done += len(d)
+        sim.run(fall)
+        if on_batch is not None:
+            on_batch()
+    return np.concatenate(ids) if ids else np.zeros(0, np.int64)
+
+
+def settle(sim: Simulation, max_time: float, tolerance: float = 1e-5, check_every: float = 0.05,
+           on_check: Callable[[], None] | None = None) -> bool:
+    """Runs until the kinetic energy per unit mass falls below `tolerance` (J/kg; 1e-5 means a
+    typical speed of about 4.5 mm/s) at two checks in a row, or `max_time` passes. Returns
+    whether the bed settled."""
+    mass = float(sim.masses.sum()) if sim.n_particles else 1.0
+    calm = 0
+    t_end = sim.time + max_time
+    while sim.time < t_end - 0.5 * sim.dt:
+        sim.run(min(check_every, t_end - sim.time))
+        if on_check is not None:
+            on_check()
+        calm = calm + 1 if sum(sim.kinetic_energy()) / mass < tolerance else 0
+        if calm >= 2:
+            return True
+    return False

@@ -1,0 +1,85 @@
+"""The draw-down scene end to end on a small version: mass conservation, physical ranges,
+bit-for-bit reproducibility, bad input refused before anything runs, and the CLI's files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import demcal
+from demcal.scenes import DrawDown
+
+SMALL = dict(scale=0.3, n_particles=500, t_max=6.0, settle_time=0.5, seed=2, threads=2)
+
+
+@pytest.fixture(scope="module")
+def small_runs():
+    warnings.simplefilter("ignore")
+    out = []
+    for _ in range(2):
+        scene = DrawDown(**SMALL)
+        out.append((scene, scene.run(progress=False)))
+    return out
+
+
+def test_mass_is_conserved(small_runs):
+    _, r = small_runs[0]
+    assert r.mass_lost_kg == 0.0
+    assert r.mass_upper_kg + r.m_dd_kg == pytest.approx(r.mass_inserted_kg, rel=1e-12)
+    assert r.n_particles == 500
+
+
+def test_criteria_are_finite_and_physical(small_runs):
+    _, r = small_runs[0]
+    assert 0.0 < r.m_dd_kg < r.mass_inserted_kg
+    assert r.mdot_dd_kg_s > 0.0 and np.isfinite(r.mdot_dd_kg_s)
+    for a in (r.beta_dd_left_deg, r.beta_dd_right_deg, r.phi_dd_left_deg, r.phi_dd_right_deg):
+        assert np.isfinite(a) and -5.0 < a < 75.0
+    # The discharged mass never decreases by more than a particle (nothing flows back up).
+    m = np.array([s[1] for s in r.mass_flow])
+    assert np.all(np.diff(m) > -1e-9)
+
+
+def test_one_seed_reproduces_bit_for_bit(small_runs):
+    (_, a), (_, b) = small_runs
+    ka, kb = a.criteria(), b.criteria()
+    for k in ("beta_dd_deg", "phi_dd_deg", "m_dd_kg", "mdot_dd_kg_s", "max_overlap_ratio"):
+        assert np.array_equal(ka[k], kb[k], equal_nan=True), k
+    assert a.mass_flow == b.mass_flow
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(outlet_width=2.0), "outlet_width"),
+    (dict(n_particles=10**7), "n_particles"),
+    (dict(t_open=5.0, t_max=4.0), "t_open"),
+    (dict(scale=0.0), "scale"),
+    (dict(width=-1.0), "width"),
+    (dict(mu_s=-0.1), "mu_s"),
+])
+def test_bad_scene_input_is_refused_before_running(kw, name):
+    with pytest.raises(demcal.ParameterError) as e:
+        DrawDown(**kw)
+    assert e.value.parameter == name
+
+
+def test_cli_writes_every_file(tmp_path):
+    out = tmp_path / "dd"
+    cmd = [sys.executable, "-m", "demcal.cli", "drawdown", "--scale", "0.3", "--n-particles", "300", "--t-max", "4",
+           "--no-progress", "--out", str(out)]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    assert "beta_DD" in res.stdout
+    crit = json.loads((out / "criteria.json").read_text())
+    for k in ("beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg", "phi_dd_deg", "phi_dd_left_deg", "phi_dd_right_deg",
+              "m_dd_kg", "mdot_dd_kg_s", "n_particles", "simulated_time_s", "wall_time_s", "particle_steps_per_s",
+              "max_overlap_ratio", "params"):
+        assert k in crit, k
+    assert crit["n_particles"] == 300 and crit["params"]["mu_r"] == 0.0007
+    assert (out / "mass_flow.csv").read_text().startswith("time_after_opening_s,mass_lower_box_kg")
+    assert (out / "drawdown.png").stat().st_size > 10_000 and (out / "mass_flow.png").stat().st_size > 5_000
+    assert (out / "vtk" / "particles.pvd").exists() and (out / "vtk" / "walls.pvd").exists()
