@@ -83,3 +83,18 @@ def test_cli_writes_every_file(tmp_path):
     assert (out / "mass_flow.csv").read_text().startswith("time_after_opening_s,mass_lower_box_kg")
     assert (out / "drawdown.png").stat().st_size > 10_000 and (out / "mass_flow.png").stat().st_size > 5_000
     assert (out / "vtk" / "particles.pvd").exists() and (out / "vtk" / "walls.pvd").exists()
+
+
+def test_lifting_cylinder_heap_small(tmp_path):
+    from demcal.scenes import LiftingCylinder
+
+    warnings.simplefilter("ignore")
+    r = LiftingCylinder(n_particles=400, cylinder_radius=0.06, cylinder_height=0.3, lift_speed=0.1, t_max=6.0,
+                        settle_time=0.5, seed=1, mu_r=0.05, rolling="C", threads=2).run(progress=False)
+    assert r.n_particles == 400
+    assert len(r.sector_angles_deg) == 8
+    assert np.isfinite(r.angle_deg) and 0.0 < r.angle_deg < 60.0, r.sector_angles_deg
+    assert r.angle_spread_deg >= 0.0
+    with pytest.raises(demcal.ParameterError) as e:
+        LiftingCylinder(n_particles=10**6)
+    assert e.value.parameter == "n_particles"

@@ -53,6 +53,32 @@ def _drawdown(args: argparse.Namespace) -> int:
     return 0
 
 
+def _heap(args: argparse.Namespace) -> int:
+    import json
+    import warnings
+    from pathlib import Path
+
+    from demcal.scenes import LiftingCylinder
+
+    warnings.simplefilter("ignore", demcal_errors().TimeStepWarning)
+    kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads)
+    if args.n_particles is not None:
+        kw["n_particles"] = args.n_particles
+    elif args.quick:
+        kw["n_particles"] = 800
+    if args.t_max is not None:
+        kw["t_max"] = args.t_max
+    result = LiftingCylinder(**kw).run(progress=not args.no_progress)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "criteria.json").write_text(json.dumps(result.criteria(), indent=2, default=float))
+    print(result.table())
+    for w in result.warnings:
+        print(f"note: {w}")
+    print(f"wrote {out / 'criteria.json'}")
+    return 0
+
+
 def demcal_errors():  # imported lazily so `demcal --version` stays instant
     from demcal import errors
 
@@ -80,6 +106,18 @@ def main(argv: list[str] | None = None) -> int:
     d.add_argument("--no-vtk", action="store_true", help="skip the ParaView output")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=_drawdown)
+    h = sub.add_parser("heap", help="run the lifting-cylinder heap test and measure the heap angle all around")
+    h.add_argument("--mu-r", type=float, default=0.0007)
+    h.add_argument("--mu-s", type=float, default=0.75)
+    h.add_argument("--rolling", default="C-modified")
+    h.add_argument("--n-particles", type=int, default=None, help="particle count (default 2000)")
+    h.add_argument("--seed", type=int, default=0)
+    h.add_argument("--t-max", type=float, default=None)
+    h.add_argument("--quick", action="store_true", help="800 particles")
+    h.add_argument("--threads", type=int, default=None)
+    h.add_argument("--out", default="out/heap")
+    h.add_argument("--no-progress", action="store_true")
+    h.set_defaults(func=_heap)
     args = parser.parse_args(argv)
     if getattr(args, "only", None):
         from demcal.verify import BENCHMARKS

@@ -27,11 +27,12 @@ def _error(name: str, value: object, reason: str) -> ParameterError:
 
 
 def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
-              seed: int, layers_per_batch: int = 2, on_batch: Callable[[], None] | None = None) -> np.ndarray:
+              seed: int, layers_per_batch: int = 2, on_batch: Callable[[], None] | None = None,
+              keep: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> np.ndarray:
     """Inserts spheres of `diameters` into the box lo–hi in batches and returns their ids.
 
     The batches are inserted above the current bed; the box's top `hi[2]` may be exceeded only
-    by the last batch's drop height. Raises ParameterError if the cross-section holds no lattice
+    by the last batch's drop height. `keep(x, y)` restricts the lattice sites (e.g. to a circle). Raises ParameterError if the cross-section holds no lattice
     site. `on_batch` is called after each batch has been given time to fall.
     """
     rng = np.random.default_rng(seed)
@@ -45,6 +46,10 @@ def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[f
     ys = lo[1] + 0.5 * (hi[1] - lo[1] - (ny - 1) * a) + a * np.arange(ny)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     layer = np.column_stack([gx.ravel(), gy.ravel()])
+    if keep is not None:
+        layer = layer[keep(layer[:, 0], layer[:, 1])]
+        if len(layer) == 0:
+            raise _error("region", f"{lo}–{hi}", "no lattice site is inside the region")
     per_batch = layers_per_batch * len(layer)
     fall = math.sqrt(2.0 * (layers_per_batch + 1) * a / 9.81)
     ids = []

@@ -1,0 +1,145 @@
+"""The lifting-cylinder heap test: a tube of particles standing on a plate is lifted slowly and
+the particles slump into a conical heap, whose angle is measured all around.
+
+The tube is a triangle mesh (open at both ends) that rises at ``lift_speed`` once the fill has
+settled. The heap angle is fitted per angular sector (z + R against the distance from the axis,
+15–85 % of the heap height), and reported as the mean and spread over the sectors.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+import demcal
+from demcal import measure
+from demcal._core import Simulation
+from demcal.errors import ParameterError
+from demcal.psd import PSD, SEED_PELLETS
+from demcal.scenes.fill import rain_fill, settle
+
+__all__ = ["LiftingCylinder", "HeapTestResult"]
+
+
+def _error(name: str, value: object, reason: str) -> ParameterError:
+    e = ParameterError(f"{name} = {value}: {reason}")
+    e.parameter, e.value = name, str(value)
+    return e
+
+
+@dataclass
+class HeapTestResult:
+    """The heap angle all around, and what the run cost."""
+
+    angle_deg: float
+    angle_spread_deg: float
+    sector_angles_deg: list[float]
+    sector_r2: list[float]
+    height_m: float
+    n_particles: int
+    simulated_time_s: float
+    wall_time_s: float
+    particle_steps_per_s: float
+    max_overlap_ratio: float
+    params: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def criteria(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in ("angle_deg", "angle_spread_deg", "sector_angles_deg", "sector_r2", "height_m", "n_particles",
+                                              "simulated_time_s", "wall_time_s", "particle_steps_per_s", "max_overlap_ratio", "params", "warnings")}
+
+    def table(self) -> str:
+        return (f"heap angle {self.angle_deg:.2f} ± {self.angle_spread_deg:.2f} deg over {len(self.sector_angles_deg)} sectors, "
+                f"height {1e3 * self.height_m:.1f} mm\n{self.n_particles} particles, {self.simulated_time_s:.2f} s simulated in "
+                f"{self.wall_time_s:.1f} s ({self.particle_steps_per_s / 1e6:.2f} M particle-steps/s), largest overlap "
+                f"{100 * self.max_overlap_ratio:.1f} % of a radius")
+
+
+def tube(radius: float, height: float, n: int = 48) -> tuple[np.ndarray, np.ndarray]:
+    """An open tube about the z axis from z = 0 to `height` as 2n triangles."""
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = np.column_stack([radius * np.cos(a), radius * np.sin(a), np.zeros(n)])
+    v = np.concatenate([ring, ring + [0, 0, height]])
+    t = [[k, (k + 1) % n, n + (k + 1) % n] for k in range(n)] + [[k, n + (k + 1) % n, n + k] for k in range(n)]
+    return v, np.array(t)
+
+
+class LiftingCylinder:
+    """The lifting-cylinder scene; geometry, material and model are keywords."""
+
+    def __init__(self, *, mu_r: float = 0.0007, mu_s: float = 0.75, rolling: str = "C-modified", psd: PSD = SEED_PELLETS,
+                 n_particles: int = 2000, density: float = 7860.0, youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25,
+                 restitution: float = 0.75, dt: float = 1.7e-4, cylinder_radius: float = 0.1, cylinder_height: float = 0.4,
+                 lift_speed: float = 0.05, sectors: int = 8, t_max: float = 20.0, settle_time: float = 2.0, seed: int = 0,
+                 threads: int | None = None) -> None:
+        for name, v in (("cylinder_radius", cylinder_radius), ("cylinder_height", cylinder_height), ("lift_speed", lift_speed),
+                        ("dt", dt), ("t_max", t_max), ("density", density), ("youngs_modulus", youngs_modulus)):
+            if not (math.isfinite(v) and v > 0):
+                raise _error(name, v, "must be finite and > 0")
+        if sectors < 3:
+            raise _error("sectors", sectors, "must be >= 3")
+        capacity = 0.58 * math.pi * cylinder_radius**2 * cylinder_height / psd.mean_volume()
+        if not 1 <= n_particles <= capacity:
+            raise _error("n_particles", n_particles, f"must lie in 1..{int(capacity)} (what the cylinder holds at a packing of 0.58)")
+        self.kw = dict(mu_r=mu_r, mu_s=mu_s, rolling=rolling, n_particles=n_particles, density=density, youngs_modulus=youngs_modulus,
+                       poisson_ratio=poisson_ratio, restitution=restitution, dt=dt, cylinder_radius=cylinder_radius,
+                       cylinder_height=cylinder_height, lift_speed=lift_speed, sectors=sectors, t_max=t_max, settle_time=settle_time, seed=seed)
+        self.psd = psd
+        self.threads = threads
+        self.sim: Simulation | None = None
+
+    def run(self, progress: bool = True) -> HeapTestResult:
+        k = self.kw
+        sim = Simulation(k["dt"], threads=self.threads)
+        self.sim = sim
+        pel = sim.add_material(density=k["density"], youngs_modulus=k["youngs_modulus"], poisson_ratio=k["poisson_ratio"])
+        steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
+        model = None if k["rolling"] == "none" else demcal.rolling.model(k["rolling"], mu_r=k["mu_r"])
+        for b in (pel, steel):
+            sim.set_interaction(pel, b, restitution=k["restitution"], sliding_friction=k["mu_s"], rolling=model)
+        sim.add_plane((0, 0, 0), (0, 0, 1), material=steel)
+        rc, hc = k["cylinder_radius"], k["cylinder_height"]
+        v, t = tube(rc, 2 * hc)
+        cyl = sim.add_mesh(v, t, material=steel)
+        d = self.psd.sample(k["n_particles"], seed=k["seed"])
+        dmax = float(d.max())
+        t0 = time.perf_counter()
+        rain_fill(sim, d, pel, (-rc, -rc, 0.0), (rc, rc, hc), seed=k["seed"], keep=lambda x, y: np.hypot(x, y) < rc - 0.55 * dmax)
+        settle(sim, k["settle_time"])
+        top = float((sim.positions[:, 2] + sim.radii).max())
+        lift_time = (top + dmax) / k["lift_speed"]
+        sim.set_wall_motion(cyl, demcal.motion.Translate((0, 0, k["lift_speed"]), start=sim.time, stop=sim.time + lift_time))
+        sim.run(min(lift_time, k["t_max"] - sim.time))
+        settled = settle(sim, max(0.0, k["t_max"] - sim.time))
+        wall = time.perf_counter() - t0
+        notes = [] if settled else ["the heap had not come to rest by t_max"]
+        pos, rad = sim.positions, sim.radii
+        ang = np.arctan2(pos[:, 1], pos[:, 0])
+        r = np.hypot(pos[:, 0], pos[:, 1])
+        dmed = self.psd.quantile(0.5, by="number")
+        angles, r2s = [], []
+        for s in range(k["sectors"]):
+            lo = -np.pi + 2 * np.pi * s / k["sectors"]
+            sel = (ang >= lo) & (ang < lo + 2 * np.pi / k["sectors"])
+            prof = measure.surface_profile(np.column_stack([r, np.zeros_like(r), pos[:, 2]]), rad, dmed, (0.0, float(r.max()) + dmax), sel)
+            # A heap seen along r: a single falling flank from the axis outwards.
+            mirrored = measure.Profile(np.concatenate([-prof.x[::-1], prof.x]), np.concatenate([prof.z[::-1], prof.z]))
+            _, right = measure.flank_angles(mirrored, kind="heap", base=0.0)
+            angles.append(right.angle_deg)
+            r2s.append(right.r2)
+            if not right.ok:
+                notes.append(f"sector {s}: poor fit ({right.n_points} points, R² = {right.r2:.2f})")
+        c = sim.contacts()
+        ov = float((c["overlap"] / sim.radii[np.searchsorted(sim.ids, c["i"])]).max()) if len(c["overlap"]) else 0.0
+        if ov > 0.05:
+            notes.append(f"largest overlap {100 * ov:.1f} % of a radius: the particles are too soft for this load")
+        for n in notes:
+            warnings.warn(n, RuntimeWarning, stacklevel=2)
+        a = np.array(angles)
+        return HeapTestResult(float(np.nanmean(a)), float(np.nanstd(a)), angles, r2s, float((pos[:, 2] + rad).max()), sim.n_particles,
+                              sim.time, wall, sim.n_particles * sim.steps / wall if wall > 0 else math.nan, ov, dict(k), notes)
