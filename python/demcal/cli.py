@@ -32,7 +32,7 @@ def _drawdown(args: argparse.Namespace) -> int:
 
     kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads)
     if args.quick:
-        kw.update(scale=0.3, t_max=12.0, settle_time=1.0)
+        kw.update(scale=0.4, t_max=15.0, settle_time=1.0)
     if args.scale is not None:
         kw["scale"] = args.scale
     if args.n_particles is not None:
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     d.add_argument("--scale", type=float, default=None, help="shrink the box width and heights (default 1, seed-sized)")
     d.add_argument("--seed", type=int, default=0, help="random seed of the PSD sampling and filling")
     d.add_argument("--t-max", type=float, default=None, help="longest simulated time, s (default 40)")
-    d.add_argument("--quick", action="store_true", help="a scaled scene (scale 0.3, about 2900 particles) for a first look")
+    d.add_argument("--quick", action="store_true", help="a scaled scene (scale 0.4, about 5200 particles) for a first look")
     d.add_argument("--threads", type=int, default=None, help="engine threads (default all cores)")
     d.add_argument("--out", default="out/drawdown", help="output folder (default out/drawdown)")
     d.add_argument("--no-vtk", action="store_true", help="skip the ParaView output")

@@ -296,7 +296,7 @@ class DrawDown:
         bl, br = measure.flank_angles(prof_l, kind="heap", exclude=band, base=0.0)
         sel_u = upper & (np.abs(pos[:, 1]) < k["upper_depth"] / 2 - dmax)
         prof_u = measure.surface_profile(pos, rad, dmed, (-w, w), sel_u)
-        pl, pr = measure.flank_angles(prof_u, kind="crater", exclude=band, base=zf)
+        pl, pr = measure.flank_angles(prof_u, kind="crater", exclude=band)
         flanks = {}
         for name, f in (("beta_left", bl), ("beta_right", br), ("phi_left", pl), ("phi_right", pr)):
             flanks[name] = FlankFit(f.angle_deg, f.r2, f.n_points, float(f.slope), float(f.intercept),

@@ -34,6 +34,9 @@ pub struct MeshReport {
 #[derive(Debug, Clone)]
 pub struct MeshShape {
     mesh: TriMesh,
+    /// Bounding box of the vertices (mesh frame): spheres clear of it skip the BVH query.
+    lo: Vec3,
+    hi: Vec3,
 }
 
 impl PartialEq for MeshShape {
@@ -98,7 +101,7 @@ impl MeshShape {
             return Err(DemError::geometry(what, format!("all {} triangles are degenerate", triangles.len())));
         }
         let mesh = TriMesh::with_flags(welded, tris, TriMeshFlags::empty()).map_err(|e| DemError::geometry(what, e.to_string()))?;
-        Ok((MeshShape { mesh }, report))
+        Ok((MeshShape { mesh, lo, hi }, report))
     }
 
     /// Vertices in the mesh frame.
@@ -113,6 +116,9 @@ impl MeshShape {
 
     /// Contacts of a sphere (centre `x` and radius `r` in the mesh frame), appended to `out`.
     pub fn contacts(&self, x: &Vec3, r: f64, out: &mut Vec<WallContact>) {
+        if (0..3).any(|k| x[k] < self.lo[k] - r || x[k] > self.hi[k] + r) {
+            return;
+        }
         let p = Point::from(*x);
         let aabb = Aabb::new(Point::from(x - Vec3::repeat(r)), Point::from(x + Vec3::repeat(r)));
         let idx = self.mesh.indices();
