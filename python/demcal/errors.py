@@ -8,7 +8,7 @@ particle, and the simulation keeps the state it had before the failing step.
 
 from __future__ import annotations
 
-__all__ = ["DemError", "ParameterError", "GeometryError", "SimulationDiverged", "TimeStepWarning", "GeometryWarning"]
+__all__ = ["DemError", "ParameterError", "GeometryError", "SimulationDiverged", "TimeStepWarning", "GeometryWarning", "parameter_error"]
 
 
 class DemError(Exception):
@@ -54,3 +54,10 @@ class TimeStepWarning(UserWarning):
 
 class GeometryWarning(UserWarning):
     """A mesh was repaired: degenerate triangles dropped (the message says how many)."""
+
+
+def parameter_error(name: str, value: object, reason: str) -> ParameterError:
+    """A ParameterError in the engine's format, ``name = value: reason``, with its attributes set."""
+    e = ParameterError(f"{name} = {value}: {reason}")
+    e.parameter, e.value = name, str(value)
+    return e

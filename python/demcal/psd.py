@@ -15,15 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from demcal.errors import ParameterError
+from demcal.errors import parameter_error as _error
 
 __all__ = ["PSD", "SEED_PELLETS"]
-
-
-def _error(name: str, value: object, reason: str) -> ParameterError:
-    e = ParameterError(f"{name} = {value}: {reason}")
-    e.parameter, e.value = name, str(value)
-    return e
 
 
 @dataclass(frozen=True)

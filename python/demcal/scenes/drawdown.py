@@ -28,19 +28,13 @@ import numpy as np
 import demcal
 from demcal import measure
 from demcal._core import Simulation
-from demcal.errors import ParameterError
+from demcal.errors import parameter_error as _error
 from demcal.psd import PSD, SEED_PELLETS
 from demcal.scenes.fill import rain_fill, settle
 
 __all__ = ["DrawDown", "DrawDownResult"]
 
 SEED_PARTICLES = 32370
-
-
-def _error(name: str, value: object, reason: str) -> ParameterError:
-    e = ParameterError(f"{name} = {value}: {reason}")
-    e.parameter, e.value = name, str(value)
-    return e
 
 
 @dataclass

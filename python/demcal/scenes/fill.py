@@ -15,15 +15,9 @@ from typing import Callable
 import numpy as np
 
 from demcal._core import Simulation
-from demcal.errors import ParameterError
+from demcal.errors import parameter_error as _error
 
 __all__ = ["rain_fill", "settle"]
-
-
-def _error(name: str, value: object, reason: str) -> ParameterError:
-    e = ParameterError(f"{name} = {value}: {reason}")
-    e.parameter, e.value = name, str(value)
-    return e
 
 
 def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
@@ -32,8 +26,9 @@ def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[f
     """Inserts spheres of `diameters` into the box lo–hi in batches and returns their ids.
 
     The batches are inserted above the current bed; the box's top `hi[2]` may be exceeded only
-    by the last batch's drop height. `keep(x, y)` restricts the lattice sites (e.g. to a circle). Raises ParameterError if the cross-section holds no lattice
-    site. `on_batch` is called after each batch has been given time to fall.
+    by the last batch's drop height. `keep(x, y)` restricts the lattice sites (e.g. to a
+    circle). Raises ParameterError if the cross-section holds no lattice site. `on_batch` is
+    called after each batch has been given time to fall.
     """
     rng = np.random.default_rng(seed)
     dmax = float(np.max(diameters))

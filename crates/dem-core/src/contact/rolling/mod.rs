@@ -26,6 +26,50 @@
 //! generic over it (the branch sits outside the loop); only scenes that mix models per material
 //! pair go through [`AnyRolling`], which matches per contact.
 
+/// The `params`, `load` and `store` items of a [`RollingModel`] impl: the spec variant holding the
+/// parameters, and the history variant (or `none` for a model without history).
+macro_rules! rolling_boilerplate {
+    ($variant:ident, $params:ty, none) => {
+        type Params = $params;
+        type History = ();
+        #[inline(always)]
+        fn params(spec: &RollingSpec) -> Option<&$params> {
+            match spec {
+                RollingSpec::$variant(p) => Some(p),
+                _ => None,
+            }
+        }
+        #[inline(always)]
+        fn load(_: &RollingHistory) {}
+        #[inline(always)]
+        fn store(_: ()) -> RollingHistory {
+            RollingHistory::None
+        }
+    };
+    ($variant:ident, $params:ty, $hist:ident($htype:ty)) => {
+        type Params = $params;
+        type History = $htype;
+        #[inline(always)]
+        fn params(spec: &RollingSpec) -> Option<&$params> {
+            match spec {
+                RollingSpec::$variant(p) => Some(p),
+                _ => None,
+            }
+        }
+        #[inline(always)]
+        fn load(h: &RollingHistory) -> $htype {
+            match h {
+                RollingHistory::$hist(x) => *x,
+                _ => <$htype>::default(),
+            }
+        }
+        #[inline(always)]
+        fn store(h: $htype) -> RollingHistory {
+            RollingHistory::$hist(h)
+        }
+    };
+}
+
 mod epsd;
 mod registry;
 mod slider;

@@ -13,21 +13,7 @@ use super::{unit_or_zero, FrictionParams, RollingHistory, RollingInput, RollingM
 pub struct TypeA;
 
 impl RollingModel for TypeA {
-    type Params = FrictionParams;
-    type History = ();
-    #[inline(always)]
-    fn params(spec: &RollingSpec) -> Option<&FrictionParams> {
-        match spec {
-            RollingSpec::A(p) => Some(p),
-            _ => None,
-        }
-    }
-    #[inline(always)]
-    fn load(_: &RollingHistory) {}
-    #[inline(always)]
-    fn store(_: ()) -> RollingHistory {
-        RollingHistory::None
-    }
+    rolling_boilerplate!(A, FrictionParams, none);
     #[inline]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         let dir = unit_or_zero(&c.relative_rolling());

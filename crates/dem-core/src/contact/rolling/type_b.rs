@@ -12,21 +12,7 @@ use super::{FrictionParams, RollingHistory, RollingInput, RollingModel, RollingS
 pub struct TypeB;
 
 impl RollingModel for TypeB {
-    type Params = FrictionParams;
-    type History = ();
-    #[inline(always)]
-    fn params(spec: &RollingSpec) -> Option<&FrictionParams> {
-        match spec {
-            RollingSpec::B(p) => Some(p),
-            _ => None,
-        }
-    }
-    #[inline(always)]
-    fn load(_: &RollingHistory) {}
-    #[inline(always)]
-    fn store(_: ()) -> RollingHistory {
-        RollingHistory::None
-    }
+    rolling_boilerplate!(B, FrictionParams, none);
     #[inline]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         RollingTorque::pair(-c.relative_rolling() * (p.mu_r * c.radius * c.radius * c.normal_load))

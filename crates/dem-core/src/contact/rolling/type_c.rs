@@ -18,26 +18,7 @@ use super::{RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorq
 pub struct TypeC;
 
 impl RollingModel for TypeC {
-    type Params = EpsdParams;
-    type History = EpsdHistory;
-    #[inline(always)]
-    fn params(spec: &RollingSpec) -> Option<&EpsdParams> {
-        match spec {
-            RollingSpec::C(p) => Some(p),
-            _ => None,
-        }
-    }
-    #[inline(always)]
-    fn load(h: &RollingHistory) -> EpsdHistory {
-        match h {
-            RollingHistory::Epsd(x) => *x,
-            _ => EpsdHistory::default(),
-        }
-    }
-    #[inline(always)]
-    fn store(h: EpsdHistory) -> RollingHistory {
-        RollingHistory::Epsd(h)
-    }
+    rolling_boilerplate!(C, EpsdParams, Epsd(EpsdHistory));
     #[inline]
     fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory) -> RollingTorque {
         let k_r = p.stiffness.k_r(p, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness);

@@ -37,26 +37,7 @@ fn own(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory, omega: &Vec3, r: f
 }
 
 impl RollingModel for TypeCModified {
-    type Params = EpsdParams;
-    type History = EpsdPairHistory;
-    #[inline(always)]
-    fn params(spec: &RollingSpec) -> Option<&EpsdParams> {
-        match spec {
-            RollingSpec::CModified(p) => Some(p),
-            _ => None,
-        }
-    }
-    #[inline(always)]
-    fn load(h: &RollingHistory) -> EpsdPairHistory {
-        match h {
-            RollingHistory::EpsdPair(x) => *x,
-            _ => EpsdPairHistory::default(),
-        }
-    }
-    #[inline(always)]
-    fn store(h: EpsdPairHistory) -> RollingHistory {
-        RollingHistory::EpsdPair(h)
-    }
+    rolling_boilerplate!(CModified, EpsdParams, EpsdPair(EpsdPairHistory));
     #[inline]
     fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdPairHistory) -> RollingTorque {
         if c.wall {

@@ -15,21 +15,7 @@ use crate::math::Vec3;
 pub struct TypeD;
 
 impl RollingModel for TypeD {
-    type Params = FrictionParams;
-    type History = ();
-    #[inline(always)]
-    fn params(spec: &RollingSpec) -> Option<&FrictionParams> {
-        match spec {
-            RollingSpec::D(p) => Some(p),
-            _ => None,
-        }
-    }
-    #[inline(always)]
-    fn load(_: &RollingHistory) {}
-    #[inline(always)]
-    fn store(_: ()) -> RollingHistory {
-        RollingHistory::None
-    }
+    rolling_boilerplate!(D, FrictionParams, none);
     #[inline]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         let n = &c.normal;

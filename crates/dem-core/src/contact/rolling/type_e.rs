@@ -15,26 +15,7 @@ use super::{RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorq
 pub struct TypeE;
 
 impl RollingModel for TypeE {
-    type Params = SliderParams;
-    type History = SliderHistory;
-    #[inline(always)]
-    fn params(spec: &RollingSpec) -> Option<&SliderParams> {
-        match spec {
-            RollingSpec::E(p) => Some(p),
-            _ => None,
-        }
-    }
-    #[inline(always)]
-    fn load(h: &RollingHistory) -> SliderHistory {
-        match h {
-            RollingHistory::Slider(x) => *x,
-            _ => SliderHistory::default(),
-        }
-    }
-    #[inline(always)]
-    fn store(h: SliderHistory) -> RollingHistory {
-        RollingHistory::Slider(h)
-    }
+    rolling_boilerplate!(E, SliderParams, Slider(SliderHistory));
     #[inline]
     fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
         slider::update(p, c, h, |_| 0.0)

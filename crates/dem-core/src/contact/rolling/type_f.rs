@@ -15,26 +15,7 @@ use super::{RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorq
 pub struct TypeF;
 
 impl RollingModel for TypeF {
-    type Params = SliderParams;
-    type History = SliderHistory;
-    #[inline(always)]
-    fn params(spec: &RollingSpec) -> Option<&SliderParams> {
-        match spec {
-            RollingSpec::F(p) => Some(p),
-            _ => None,
-        }
-    }
-    #[inline(always)]
-    fn load(h: &RollingHistory) -> SliderHistory {
-        match h {
-            RollingHistory::Slider(x) => *x,
-            _ => SliderHistory::default(),
-        }
-    }
-    #[inline(always)]
-    fn store(h: SliderHistory) -> RollingHistory {
-        RollingHistory::Slider(h)
-    }
+    rolling_boilerplate!(F, SliderParams, Slider(SliderHistory));
     #[inline]
     fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
         slider::update(p, c, h, |k| p.gamma_roll.unwrap_or_else(|| 2.0 * p.eta_r * (c.mass * k).sqrt()))
