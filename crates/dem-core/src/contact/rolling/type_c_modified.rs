@@ -4,7 +4,7 @@
 //! For each particle p of the contact separately: ω_p,r = rolling part of ω_p (at a wall,
 //! ω_i − ω_wall); k_r,p from the stiffness rule with R_p (`seed`: 2 J_n R_p F_N);
 //! M_m,p = μ_r R_p F_N; C_r,p = 2 η_r √(I_p k_r,p) with I_p = (2/5) m_p R_p²; the EPSD update of
-//! [`super::epsd`] on its own spring M_k,p. Each torque acts on its own particle only: there is
+//! EPSD core (`epsd.rs`) on its own spring M_k,p. Each torque acts on its own particle only: there is
 //! no reaction torque.
 //!
 //! Parameters: as model C (μ_r, η_r = 0.3, J_n = 0.4, `stiffness`). History: two spring torques
