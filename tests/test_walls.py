@@ -263,3 +263,27 @@ def test_vtk_output(tmp_path, glass_sim):
     assert {"id", "radius", "velocity", "angular_velocity", "material", "force"} <= names
     walls = ET.parse(tmp_path / "walls_00000.vtp").getroot().find(".//Piece")
     assert walls.get("NumberOfPolys") == str(2 + 12 + len(t))
+
+
+@pytest.mark.parametrize("cells", [1, 16])
+def test_history_carries_across_triangles(cells):
+    """A sphere rolling to rest under model C crosses many shared edges of a fine mesh; its
+    rolling spring (kept in the contact history) must follow it from triangle to triangle, or
+    the stopping distance would grow with every reset. Same distance as on a plane to 1e-6."""
+
+    def stop_distance(add_floor):
+        sim = demcal.Simulation(1e-5, threads=1)
+        m = sim.add_material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.25)
+        w = sim.add_material(density=1.0, youngs_modulus=math.inf, poisson_ratio=0.25)
+        sim.set_interaction(m, w, restitution=0.5, sliding_friction=0.5, rolling=demcal.rolling.model("C", mu_r=0.1))
+        add_floor(sim, w)
+        delta = (2500 * 4 / 3 * math.pi * R**3 * 9.81 / (4 / 3 * 1e7 / (1 - 0.0625) * math.sqrt(R))) ** (2 / 3)
+        sim.add_particles([[-0.3, 0.013, R - delta]], [R], material=m, velocities=[[0.4, 0, 0]], angular_velocities=[[0, 0.4 / R, 0]])
+        sim.run(0.8)
+        return sim.positions[0, 0] + 0.3
+
+    plane = stop_distance(lambda s, w: s.add_plane((0, 0, 0), (0, 0, 1), material=w))
+    v, t = square_mesh(cells * 8, 1.0)
+    mesh = stop_distance(lambda s, w: s.add_mesh(v, t, material=w))
+    assert plane > 0.05
+    assert mesh == pytest.approx(plane, rel=1e-6), (mesh, plane)
