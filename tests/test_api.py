@@ -124,8 +124,12 @@ def test_threads_give_identical_bits(glass_sim):
 
 def test_num_threads_environment_variable(monkeypatch):
     monkeypatch.setenv("DEMCAL_NUM_THREADS", "1")
-    sim = demcal.Simulation(1e-5)
-    assert sim.n_particles == 0
+    assert demcal.Simulation(1e-5).threads == 1
+    assert demcal.Simulation(1e-5, threads=2).threads == 2, "the argument wins over the variable"
+    monkeypatch.delenv("DEMCAL_NUM_THREADS")
+    import os
+
+    assert demcal.Simulation(1e-5).threads == os.cpu_count()
 
 
 def test_repr_and_version():

@@ -102,6 +102,11 @@ impl Simulation {
         Ok(())
     }
 
+    /// Number of threads the force loops run on.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+    }
+
     /// Adds a material and returns its id.
     pub fn add_material(&mut self, m: Material) -> MaterialId {
         self.ready = false;

@@ -454,6 +454,11 @@ impl Simulation {
     fn n_particles(&self) -> usize {
         self.inner.particles().len()
     }
+    /// Number of threads the engine's force loops use.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.threads()
+    }
     /// Number of walls.
     #[getter]
     fn n_walls(&self) -> usize {
