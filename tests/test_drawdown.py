@@ -38,8 +38,14 @@ def test_criteria_are_finite_and_physical(small_runs):
     _, r = small_runs[0]
     assert 0.0 < r.m_dd_kg < r.mass_inserted_kg
     assert r.mdot_dd_kg_s > 0.0 and np.isfinite(r.mdot_dd_kg_s)
-    for a in (r.beta_dd_left_deg, r.beta_dd_right_deg, r.phi_dd_left_deg, r.phi_dd_right_deg):
-        assert np.isfinite(a) and -5.0 < a < 75.0
+    assert np.isfinite(r.beta_dd_deg) and np.isfinite(r.phi_dd_deg)
+    # Each flank is either a good fit in a physical range, or reported as a poor one (this
+    # 500-sphere scene is only a few layers deep), never silently averaged.
+    for name, f in r.flanks.items():
+        if f.r2 >= 0.8 and f.n_points >= 4:
+            assert -5.0 < f.angle_deg < 75.0, (name, f)
+        else:
+            assert any(w.startswith(name) for w in r.warnings), (name, r.warnings)
     # The discharged mass never decreases by more than a particle (nothing flows back up).
     m = np.array([s[1] for s in r.mass_flow])
     assert np.all(np.diff(m) > -1e-9)

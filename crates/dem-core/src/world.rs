@@ -66,7 +66,10 @@ pub struct Simulation {
     contacts: Vec<ContactRecord>,
     next_contacts: Vec<ContactRecord>,
     cells: CellList,
+    /// Verlet list: pairs closer than R_a + R_b + skin when it was built.
     pairs: Vec<(u32, u32)>,
+    /// Positions when the Verlet list was built (empty: rebuild).
+    list_positions: Vec<Vec3>,
     ready: bool,
     rolling_kind: Option<RollingKind>,
     warnings: Vec<String>,
@@ -124,6 +127,7 @@ impl Simulation {
 
     /// Adds spheres of one material; all are checked before any is added.
     pub fn add_particles(&mut self, new: &[NewParticle], material: MaterialId) -> Result<Vec<ParticleId>> {
+        self.list_positions.clear();
         let mat = *self.materials.get(material, "material")?;
         if mat.is_rigid() {
             return Err(DemError::param("material", material.0, "is rigid (youngs_modulus = inf); rigid materials are for walls only"));
@@ -305,9 +309,20 @@ impl Simulation {
     fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
         let mut records = std::mem::take(&mut self.next_contacts);
         let time = self.time + spring_dt;
-        let Simulation { pool, cells, pairs, particles, compiled, histories, walls, rolling_kind, .. } = self;
+        let Simulation { pool, cells, pairs, list_positions, particles, compiled, histories, walls, rolling_kind, .. } = self;
         in_pool(pool, || {
-            cells.overlapping_pairs(&state.position, &particles.radius, pairs);
+            // Rebuild the Verlet list once some particle has moved more than half the skin
+            // (skin = 0.2 of the smallest radius), so no pair can start to overlap unseen.
+            let rmin = particles.radius.iter().copied().fold(f64::INFINITY, f64::min);
+            let skin = 0.2 * rmin;
+            let half2 = 0.25 * skin * skin;
+            let stale = list_positions.len() != state.position.len()
+                || state.position.par_iter().zip(list_positions.par_iter()).any(|(x, x0)| (x - x0).norm_squared() > half2);
+            if stale {
+                cells.pairs_within(&state.position, &particles.radius, skin, pairs);
+                list_positions.clear();
+                list_positions.extend_from_slice(&state.position);
+            }
             let ctx = ForceContext { parts: particles, state, params: compiled, hist: histories, walls, dt: spring_dt, time };
             // The rolling model is picked here, once; the loops below are generic over it.
             match rolling_kind.unwrap_or(RollingKind::None) {

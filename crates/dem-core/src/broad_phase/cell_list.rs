@@ -1,7 +1,7 @@
-//! A uniform cell grid rebuilt each step by counting sort.
+//! A uniform cell grid built by counting sort.
 //!
-//! The cell edge is at least the largest diameter, so overlapping spheres lie in the same or
-//! adjacent cells. The grid spans the particles' bounding box; if that would need far more cells
+//! The cell edge is at least the largest diameter plus the search margin, so spheres closer than
+//! that lie in the same or adjacent cells. The grid spans the particles' bounding box; if that would need far more cells
 //! than particles (a few particles spread far apart), the edge is enlarged. Pairs come out
 //! ordered by the lower array index, then the higher: deterministic for any thread count.
 
@@ -19,6 +19,12 @@ pub struct CellList {
 impl CellList {
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
     pub fn overlapping_pairs(&mut self, pos: &[Vec3], radius: &[f64], out: &mut Vec<(u32, u32)>) {
+        self.pairs_within(pos, radius, 0.0, out)
+    }
+
+    /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b + `margin` (a Verlet list
+    /// with skin `margin`), appending to `out` (cleared).
+    pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) {
         out.clear();
         let n = pos.len();
         if n < 2 {
@@ -34,7 +40,7 @@ impl CellList {
         }
         let extent = hi - lo;
         // Non-finite extents (the world checks positions first) fall back to one cell.
-        let mut h = if extent.iter().all(|e| e.is_finite()) { (2.0 * rmax).max(f64::MIN_POSITIVE) } else { f64::INFINITY };
+        let mut h = if extent.iter().all(|e| e.is_finite()) { (2.0 * rmax + margin).max(f64::MIN_POSITIVE) } else { f64::INFINITY };
         let max_cells = 8 * n + 64;
         let dims = loop {
             let d = [0, 1, 2].map(|k| (extent[k] / h).floor().min(1e12) as usize + 1);
@@ -87,7 +93,7 @@ impl CellList {
                                 if b <= a {
                                     continue;
                                 }
-                                let rs = ra + radius[b];
+                                let rs = ra + radius[b] + margin;
                                 if (xa - pos[b]).norm_squared() < rs * rs {
                                     found.push((a as u32, b as u32));
                                 }
