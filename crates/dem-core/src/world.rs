@@ -1,7 +1,7 @@
 //! The simulation: data sets, the force pipeline and the integrator loop.
 
 use crate::broad_phase::CellList;
-use crate::contact::rolling::{self, AnyRolling, NoRolling, RollingKind, RollingModel};
+use crate::contact::rolling::{self, AnyRolling, Bodies, NoRolling, RollingKind, RollingModel};
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
 use crate::error::{positive, DemError, Result};
 use crate::integrator;
@@ -489,15 +489,17 @@ impl ForceContext<'_> {
             velocity,
             radius: ri * rj / (ri + rj),
             mass: mi * mj / (mi + mj),
-            omega_i: s.angular_velocity[i],
-            omega_j: s.angular_velocity[j],
-            radius_i: ri,
-            radius_j: rj,
-            mass_i: mi,
-            mass_j: mj,
-            inertia_i: p.inertia[i],
-            inertia_j: p.inertia[j],
-            wall: false,
+            bodies: Bodies {
+                omega_i: s.angular_velocity[i],
+                omega_j: s.angular_velocity[j],
+                radius_i: ri,
+                radius_j: rj,
+                mass_i: mi,
+                mass_j: mj,
+                inertia_i: p.inertia[i],
+                inertia_j: p.inertia[j],
+                wall: false,
+            },
         };
         let key = (p.id[i], Partner::Particle(p.id[j]));
         let mut history = self.hist.get(&key).copied().unwrap_or_default();
@@ -561,15 +563,17 @@ impl ForceContext<'_> {
                     velocity,
                     radius: r,
                     mass: p.mass[a],
-                    omega_i: s.angular_velocity[a],
-                    omega_j: wall.angular_velocity(self.time),
-                    radius_i: r,
-                    radius_j: f64::INFINITY,
-                    mass_i: p.mass[a],
-                    mass_j: f64::INFINITY,
-                    inertia_i: p.inertia[a],
-                    inertia_j: f64::INFINITY,
-                    wall: true,
+                    bodies: Bodies {
+                        omega_i: s.angular_velocity[a],
+                        omega_j: wall.angular_velocity(self.time),
+                        radius_i: r,
+                        radius_j: f64::INFINITY,
+                        mass_i: p.mass[a],
+                        mass_j: f64::INFINITY,
+                        inertia_i: p.inertia[a],
+                        inertia_j: f64::INFINITY,
+                        wall: true,
+                    },
                 };
                 let wid = WallId(w as u32);
                 let (sub, mut history) = self.wall_history(p.id[a], wid, sub, &n, wall.is_mesh(), &mut taken);

@@ -59,24 +59,8 @@ pub struct ContactInput {
     pub radius: f64,
     /// m*, kg.
     pub mass: f64,
-    /// ω_i, rad/s.
-    pub omega_i: Vec3,
-    /// ω_j, rad/s (the wall's angular velocity at walls).
-    pub omega_j: Vec3,
-    /// R_i, m.
-    pub radius_i: f64,
-    /// R_j, m (∞ at walls).
-    pub radius_j: f64,
-    /// m_i, kg.
-    pub mass_i: f64,
-    /// m_j, kg (∞ at walls).
-    pub mass_j: f64,
-    /// I_i, kg·m².
-    pub inertia_i: f64,
-    /// I_j, kg·m² (∞ at walls).
-    pub inertia_j: f64,
-    /// Whether j is a wall.
-    pub wall: bool,
+    /// The two bodies (for rolling resistance).
+    pub bodies: rolling::Bodies,
 }
 
 /// What one contact exerts.
@@ -142,21 +126,13 @@ pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut Con
         Some(rp) => {
             let input = rolling::RollingInput {
                 normal: n,
-                omega_i: c.omega_i,
-                omega_j: c.omega_j,
-                radius_i: c.radius_i,
-                radius_j: c.radius_j,
-                mass_i: c.mass_i,
-                mass_j: c.mass_j,
-                inertia_i: c.inertia_i,
-                inertia_j: c.inertia_j,
+                bodies: c.bodies,
                 radius: c.radius,
                 mass: c.mass,
                 normal_load,
                 normal_stiffness: nout.elastic / c.overlap,
                 tangential_stiffness: nout.tangential_stiffness,
                 dt,
-                wall: c.wall,
             };
             let mut h = R::load(&hist.rolling);
             let t = R::torque(rp, &input, &mut h);

@@ -86,11 +86,9 @@ pub use epsd::{EpsdHistory, EpsdParams, RollingStiffness};
 pub use registry::{ModelInfo, ParamInfo, ParamValue, REGISTRY};
 pub use slider::{SliderHistory, SliderParams};
 
-/// What a rolling model sees of one contact.
+/// The two bodies of a contact, as the rolling models see them.
 #[derive(Debug, Clone, Copy)]
-pub struct RollingInput {
-    /// Unit normal n (from j, or the wall, to i).
-    pub normal: Vec3,
+pub struct Bodies {
     /// ω_i, rad/s.
     pub omega_i: Vec3,
     /// ω_j, rad/s (the wall's angular velocity at walls).
@@ -107,6 +105,17 @@ pub struct RollingInput {
     pub inertia_i: f64,
     /// I_j, kg·m² (∞ at walls).
     pub inertia_j: f64,
+    /// Whether j is a wall.
+    pub wall: bool,
+}
+
+/// What a rolling model sees of one contact (the bodies' fields read through `Deref`).
+#[derive(Debug, Clone, Copy)]
+pub struct RollingInput {
+    /// Unit normal n (from j, or the wall, to i).
+    pub normal: Vec3,
+    /// The two bodies.
+    pub bodies: Bodies,
     /// R_r: R* for a pair, R_i at a wall, m.
     pub radius: f64,
     /// m*, kg.
@@ -119,8 +128,13 @@ pub struct RollingInput {
     pub tangential_stiffness: f64,
     /// Time the springs advance by, s.
     pub dt: f64,
-    /// Whether j is a wall.
-    pub wall: bool,
+}
+
+impl std::ops::Deref for RollingInput {
+    type Target = Bodies;
+    fn deref(&self) -> &Bodies {
+        &self.bodies
+    }
 }
 
 impl RollingInput {
@@ -374,21 +388,23 @@ pub(crate) mod test_support {
         let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
         RollingInput {
             normal: Vec3::z(),
-            omega_i,
-            omega_j,
-            radius_i: r,
-            radius_j: r,
-            mass_i: m,
-            mass_j: m,
-            inertia_i: 0.4 * m * r * r,
-            inertia_j: 0.4 * m * r * r,
+            bodies: Bodies {
+                omega_i,
+                omega_j,
+                radius_i: r,
+                radius_j: r,
+                mass_i: m,
+                mass_j: m,
+                inertia_i: 0.4 * m * r * r,
+                inertia_j: 0.4 * m * r * r,
+                wall: false,
+            },
             radius: r / 2.0,
             mass: m / 2.0,
             normal_load: 1.0,
             normal_stiffness: 1e4,
             tangential_stiffness: 8e3,
             dt,
-            wall: false,
         }
     }
 

@@ -69,8 +69,8 @@ mod tests {
     fn each_particle_uses_its_own_radius_and_there_is_no_reaction() {
         // Particle j twice as large, rolling; i still. Only j gets a torque, capped at μ_r R_j F_N.
         let mut c = pair_input(Vec3::zeros(), Vec3::new(0.0, 1.0, 0.0), 1e-2);
-        c.radius_j = 0.01;
-        c.mass_j *= 8.0;
+        c.bodies.radius_j = 0.01;
+        c.bodies.mass_j *= 8.0;
         let mut h = EpsdPairHistory::default();
         let mut t = RollingTorque::default();
         for _ in 0..1000 {
@@ -91,7 +91,7 @@ mod tests {
     fn at_a_wall_the_wall_spin_is_subtracted() {
         let w = Vec3::new(0.0, 4.0, 0.0);
         let mut c = pair_input(w, w, 1e-5);
-        c.wall = true;
+        c.bodies.wall = true;
         assert_eq!(once::<TypeCModified>(&P, &c), RollingTorque::default());
     }
 }

@@ -43,7 +43,7 @@ mod tests {
     fn own_radius_no_reaction_and_independent_of_speed() {
         for w in [1e-3, 1.0, 1e3] {
             let mut c = pair_input(Vec3::new(w, 0.0, 0.0), Vec3::zeros(), 1e-5);
-            c.radius_i = 0.008;
+            c.bodies.radius_i = 0.008;
             let t = once::<TypeD>(&P, &c);
             assert!((t.on_i.x + 0.1 * 0.008).abs() < 1e-15, "|ω| = {w}");
             assert_eq!(t.on_j, Vec3::zeros(), "j does not roll and gets no reaction");
