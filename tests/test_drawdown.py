@@ -104,3 +104,13 @@ def test_lifting_cylinder_heap_small(tmp_path):
     with pytest.raises(demcal.ParameterError) as e:
         LiftingCylinder(n_particles=10**6)
     assert e.value.parameter == "n_particles"
+
+
+def test_cli_heap_writes_its_criteria(tmp_path):
+    out = tmp_path / "heap"
+    res = subprocess.run([sys.executable, "-m", "demcal.cli", "heap", "--n-particles", "300", "--t-max", "5", "--no-progress",
+                          "--out", str(out)], capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    crit = json.loads((out / "criteria.json").read_text())
+    assert crit["n_particles"] == 300 and len(crit["sector_angles_deg"]) == 8
+    assert "heap angle" in res.stdout
