@@ -27,6 +27,7 @@ pub mod integrator;
 pub mod interaction;
 pub mod material;
 pub mod math;
+mod neighbors;
 pub mod particles;
 pub mod timestep;
 pub mod walls;
@@ -38,9 +39,9 @@ pub use error::{DemError, Result};
 pub use interaction::InteractionParams;
 pub use material::{Material, MaterialId};
 pub use math::Vec3;
+/// The nalgebra version the engine is built on, for downstream crates.
+pub use nalgebra;
 pub use particles::{NewParticle, ParticleId};
 pub use timestep::DtSuggestion;
 pub use walls::{AabbBox, MeshReport, Motion, Plane, Rotate, Translate, WallId, WallShape};
 pub use world::{ContactRecord, Partner, Simulation};
-/// The nalgebra version the engine is built on, for downstream crates.
-pub use nalgebra;

@@ -1,6 +1,5 @@
 //! The simulation: data sets, the force pipeline and the integrator loop.
 
-use crate::broad_phase::CellList;
 use crate::contact::rolling::{self, AnyRolling, Bodies, NoRolling, RollingKind, RollingModel};
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
 use crate::error::{positive, DemError, Result};
@@ -8,6 +7,9 @@ use crate::integrator;
 use crate::interaction::{CompiledInteractions, InteractionParams, InteractionTable};
 use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
+use crate::neighbors::{
+    NeighborList, PairContacts, PairForces, WallBlock, WallRecord, NONE, WALL_BLOCK,
+};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
@@ -24,9 +26,6 @@ pub enum Partner {
     /// matched by normal direction for meshes).
     Wall(WallId, u8),
 }
-
-/// Key of a contact's history: the particle with the smaller id first, then its partner.
-pub type ContactKey = (ParticleId, Partner);
 
 /// One active contact as seen in the last force evaluation. Forces act on particle `i`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,8 +44,20 @@ pub struct ContactRecord {
     pub forces: ContactForces,
     /// History after this evaluation.
     pub history: ContactHistory,
-    idx_i: u32,
-    idx_j: u32,
+}
+
+/// Geometry of a particle pair: (overlap, unit normal from j to i, contact point), or `None`
+/// when they do not touch.
+#[inline]
+fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, Vec3)> {
+    let d = xi - xj;
+    let dist = d.norm();
+    let overlap = ri + rj - dist;
+    if overlap <= 0.0 || dist == 0.0 {
+        return None;
+    }
+    let n = d / dist;
+    Some((overlap, n, xi - n * (ri - 0.5 * overlap)))
 }
 
 /// A discrete element simulation of spheres.
@@ -62,25 +73,33 @@ pub struct Simulation {
     particles: ParticleSet,
     next: ParticleState,
     walls: Vec<Wall>,
-    histories: HashMap<ContactKey, ContactHistory>,
-    contacts: Vec<ContactRecord>,
-    next_contacts: Vec<ContactRecord>,
-    cells: CellList,
-    /// Verlet list: pairs closer than R_a + R_b + skin when it was built.
-    pairs: Vec<(u32, u32)>,
-    /// Positions when the Verlet list was built (empty: rebuild).
-    list_positions: Vec<Vec3>,
+    /// Verlet list, pair slots and wall candidates.
+    list: NeighborList,
+    /// Particle-pair contacts of the last accepted evaluation, and of the one in progress.
+    pair_contacts: PairContacts,
+    next_pair_contacts: PairContacts,
+    /// Wall contacts, in blocks of particles, likewise.
+    wall_blocks: Vec<WallBlock>,
+    next_wall_blocks: Vec<WallBlock>,
+    /// Histories (and normals, to match mesh features) of the accepted wall contacts.
+    wall_histories: HashMap<(ParticleId, WallId, u8), (ContactHistory, Vec3)>,
     ready: bool,
     rolling_kind: Option<RollingKind>,
     warnings: Vec<String>,
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// Wall poses at the start of the step in progress (restored if it fails).
+    saved_poses: Vec<nalgebra::Isometry3<f64>>,
 }
 
 fn finite3(name: &str, v: &Vec3) -> Result<()> {
     if v.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
-        Err(DemError::param(name, format!("[{}, {}, {}]", v.x, v.y, v.z), "must be finite"))
+        Err(DemError::param(
+            name,
+            format!("[{}, {}, {}]", v.x, v.y, v.z),
+            "must be finite",
+        ))
     }
 }
 
@@ -89,7 +108,11 @@ impl Simulation {
     pub fn new(dt: f64, gravity: Vec3) -> Result<Self> {
         positive("dt", dt)?;
         finite3("gravity", &gravity)?;
-        Ok(Simulation { dt, gravity, ..Default::default() })
+        Ok(Simulation {
+            dt,
+            gravity,
+            ..Default::default()
+        })
     }
 
     /// Runs the force loops on a pool of `threads` threads (`None`: rayon's global pool, all
@@ -97,9 +120,18 @@ impl Simulation {
     pub fn set_threads(&mut self, threads: Option<usize>) -> Result<()> {
         self.pool = match threads {
             None => None,
-            Some(0) => return Err(DemError::param("threads", 0, "must be >= 1 (or None for all cores)")),
+            Some(0) => {
+                return Err(DemError::param(
+                    "threads",
+                    0,
+                    "must be >= 1 (or None for all cores)",
+                ))
+            }
             Some(n) => Some(Arc::new(
-                rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| DemError::param("threads", n, e.to_string()))?,
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .map_err(|e| DemError::param("threads", n, e.to_string()))?,
             )),
         };
         Ok(())
@@ -107,7 +139,9 @@ impl Simulation {
 
     /// Number of threads the force loops run on.
     pub fn threads(&self) -> usize {
-        self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+        self.pool
+            .as_ref()
+            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
 
     /// Adds a material and returns its id.
@@ -117,7 +151,12 @@ impl Simulation {
     }
 
     /// Sets the interaction of two materials (order does not matter).
-    pub fn set_interaction(&mut self, a: MaterialId, b: MaterialId, p: InteractionParams) -> Result<()> {
+    pub fn set_interaction(
+        &mut self,
+        a: MaterialId,
+        b: MaterialId,
+        p: InteractionParams,
+    ) -> Result<()> {
         self.materials.get(a, "m1")?;
         self.materials.get(b, "m2")?;
         self.interactions.set(a, b, p);
@@ -126,11 +165,19 @@ impl Simulation {
     }
 
     /// Adds spheres of one material; all are checked before any is added.
-    pub fn add_particles(&mut self, new: &[NewParticle], material: MaterialId) -> Result<Vec<ParticleId>> {
-        self.list_positions.clear();
+    pub fn add_particles(
+        &mut self,
+        new: &[NewParticle],
+        material: MaterialId,
+    ) -> Result<Vec<ParticleId>> {
+        self.list.invalidate();
         let mat = *self.materials.get(material, "material")?;
         if mat.is_rigid() {
-            return Err(DemError::param("material", material.0, "is rigid (youngs_modulus = inf); rigid materials are for walls only"));
+            return Err(DemError::param(
+                "material",
+                material.0,
+                "is rigid (youngs_modulus = inf); rigid materials are for walls only",
+            ));
         }
         for p in new {
             positive("radius", p.radius)?;
@@ -139,11 +186,19 @@ impl Simulation {
             finite3("angular_velocities", &p.angular_velocity)?;
         }
         self.ready = false;
-        Ok(new.iter().map(|p| self.particles.push(p, mat.density, material)).collect())
+        Ok(new
+            .iter()
+            .map(|p| self.particles.push(p, mat.density, material))
+            .collect())
     }
 
     /// Adds a wall of any shape with a prescribed motion.
-    pub fn add_wall(&mut self, shape: WallShape, material: MaterialId, motion: Motion) -> Result<WallId> {
+    pub fn add_wall(
+        &mut self,
+        shape: WallShape,
+        material: MaterialId,
+        motion: Motion,
+    ) -> Result<WallId> {
         self.materials.get(material, "material")?;
         self.walls.push(Wall::new(shape, material, motion));
         self.ready = false;
@@ -161,10 +216,20 @@ impl Simulation {
     }
 
     /// Adds a triangle-mesh wall; returns its id and what the mesh builder merged or dropped.
-    pub fn add_mesh(&mut self, vertices: &[Vec3], triangles: &[[u32; 3]], material: MaterialId, motion: Motion, what: &str) -> Result<(WallId, MeshReport)> {
+    pub fn add_mesh(
+        &mut self,
+        vertices: &[Vec3],
+        triangles: &[[u32; 3]],
+        material: MaterialId,
+        motion: Motion,
+        what: &str,
+    ) -> Result<(WallId, MeshReport)> {
         self.materials.get(material, "material")?;
         let (mesh, report) = MeshShape::new(vertices, triangles, what)?;
-        Ok((self.add_wall(WallShape::Mesh(mesh), material, motion)?, report))
+        Ok((
+            self.add_wall(WallShape::Mesh(mesh), material, motion)?,
+            report,
+        ))
     }
 
     /// Replaces the prescribed motion of wall `w` (from the current time on; its pose is kept).
@@ -187,7 +252,13 @@ impl Simulation {
 
     /// The wall with this id, or a parameter error.
     pub fn wall(&self, w: WallId) -> Result<&Wall> {
-        self.walls.get(w.0 as usize).ok_or_else(|| DemError::param("wall_id", w.0, format!("unknown wall (have {})", self.walls.len())))
+        self.walls.get(w.0 as usize).ok_or_else(|| {
+            DemError::param(
+                "wall_id",
+                w.0,
+                format!("unknown wall (have {})", self.walls.len()),
+            )
+        })
     }
 
     /// Time step, s.
@@ -222,9 +293,99 @@ impl Simulation {
     pub fn walls(&self) -> &[Wall] {
         &self.walls
     }
-    /// Contacts of the last force evaluation.
-    pub fn contacts(&self) -> &[ContactRecord] {
-        &self.contacts
+    /// Contacts of the last force evaluation: particle pairs in neighbour-list order, then wall
+    /// contacts by particle and wall. Assembled on request (the force loop keeps a leaner form).
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        let (p, s) = (&self.particles, &self.particles.state);
+        let c = &self.pair_contacts;
+        let mut out = Vec::with_capacity(c.len());
+        for k in 0..c.len() {
+            let (i, j) = self.list.pairs[c.pair[k] as usize];
+            let (i, j) = (i as usize, j as usize);
+            let f = &c.forces[k];
+            // The positions are those the forces were evaluated at, so the geometry is the same.
+            let (overlap, normal, point) =
+                pair_geometry(&s.position[i], &s.position[j], p.radius[i], p.radius[j])
+                    .unwrap_or((0.0, Vec3::zeros(), s.position[i]));
+            let ft = f.tangential_force;
+            let forces = ContactForces {
+                normal_force: f.normal_force,
+                tangential_force: ft,
+                torque_i: f.torque_i,
+                torque_j: f.torque_j,
+                rolling_torque_i: f.torque_i - (point - s.position[i]).cross(&ft),
+                rolling_torque_j: f.torque_j - (point - s.position[j]).cross(&(-ft)),
+            };
+            out.push(ContactRecord {
+                i: p.id[i],
+                j: Partner::Particle(p.id[j]),
+                overlap,
+                normal,
+                point,
+                forces,
+                history: c.history[k],
+            });
+        }
+        for r in self.wall_blocks.iter().flat_map(|b| &b.records) {
+            out.push(ContactRecord {
+                i: p.id[r.a as usize],
+                j: Partner::Wall(WallId(r.w), r.sub),
+                overlap: r.overlap,
+                normal: r.normal,
+                point: r.point,
+                forces: r.forces,
+                history: r.history,
+            });
+        }
+        out
+    }
+
+    /// Number of active contacts (particle pairs and wall contacts) of the last evaluation.
+    pub fn n_contacts(&self) -> usize {
+        self.pair_contacts.len()
+            + self
+                .wall_blocks
+                .iter()
+                .map(|b| b.records.len())
+                .sum::<usize>()
+    }
+
+    /// Times the neighbour list has been built.
+    pub fn neighbor_builds(&self) -> u64 {
+        self.list.builds
+    }
+
+    /// Bytes the engine holds for particles, the neighbour list and contacts (buffer
+    /// capacities; walls' meshes excluded).
+    pub fn memory_bytes(&self) -> usize {
+        let v3 = size_of::<Vec3>();
+        let state = |s: &ParticleState| {
+            (s.position.capacity()
+                + s.velocity.capacity()
+                + s.angular_velocity.capacity()
+                + s.force.capacity()
+                + s.torque.capacity())
+                * v3
+        };
+        let p = &self.particles;
+        let props = p.id.capacity() * 8
+            + (p.radius.capacity() + p.mass.capacity() + p.inertia.capacity()) * 8
+            + p.material.capacity() * size_of::<MaterialId>();
+        let walls = |b: &[WallBlock]| {
+            b.iter()
+                .map(|b| b.records.capacity() * size_of::<WallRecord>() + b.scratch.capacity() * 64)
+                .sum::<usize>()
+        };
+        state(&p.state)
+            + state(&self.next)
+            + props
+            + self.list.bytes()
+            + self.pair_contacts.bytes()
+            + self.next_pair_contacts.bytes()
+            + walls(&self.wall_blocks)
+            + walls(&self.next_wall_blocks)
+            + self.wall_histories.capacity()
+                * (size_of::<(ParticleId, WallId, u8)>() + size_of::<(ContactHistory, Vec3)>() + 1)
     }
     /// Warnings raised since the last call (e.g. an unsafe time step); drains them.
     pub fn take_warnings(&mut self) -> Vec<String> {
@@ -254,7 +415,11 @@ impl Simulation {
         let mut kind: Option<RollingKind> = None;
         for (k, &a) in used.iter().enumerate() {
             let self_pair = (count(a) > 1).then_some(&a);
-            for &b in self_pair.into_iter().chain(&used[k + 1..]).chain(&wall_mats) {
+            for &b in self_pair
+                .into_iter()
+                .chain(&used[k + 1..])
+                .chain(&wall_mats)
+            {
                 let Some(p) = self.compiled.get(a, b) else {
                     return Err(DemError::param(
                         "interaction",
@@ -271,7 +436,13 @@ impl Simulation {
         }
         self.rolling_kind = kind;
         if !self.particles.is_empty() {
-            let vmax = self.particles.state.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+            let vmax = self
+                .particles
+                .state
+                .velocity
+                .iter()
+                .map(|v| v.norm())
+                .fold(0.0, f64::max);
             if let Ok(s) = suggest_dt(self, (2.0 * vmax).clamp(1.0, f64::MAX)) {
                 self.warnings.extend(s.warning(self.dt));
             }
@@ -280,79 +451,123 @@ impl Simulation {
         let result = self.evaluate_forces(&mut state, 0.0);
         self.particles.state = state;
         result?;
-        std::mem::swap(&mut self.contacts, &mut self.next_contacts);
         self.commit_contacts();
         self.ready = true;
         Ok(())
     }
 
+    /// Makes the evaluation just done the accepted one: contacts, slots, wall histories and loads.
     fn commit_contacts(&mut self) {
-        self.histories.clear();
-        self.histories.extend(self.contacts.iter().map(|c| ((c.i, c.j), c.history)));
+        std::mem::swap(&mut self.pair_contacts, &mut self.next_pair_contacts);
+        std::mem::swap(&mut self.wall_blocks, &mut self.next_wall_blocks);
+        std::mem::swap(&mut self.list.prev_slot, &mut self.list.slot);
+        self.wall_histories.clear();
         for w in &mut self.walls {
             w.force = Vec3::zeros();
             w.torque = Vec3::zeros();
         }
-        for c in &self.contacts {
-            if let Partner::Wall(w, _) = c.j {
-                let f = -c.forces.force();
-                let wall = &mut self.walls[w.0 as usize];
-                wall.force += f;
-                wall.torque += c.point.cross(&f);
-            }
+        let ids = &self.particles.id;
+        for r in self.wall_blocks.iter().flat_map(|b| &b.records) {
+            self.wall_histories.insert(
+                (ids[r.a as usize], WallId(r.w), r.sub),
+                (r.history, r.normal),
+            );
+            let f = -r.forces.force();
+            let wall = &mut self.walls[r.w as usize];
+            wall.force += f;
+            wall.torque += r.point.cross(&f);
         }
     }
 
-    /// Computes the contact list and total forces of `state`, advancing the springs by
-    /// `spring_dt`. Writes `state.force`/`torque` and `self.next_contacts`; the current contacts
-    /// and histories are read only.
+    /// Computes the contacts and total forces of `state`, advancing the springs by `spring_dt`.
+    /// Writes `state.force`/`torque`, the next pair contacts and wall blocks; the accepted
+    /// contacts and histories are read only.
     fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
-        let mut records = std::mem::take(&mut self.next_contacts);
         let time = self.time + spring_dt;
-        let Simulation { pool, cells, pairs, list_positions, particles, compiled, histories, walls, rolling_kind, .. } = self;
+        let Simulation {
+            pool,
+            list,
+            particles,
+            compiled,
+            pair_contacts,
+            next_pair_contacts,
+            wall_blocks: _,
+            next_wall_blocks,
+            wall_histories,
+            walls,
+            rolling_kind,
+            gravity,
+            ..
+        } = self;
         in_pool(pool, || {
-            // Rebuild the Verlet list once some particle has moved more than half the skin
-            // (skin = 0.2 of the smallest radius), so no pair can start to overlap unseen.
-            let rmin = particles.radius.iter().copied().fold(f64::INFINITY, f64::min);
-            let skin = 0.2 * rmin;
-            let half2 = 0.25 * skin * skin;
-            let stale = list_positions.len() != state.position.len()
-                || state.position.par_iter().zip(list_positions.par_iter()).any(|(x, x0)| (x - x0).norm_squared() > half2);
-            if stale {
-                cells.pairs_within(&state.position, &particles.radius, skin, pairs);
-                list_positions.clear();
-                list_positions.extend_from_slice(&state.position);
+            if list.is_stale(&state.position, walls) {
+                list.rebuild(particles, &state.position, walls, pair_contacts);
             }
-            let ctx = ForceContext { parts: particles, state, params: compiled, hist: histories, walls, dt: spring_dt, time };
+            let ctx = ForceContext {
+                parts: particles,
+                state,
+                params: compiled,
+                wall_hist: wall_histories,
+                walls,
+                dt: spring_dt,
+                time,
+                masked: list.masked_walls(walls),
+            };
             // The rolling model is picked here, once; the loops below are generic over it.
+            let (cur, next, blocks) = (
+                &*pair_contacts,
+                &mut *next_pair_contacts,
+                &mut *next_wall_blocks,
+            );
             match rolling_kind.unwrap_or(RollingKind::None) {
-                RollingKind::None => ctx.collect::<NoRolling>(pairs, &mut records),
-                RollingKind::A => ctx.collect::<rolling::type_a::TypeA>(pairs, &mut records),
-                RollingKind::B => ctx.collect::<rolling::type_b::TypeB>(pairs, &mut records),
-                RollingKind::C => ctx.collect::<rolling::type_c::TypeC>(pairs, &mut records),
-                RollingKind::CModified => ctx.collect::<rolling::type_c_modified::TypeCModified>(pairs, &mut records),
-                RollingKind::D => ctx.collect::<rolling::type_d::TypeD>(pairs, &mut records),
-                RollingKind::E => ctx.collect::<rolling::type_e::TypeE>(pairs, &mut records),
-                RollingKind::F => ctx.collect::<rolling::type_f::TypeF>(pairs, &mut records),
-                RollingKind::Mixed => ctx.collect::<AnyRolling>(pairs, &mut records),
+                RollingKind::None => ctx.evaluate::<NoRolling>(list, cur, next, blocks),
+                RollingKind::A => ctx.evaluate::<rolling::type_a::TypeA>(list, cur, next, blocks),
+                RollingKind::B => ctx.evaluate::<rolling::type_b::TypeB>(list, cur, next, blocks),
+                RollingKind::C => ctx.evaluate::<rolling::type_c::TypeC>(list, cur, next, blocks),
+                RollingKind::CModified => {
+                    ctx.evaluate::<rolling::type_c_modified::TypeCModified>(list, cur, next, blocks)
+                }
+                RollingKind::D => ctx.evaluate::<rolling::type_d::TypeD>(list, cur, next, blocks),
+                RollingKind::E => ctx.evaluate::<rolling::type_e::TypeE>(list, cur, next, blocks),
+                RollingKind::F => ctx.evaluate::<rolling::type_f::TypeF>(list, cur, next, blocks),
+                RollingKind::Mixed => ctx.evaluate::<AnyRolling>(list, cur, next, blocks),
             }
+            // Per-particle sums in a fixed order: gravity, pairs in list order, then walls.
+            let (g, mass) = (*gravity, &particles.mass);
+            let (adj_start, adj, slot, forces) =
+                (&list.adj_start, &list.adj, &list.slot, &next.forces);
+            state
+                .force
+                .par_iter_mut()
+                .zip(state.torque.par_iter_mut())
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(k, (fk, tk))| {
+                    let mut f = g * mass[k];
+                    let mut t = Vec3::zeros();
+                    for &e in &adj[adj_start[k] as usize..adj_start[k + 1] as usize] {
+                        let s = slot[(e >> 1) as usize];
+                        if s == NONE {
+                            continue;
+                        }
+                        let c = &forces[s as usize];
+                        if e & 1 == 0 {
+                            f += c.normal_force + c.tangential_force;
+                            t += c.torque_i;
+                        } else {
+                            f -= c.normal_force + c.tangential_force;
+                            t += c.torque_j;
+                        }
+                    }
+                    *fk = f;
+                    *tk = t;
+                });
         });
-        let parts = &self.particles;
-        for k in 0..parts.len() {
-            state.force[k] = self.gravity * parts.mass[k];
-            state.torque[k] = Vec3::zeros();
+        for r in next_wall_blocks.iter().flat_map(|b| &b.records) {
+            let a = r.a as usize;
+            state.force[a] += r.forces.force();
+            state.torque[a] += r.forces.torque_i;
         }
-        for c in &records {
-            let (a, b) = (c.idx_i as usize, c.idx_j as usize);
-            let f = c.forces.force();
-            state.force[a] += f;
-            state.torque[a] += c.forces.torque_i;
-            if let Partner::Particle(_) = c.j {
-                state.force[b] -= f;
-                state.torque[b] += c.forces.torque_j;
-            }
-        }
-        self.next_contacts = records;
         Ok(())
     }
 
@@ -362,9 +577,12 @@ impl Simulation {
         self.prepare()?;
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
-        integrator::first_half(&self.particles, &mut next, dt);
+        in_pool(&self.pool, || {
+            integrator::first_half(&self.particles, &mut next, dt)
+        });
         // Walls move to their poses at t + dt; kept to restore if the step fails.
-        let poses: Vec<_> = self.walls.iter().map(|w| w.pose).collect();
+        self.saved_poses.clear();
+        self.saved_poses.extend(self.walls.iter().map(|w| w.pose));
         for w in self.walls.iter_mut().filter(|w| !w.motion.is_static()) {
             w.pose = w.motion.advance(&w.pose, self.time, dt);
         }
@@ -372,19 +590,25 @@ impl Simulation {
         let mut bad = integrator::first_non_finite(&next);
         if bad.is_none() {
             self.evaluate_forces(&mut next, dt)?;
-            integrator::second_half(&self.particles, &mut next, dt);
+            in_pool(&self.pool, || {
+                integrator::second_half(&self.particles, &mut next, dt)
+            });
             bad = integrator::first_non_finite(&next);
         }
         if let Some((k, quantity)) = bad {
             self.next = next;
-            for (w, p) in self.walls.iter_mut().zip(poses) {
-                w.pose = p;
+            for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
+                w.pose = *p;
             }
-            return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
+            return Err(DemError::Diverged {
+                step: self.steps,
+                time: self.time,
+                particle: self.particles.id[k].0,
+                quantity: quantity.into(),
+            });
         }
         std::mem::swap(&mut self.particles.state, &mut next);
         self.next = next;
-        std::mem::swap(&mut self.contacts, &mut self.next_contacts);
         self.commit_contacts();
         self.steps += 1;
         self.time += dt;
@@ -402,7 +626,11 @@ impl Simulation {
     /// Number of steps that `duration` (s) takes, rounded to the nearest step.
     pub fn steps_for(&self, duration: f64) -> Result<u64> {
         if !(duration.is_finite() && duration >= 0.0) {
-            return Err(DemError::param("duration", duration, "must be finite and >= 0"));
+            return Err(DemError::param(
+                "duration",
+                duration,
+                "must be finite and >= 0",
+            ));
         }
         Ok((duration / self.dt).round() as u64)
     }
@@ -427,59 +655,110 @@ struct ForceContext<'a> {
     parts: &'a ParticleSet,
     state: &'a ParticleState,
     params: &'a CompiledInteractions,
-    hist: &'a HashMap<ContactKey, ContactHistory>,
+    wall_hist: &'a HashMap<(ParticleId, WallId, u8), (ContactHistory, Vec3)>,
     walls: &'a [Wall],
     dt: f64,
     /// Time of the state being evaluated, s (for wall velocities).
     time: f64,
+    /// Walls tested only against their candidates (see [`NeighborList::masked_walls`]).
+    masked: u64,
 }
 
 impl ForceContext<'_> {
-    /// All contacts of the current state with rolling model `R`, into `records`: pairs in
-    /// neighbour-list order, then wall contacts by particle and wall.
-    fn collect<R: RollingModel>(&self, pairs: &[(u32, u32)], records: &mut Vec<ContactRecord>) {
-        records.clear();
-        records.par_extend(pairs.par_iter().with_min_len(64).filter_map(|&(a, b)| self.pair::<R>(a as usize, b as usize)));
+    /// All contacts of the current state with rolling model `R`: the touching pairs of the list,
+    /// compacted into `next` in list order (their slots into `list.slot`), and the wall contacts
+    /// into `blocks` by particle and wall.
+    fn evaluate<R: RollingModel>(
+        &self,
+        list: &mut NeighborList,
+        cur: &PairContacts,
+        next: &mut PairContacts,
+        blocks: &mut Vec<WallBlock>,
+    ) {
+        let (p, s) = (self.parts, self.state);
+        let pairs = &list.pairs;
+        // Which pairs touch (a distance test), then their slots in list order.
+        list.slot
+            .par_iter_mut()
+            .zip(pairs.par_iter())
+            .with_min_len(2048)
+            .for_each(|(slot, &(i, j))| {
+                let (i, j) = (i as usize, j as usize);
+                // The same test as `pair_geometry`, so every slot is a contact.
+                let dist = (s.position[i] - s.position[j]).norm();
+                *slot = if p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0 {
+                    0
+                } else {
+                    NONE
+                };
+            });
+        next.pair.clear();
+        for (k, slot) in list.slot.iter_mut().enumerate() {
+            if *slot != NONE {
+                *slot = next.pair.len() as u32;
+                next.pair.push(k as u32);
+            }
+        }
+        let m = next.pair.len();
+        next.forces.resize(m, PairForces::default());
+        next.history.resize(m, ContactHistory::default());
+        let prev = &list.prev_slot;
+        next.pair
+            .par_iter()
+            .zip(next.forces.par_iter_mut())
+            .zip(next.history.par_iter_mut())
+            .with_min_len(128)
+            .for_each(|((&k, f), h)| {
+                let (i, j) = pairs[k as usize];
+                let slot = prev[k as usize];
+                *h = if slot == NONE {
+                    ContactHistory::default()
+                } else {
+                    cur.history[slot as usize]
+                };
+                *f = self.pair::<R>(i as usize, j as usize, h);
+            });
+        let n = p.len();
+        blocks.resize_with(n.div_ceil(WALL_BLOCK), WallBlock::default);
         if self.walls.is_empty() {
+            blocks.iter_mut().for_each(|b| b.records.clear());
             return;
         }
-        // Folded per split and concatenated in order: the same sequence for any thread count.
-        let wall_records: Vec<Vec<ContactRecord>> = (0..self.parts.len())
-            .into_par_iter()
-            .with_min_len(256)
-            .fold(Vec::new, |mut acc, a| {
-                self.walls_of::<R>(a, &mut acc);
-                acc
-            })
-            .collect();
-        for v in wall_records {
-            records.extend(v);
-        }
+        let mask = &list.wall_mask;
+        blocks.par_iter_mut().enumerate().for_each(|(b, block)| {
+            block.records.clear();
+            for a in b * WALL_BLOCK..((b + 1) * WALL_BLOCK).min(n) {
+                self.walls_of::<R>(a, mask[a], block);
+            }
+        });
     }
 
     fn params(&self, a: MaterialId, b: MaterialId) -> &PairParams {
         // `prepare` has checked every pair in use.
-        self.params.get(a, b).expect("interaction checked in prepare")
+        self.params
+            .get(a, b)
+            .expect("interaction checked in prepare")
     }
 
-    /// Contact of particles at indices a, b (|x_a − x_b| < R_a + R_b holds).
+    /// Contact of the touching particles at indices i, j (id i < id j), updating `history`.
     #[inline]
-    fn pair<R: RollingModel>(&self, a: usize, b: usize) -> Option<ContactRecord> {
+    fn pair<R: RollingModel>(
+        &self,
+        i: usize,
+        j: usize,
+        history: &mut ContactHistory,
+    ) -> PairForces {
         let (p, s) = (self.parts, self.state);
-        // The particle with the smaller id is i, so the history frame is stable under reordering.
-        let (i, j) = if p.id[a] < p.id[b] { (a, b) } else { (b, a) };
-        let d = s.position[i] - s.position[j];
-        let dist = d.norm();
         let (ri, rj) = (p.radius[i], p.radius[j]);
-        let overlap = ri + rj - dist;
-        if overlap <= 0.0 || dist == 0.0 {
-            return None;
-        }
-        let n = d / dist;
-        let point = s.position[i] - n * (ri - 0.5 * overlap);
+        let Some((overlap, n, point)) = pair_geometry(&s.position[i], &s.position[j], ri, rj)
+        else {
+            *history = ContactHistory::default();
+            return PairForces::default();
+        };
         let lever_i = point - s.position[i];
         let lever_j = point - s.position[j];
-        let velocity = (s.velocity[i] + s.angular_velocity[i].cross(&lever_i)) - (s.velocity[j] + s.angular_velocity[j].cross(&lever_j));
+        let velocity = (s.velocity[i] + s.angular_velocity[i].cross(&lever_i))
+            - (s.velocity[j] + s.angular_velocity[j].cross(&lever_j));
         let (mi, mj) = (p.mass[i], p.mass[j]);
         let input = ContactInput {
             normal: n,
@@ -501,26 +780,42 @@ impl ForceContext<'_> {
                 wall: false,
             },
         };
-        let key = (p.id[i], Partner::Particle(p.id[j]));
-        let mut history = self.hist.get(&key).copied().unwrap_or_default();
-        let forces = contact::resolve::<R>(self.params(p.material[i], p.material[j]), &input, &mut history, self.dt);
-        Some(ContactRecord { i: key.0, j: key.1, overlap, normal: n, point, forces, history, idx_i: i as u32, idx_j: j as u32 })
+        PairForces::from_forces(&contact::resolve::<R>(
+            self.params(p.material[i], p.material[j]),
+            &input,
+            history,
+            self.dt,
+        ))
     }
 
     /// History of a wall contact: planes and boxes by their sub-contact id; meshes by matching
     /// the normal to the particle's previous contacts with that wall, so the history follows a
     /// sphere from one triangle to its neighbour.
-    fn wall_history(&self, id: ParticleId, w: WallId, sub: u8, normal: &Vec3, mesh: bool, taken: &mut [bool; 8]) -> (u8, ContactHistory) {
+    fn wall_history(
+        &self,
+        id: ParticleId,
+        w: WallId,
+        sub: u8,
+        normal: &Vec3,
+        mesh: bool,
+        taken: &mut [bool; 8],
+    ) -> (u8, ContactHistory) {
         if !mesh {
-            return (sub, self.hist.get(&(id, Partner::Wall(w, sub))).copied().unwrap_or_default());
+            return (
+                sub,
+                self.wall_hist
+                    .get(&(id, w, sub))
+                    .map(|h| h.0)
+                    .unwrap_or_default(),
+            );
         }
         let mut best: Option<(f64, u8, ContactHistory)> = None;
         for s in 0..crate::walls::MAX_MESH_CONTACTS as u8 {
             if taken[s as usize] {
                 continue;
             }
-            if let Some(h) = self.hist.get(&(id, Partner::Wall(w, s))) {
-                let d = h.normal.dot(normal);
+            if let Some((h, n0)) = self.wall_hist.get(&(id, w, s)) {
+                let d = n0.dot(normal);
                 if d > 0.5 && best.is_none_or(|b| d > b.0) {
                     best = Some((d, s, *h));
                 }
@@ -530,8 +825,10 @@ impl ForceContext<'_> {
             Some((_, s, h)) => (s, h),
             None => {
                 let free = (0..crate::walls::MAX_MESH_CONTACTS as u8)
-                    .find(|&s| !taken[s as usize] && !self.hist.contains_key(&(id, Partner::Wall(w, s))))
-                    .or_else(|| (0..crate::walls::MAX_MESH_CONTACTS as u8).find(|&s| !taken[s as usize]))
+                    .find(|&s| !taken[s as usize] && !self.wall_hist.contains_key(&(id, w, s)))
+                    .or_else(|| {
+                        (0..crate::walls::MAX_MESH_CONTACTS as u8).find(|&s| !taken[s as usize])
+                    })
                     .unwrap_or(0);
                 (free, ContactHistory::default())
             }
@@ -540,21 +837,26 @@ impl ForceContext<'_> {
         (s, h)
     }
 
-    /// Contacts of particle `a` with the walls, appended to `out`.
-    fn walls_of<R: RollingModel>(&self, a: usize, out: &mut Vec<ContactRecord>) {
+    /// Contacts of particle `a` with the walls, appended to `block.records`. Masked walls are
+    /// tested only if their bit is set in `candidates`.
+    fn walls_of<R: RollingModel>(&self, a: usize, candidates: u64, block: &mut WallBlock) {
         let (p, s) = (self.parts, self.state);
         let x = s.position[a];
         let r = p.radius[a];
-        let mut found = Vec::new();
+        let skip = self.masked & !candidates;
         for (w, wall) in self.walls.iter().enumerate() {
-            found.clear();
-            wall.contacts(&x, r, &mut found);
+            if w < 64 && skip & (1 << w) != 0 {
+                continue;
+            }
+            block.scratch.clear();
+            wall.contacts(&x, r, &mut block.scratch);
             let mut taken = [false; 8];
-            for &(sub, wc) in &found {
+            for &(sub, wc) in &block.scratch {
                 let n = wc.normal;
                 let point = x - n * (r - 0.5 * wc.overlap);
                 let lever_i = point - x;
-                let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i) - wall.velocity_at(&point, self.time);
+                let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i)
+                    - wall.velocity_at(&point, self.time);
                 let input = ContactInput {
                     normal: n,
                     overlap: wc.overlap,
@@ -576,11 +878,24 @@ impl ForceContext<'_> {
                     },
                 };
                 let wid = WallId(w as u32);
-                let (sub, mut history) = self.wall_history(p.id[a], wid, sub, &n, wall.is_mesh(), &mut taken);
-                let forces = contact::resolve::<R>(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
-                history.normal = n;
-                let key = (p.id[a], Partner::Wall(wid, sub));
-                out.push(ContactRecord { i: key.0, j: key.1, overlap: wc.overlap, normal: n, point, forces, history, idx_i: a as u32, idx_j: w as u32 });
+                let (sub, mut history) =
+                    self.wall_history(p.id[a], wid, sub, &n, wall.is_mesh(), &mut taken);
+                let forces = contact::resolve::<R>(
+                    self.params(p.material[a], wall.material),
+                    &input,
+                    &mut history,
+                    self.dt,
+                );
+                block.records.push(WallRecord {
+                    a: a as u32,
+                    w: w as u32,
+                    sub,
+                    overlap: wc.overlap,
+                    normal: n,
+                    point,
+                    forces,
+                    history,
+                });
             }
         }
     }

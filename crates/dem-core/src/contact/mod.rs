@@ -38,8 +38,6 @@ pub struct ContactHistory {
     pub tangential: TangentialHistory,
     /// Rolling springs, typed by model.
     pub rolling: RollingHistory,
-    /// Contact normal when last evaluated (used to match mesh contacts across triangles).
-    pub normal: Vec3,
 }
 
 /// Geometry and kinematics of one contact, built by the caller (pair or wall).
@@ -93,7 +91,12 @@ impl ContactForces {
 ///
 /// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
 #[inline]
-pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
+pub fn resolve<R: RollingModel>(
+    p: &PairParams,
+    c: &ContactInput,
+    hist: &mut ContactHistory,
+    dt: f64,
+) -> ContactForces {
     let n = c.normal;
     let vn = c.velocity.dot(&n);
     let vt = c.velocity - n * vn;

@@ -1,0 +1,267 @@
+//! The Verlet neighbour list, the particle-pair contacts aligned with it, and the wall
+//! candidates.
+//!
+//! The list holds every pair closer than R_a + R_b + skin when it was built (by the cell grid of
+//! [`crate::broad_phase`]; skin = 0.2 of the smallest radius). It is rebuilt once a particle, or a
+//! translating wall, has moved more than half the skin since, so no contact can start unseen.
+//!
+//! Each evaluation compacts the touching pairs, in list order, into a [`PairContacts`]; every
+//! pair remembers the slot of its contact in the last accepted evaluation, so a contact finds
+//! its history by index, with no hashing in the force loop, and a pair that is not touching
+//! costs nothing but its distance test. Histories follow the particle ids (the smaller id is
+//! `i`), so they survive a rebuild of the list: only then is a hash map used, to carry them over.
+//!
+//! Each particle's pairs are kept as a CSR table in ascending list order, so the per-particle
+//! force sums run in parallel and in a fixed order: the same bits for any thread count.
+//!
+//! Walls are tested only for particles that were within the skin of them when the list was
+//! built (a bit mask per particle, walls 0–63), unless the wall has rotated since: a rotating
+//! wall is tested against every particle.
+
+use crate::broad_phase::CellList;
+use crate::contact::{ContactForces, ContactHistory};
+use crate::math::Vec3;
+use crate::particles::ParticleSet;
+use crate::walls::{Wall, WallContact};
+use nalgebra::Isometry3;
+use rayon::prelude::*;
+use rustc_hash::FxHashMap;
+
+/// "No slot": the pair is not touching.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// Walls beyond this index are tested against every particle.
+const MASK_WALLS: usize = 64;
+
+/// Forces of one particle pair, as the contact law returned them (on i; j gets −force).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct PairForces {
+    pub normal_force: Vec3,
+    pub tangential_force: Vec3,
+    pub torque_i: Vec3,
+    pub torque_j: Vec3,
+}
+
+impl PairForces {
+    pub(crate) fn from_forces(f: &ContactForces) -> Self {
+        PairForces {
+            normal_force: f.normal_force,
+            tangential_force: f.tangential_force,
+            torque_i: f.torque_i,
+            torque_j: f.torque_j,
+        }
+    }
+}
+
+/// The touching pairs of one evaluation, compacted in list order.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PairContacts {
+    /// Index into [`NeighborList::pairs`].
+    pub pair: Vec<u32>,
+    pub forces: Vec<PairForces>,
+    pub history: Vec<ContactHistory>,
+}
+
+impl PairContacts {
+    pub(crate) fn len(&self) -> usize {
+        self.pair.len()
+    }
+
+    pub(crate) fn bytes(&self) -> usize {
+        self.pair.capacity() * 4
+            + self.forces.capacity() * size_of::<PairForces>()
+            + self.history.capacity() * size_of::<ContactHistory>()
+    }
+}
+
+/// One particle–wall contact of an evaluation.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct WallRecord {
+    /// Particle index.
+    pub a: u32,
+    /// Wall index.
+    pub w: u32,
+    /// Sub-contact id (face of a box, matched feature of a mesh).
+    pub sub: u8,
+    pub overlap: f64,
+    pub normal: Vec3,
+    pub point: Vec3,
+    pub forces: ContactForces,
+    pub history: ContactHistory,
+}
+
+/// Wall contacts of a block of particles, with a scratch buffer for the wall queries; kept
+/// between steps so nothing is allocated in steady state.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct WallBlock {
+    pub records: Vec<WallRecord>,
+    pub scratch: Vec<(u8, WallContact)>,
+}
+
+/// Particles per block of wall contacts.
+pub(crate) const WALL_BLOCK: usize = 256;
+
+/// The Verlet list and what hangs off it. See the module documentation.
+#[derive(Debug, Default)]
+pub(crate) struct NeighborList {
+    /// (i, j) particle indices; i has the smaller id.
+    pub pairs: Vec<(u32, u32)>,
+    /// Per particle: its entries in `adj` are `adj_start[k]..adj_start[k + 1]`.
+    pub adj_start: Vec<u32>,
+    /// Pair index << 1, | 1 when the particle is the pair's j; ascending per particle.
+    pub adj: Vec<u32>,
+    /// Per pair: its slot in the last accepted [`PairContacts`], or [`NONE`].
+    pub prev_slot: Vec<u32>,
+    /// Per pair: its slot in the evaluation in progress, or [`NONE`].
+    pub slot: Vec<u32>,
+    /// Per particle: bit w set when wall w was within the skin at the build.
+    pub wall_mask: Vec<u64>,
+    /// Positions at the build.
+    built_at: Vec<Vec3>,
+    /// Wall poses at the build.
+    wall_pose: Vec<Isometry3<f64>>,
+    skin: f64,
+    cells: CellList,
+    old_pairs: Vec<(u32, u32)>,
+    carry: FxHashMap<(u64, u64), u32>,
+    /// Builds so far.
+    pub builds: u64,
+}
+
+impl NeighborList {
+    /// Forces a rebuild at the next evaluation (particles were added).
+    pub(crate) fn invalidate(&mut self) {
+        self.built_at.clear();
+    }
+
+    /// Whether the list must be rebuilt for positions `pos` and `walls`.
+    pub(crate) fn is_stale(&self, pos: &[Vec3], walls: &[Wall]) -> bool {
+        if self.built_at.len() != pos.len() || self.wall_pose.len() != walls.len() {
+            return true;
+        }
+        let half2 = 0.25 * self.skin * self.skin;
+        let wall_moved = walls.iter().zip(&self.wall_pose).any(|(w, p0)| {
+            w.pose.rotation == p0.rotation
+                && (w.pose.translation.vector - p0.translation.vector).norm_squared() > half2
+        });
+        wall_moved
+            || pos
+                .par_iter()
+                .zip(self.built_at.par_iter())
+                .with_min_len(4096)
+                .any(|(x, x0)| (x - x0).norm_squared() > half2)
+    }
+
+    /// Walls whose candidate masks hold now: index < 64 and not rotated since the build.
+    pub(crate) fn masked_walls(&self, walls: &[Wall]) -> u64 {
+        let mut m = 0u64;
+        for (w, (wall, p0)) in walls
+            .iter()
+            .zip(&self.wall_pose)
+            .enumerate()
+            .take(MASK_WALLS)
+        {
+            if wall.pose.rotation == p0.rotation {
+                m |= 1 << w;
+            }
+        }
+        m
+    }
+
+    /// Rebuilds the list for `pos`, carrying the slots of the contacts in `cur` (which refer to
+    /// the old list) over to the new one.
+    pub(crate) fn rebuild(
+        &mut self,
+        parts: &ParticleSet,
+        pos: &[Vec3],
+        walls: &[Wall],
+        cur: &PairContacts,
+    ) {
+        let n = pos.len();
+        self.builds += 1;
+        let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
+        self.skin = if rmin.is_finite() { 0.2 * rmin } else { 0.0 };
+        std::mem::swap(&mut self.pairs, &mut self.old_pairs);
+        self.cells
+            .pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
+        let id = &parts.id;
+        for p in &mut self.pairs {
+            if id[p.1 as usize] < id[p.0 as usize] {
+                *p = (p.1, p.0);
+            }
+        }
+        // Carry the accepted contacts' slots over by particle ids.
+        self.carry.clear();
+        for (k, &p) in cur.pair.iter().enumerate() {
+            let (a, b) = self.old_pairs[p as usize];
+            self.carry
+                .insert((id[a as usize].0, id[b as usize].0), k as u32);
+        }
+        let carry = &self.carry;
+        self.prev_slot.clear();
+        self.prev_slot.extend(self.pairs.iter().map(|&(a, b)| {
+            carry
+                .get(&(id[a as usize].0, id[b as usize].0))
+                .copied()
+                .unwrap_or(NONE)
+        }));
+        self.slot.clear();
+        self.slot.resize(self.pairs.len(), NONE);
+        // CSR of each particle's pairs, ascending.
+        self.adj_start.clear();
+        self.adj_start.resize(n + 1, 0);
+        for &(a, b) in &self.pairs {
+            self.adj_start[a as usize + 1] += 1;
+            self.adj_start[b as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.adj_start[k + 1] += self.adj_start[k];
+        }
+        self.adj.clear();
+        self.adj.resize(2 * self.pairs.len(), 0);
+        let mut fill: Vec<u32> = self.adj_start[..n].to_vec();
+        for (p, &(a, b)) in self.pairs.iter().enumerate() {
+            let p = p as u32;
+            self.adj[fill[a as usize] as usize] = p << 1;
+            fill[a as usize] += 1;
+            self.adj[fill[b as usize] as usize] = (p << 1) | 1;
+            fill[b as usize] += 1;
+        }
+        // Wall candidates: within the skin now.
+        let skin = self.skin;
+        self.wall_mask.clear();
+        self.wall_mask.resize(n, 0);
+        self.wall_mask
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each_init(Vec::new, |found, (k, mask)| {
+                for (w, wall) in walls.iter().enumerate().take(MASK_WALLS) {
+                    found.clear();
+                    wall.contacts(&pos[k], parts.radius[k] + skin, found);
+                    if !found.is_empty() {
+                        *mask |= 1 << w;
+                    }
+                }
+            });
+        self.wall_pose.clear();
+        self.wall_pose.extend(walls.iter().map(|w| w.pose));
+        self.built_at.clear();
+        self.built_at.extend_from_slice(pos);
+    }
+
+    /// Bytes held by the list (capacities), for the memory report.
+    pub(crate) fn bytes(&self) -> usize {
+        self.pairs.capacity() * 8
+            + self.old_pairs.capacity() * 8
+            + (self.adj_start.capacity()
+                + self.adj.capacity()
+                + self.prev_slot.capacity()
+                + self.slot.capacity())
+                * 4
+            + self.wall_mask.capacity() * 8
+            + self.built_at.capacity() * size_of::<Vec3>()
+            + self.carry.capacity() * 24
+            + self.cells.bytes()
+    }
+}
