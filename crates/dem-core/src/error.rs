@@ -44,26 +44,15 @@ pub enum DemError {
 
 impl DemError {
     /// Shorthand for a [`DemError::Parameter`].
-    pub fn param(
-        name: impl Into<String>,
-        value: impl std::fmt::Display,
-        reason: impl Into<String>,
-    ) -> Self {
-        DemError::Parameter {
-            name: name.into(),
-            value: value.to_string(),
-            reason: reason.into(),
-        }
+    pub fn param(name: impl Into<String>, value: impl std::fmt::Display, reason: impl Into<String>) -> Self {
+        DemError::Parameter { name: name.into(), value: value.to_string(), reason: reason.into() }
     }
 }
 
 impl DemError {
     /// Shorthand for a [`DemError::Geometry`].
     pub fn geometry(what: impl Into<String>, reason: impl Into<String>) -> Self {
-        DemError::Geometry {
-            what: what.into(),
-            reason: reason.into(),
-        }
+        DemError::Geometry { what: what.into(), reason: reason.into() }
     }
 }
 

@@ -11,46 +11,27 @@ use rayon::prelude::*;
 pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) {
     let cur = &p.state;
     let n = p.len();
-    for buf in [
-        &mut next.position,
-        &mut next.velocity,
-        &mut next.angular_velocity,
-        &mut next.force,
-        &mut next.torque,
-    ] {
+    for buf in [&mut next.position, &mut next.velocity, &mut next.angular_velocity, &mut next.force, &mut next.torque] {
         buf.resize(n, Default::default());
     }
     let h = 0.5 * dt;
-    (
-        next.velocity.par_iter_mut(),
-        next.angular_velocity.par_iter_mut(),
-        next.position.par_iter_mut(),
-    )
-        .into_par_iter()
-        .enumerate()
-        .with_min_len(4096)
-        .for_each(|(k, (v, w, x))| {
+    (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut(), next.position.par_iter_mut()).into_par_iter().enumerate().with_min_len(4096).for_each(
+        |(k, (v, w, x))| {
             *v = cur.velocity[k] + cur.force[k] * (h / p.mass[k]);
             *w = cur.angular_velocity[k] + cur.torque[k] * (h / p.inertia[k]);
             *x = cur.position[k] + *v * dt;
-        });
+        },
+    );
 }
 
 /// v_{n+1} = v_{n+½} + F_{n+1} Δt/(2m), ω likewise, in place.
 pub fn second_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) {
     let h = 0.5 * dt;
     let (f, t) = (&next.force, &next.torque);
-    (
-        next.velocity.par_iter_mut(),
-        next.angular_velocity.par_iter_mut(),
-    )
-        .into_par_iter()
-        .enumerate()
-        .with_min_len(4096)
-        .for_each(|(k, (v, w))| {
-            *v += f[k] * (h / p.mass[k]);
-            *w += t[k] * (h / p.inertia[k]);
-        });
+    (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut()).into_par_iter().enumerate().with_min_len(4096).for_each(|(k, (v, w))| {
+        *v += f[k] * (h / p.mass[k]);
+        *w += t[k] * (h / p.inertia[k]);
+    });
 }
 
 /// The first particle (array index) whose state is not finite, and which quantity.
@@ -58,10 +39,7 @@ pub fn first_non_finite(s: &ParticleState) -> Option<(usize, &'static str)> {
     let fin = |v: &crate::Vec3| v.iter().all(|c| c.is_finite());
     let ok = |k: usize| fin(&s.position[k]) && fin(&s.velocity[k]) && fin(&s.angular_velocity[k]);
     // The lowest bad index, found in parallel (deterministic), then named.
-    let k = (0..s.len())
-        .into_par_iter()
-        .with_min_len(4096)
-        .position_first(|k| !ok(k))?;
+    let k = (0..s.len()).into_par_iter().with_min_len(4096).position_first(|k| !ok(k))?;
     (k..=k).find_map(|k| {
         if !fin(&s.position[k]) {
             Some((k, "position"))

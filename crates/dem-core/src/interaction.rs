@@ -23,43 +23,21 @@ pub struct InteractionParams {
 
 impl InteractionParams {
     /// Builds and checks a set of coefficients.
-    pub fn new(
-        restitution: f64,
-        sliding_friction: f64,
-        normal: NormalModel,
-        no_tension: bool,
-        rolling: RollingSpec,
-    ) -> Result<Self> {
+    pub fn new(restitution: f64, sliding_friction: f64, normal: NormalModel, no_tension: bool, rolling: RollingSpec) -> Result<Self> {
         if !(restitution > 0.0 && restitution <= 1.0) {
-            return Err(DemError::param(
-                "restitution",
-                restitution,
-                "must lie in (0, 1]",
-            ));
+            return Err(DemError::param("restitution", restitution, "must lie in (0, 1]"));
         }
         non_negative("sliding_friction", sliding_friction)?;
         if let NormalModel::Hooke(k) = normal {
             match k {
-                HookeStiffness::Given(k) if !(k.is_finite() && k > 0.0) => {
-                    return Err(DemError::param("k_n", k, "must be finite and > 0"))
-                }
+                HookeStiffness::Given(k) if !(k.is_finite() && k > 0.0) => return Err(DemError::param("k_n", k, "must be finite and > 0")),
                 HookeStiffness::FromImpactVelocity(v) if !(v.is_finite() && v > 0.0) => {
-                    return Err(DemError::param(
-                        "characteristic_velocity",
-                        v,
-                        "must be finite and > 0",
-                    ))
+                    return Err(DemError::param("characteristic_velocity", v, "must be finite and > 0"))
                 }
                 _ => {}
             }
         }
-        Ok(InteractionParams {
-            restitution,
-            sliding_friction,
-            normal,
-            no_tension,
-            rolling,
-        })
+        Ok(InteractionParams { restitution, sliding_friction, normal, no_tension, rolling })
     }
 }
 
@@ -94,8 +72,7 @@ impl InteractionTable {
         let n = materials.len();
         let mut pairs = vec![None; n * n];
         for (&(a, b), p) in &self.table {
-            let (Ok(ma), Ok(mb)) = (materials.get(a, "material"), materials.get(b, "material"))
-            else {
+            let (Ok(ma), Ok(mb)) = (materials.get(a, "material"), materials.get(b, "material")) else {
                 continue;
             };
             let Ok(moduli) = EffectiveModuli::of(ma, mb) else {
@@ -127,8 +104,6 @@ impl CompiledInteractions {
     /// Coefficients of the pair, if set.
     #[inline(always)]
     pub fn get(&self, a: MaterialId, b: MaterialId) -> Option<&PairParams> {
-        self.pairs
-            .get(a.0 as usize * self.n + b.0 as usize)
-            .and_then(|p| p.as_ref())
+        self.pairs.get(a.0 as usize * self.n + b.0 as usize).and_then(|p| p.as_ref())
     }
 }

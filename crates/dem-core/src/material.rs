@@ -22,24 +22,12 @@ impl Material {
     pub fn new(density: f64, youngs_modulus: f64, poisson_ratio: f64) -> Result<Self> {
         positive("density", density)?;
         if youngs_modulus.is_nan() || youngs_modulus <= 0.0 {
-            return Err(DemError::param(
-                "youngs_modulus",
-                youngs_modulus,
-                "must be > 0 (inf is allowed for rigid walls)",
-            ));
+            return Err(DemError::param("youngs_modulus", youngs_modulus, "must be > 0 (inf is allowed for rigid walls)"));
         }
         if !(poisson_ratio > -1.0 && poisson_ratio < 0.5) {
-            return Err(DemError::param(
-                "poisson_ratio",
-                poisson_ratio,
-                "must lie in (-1, 0.5)",
-            ));
+            return Err(DemError::param("poisson_ratio", poisson_ratio, "must lie in (-1, 0.5)"));
         }
-        Ok(Material {
-            density,
-            youngs_modulus,
-            poisson_ratio,
-        })
+        Ok(Material { density, youngs_modulus, poisson_ratio })
     }
 
     /// Shear modulus G = E / (2(1+ν)), Pa.
@@ -78,16 +66,9 @@ impl EffectiveModuli {
         let cn = a.normal_compliance() + b.normal_compliance();
         let cs = a.shear_compliance() + b.shear_compliance();
         if cn <= 0.0 || cs <= 0.0 {
-            return Err(DemError::param(
-                "youngs_modulus",
-                "inf",
-                "two rigid materials cannot be in contact",
-            ));
+            return Err(DemError::param("youngs_modulus", "inf", "two rigid materials cannot be in contact"));
         }
-        Ok(EffectiveModuli {
-            youngs: 1.0 / cn,
-            shear: 1.0 / cs,
-        })
+        Ok(EffectiveModuli { youngs: 1.0 / cn, shear: 1.0 / cs })
     }
 }
 
@@ -106,13 +87,7 @@ impl MaterialSet {
 
     /// The material with this id, or a parameter error naming `name`.
     pub fn get(&self, id: MaterialId, name: &str) -> Result<&Material> {
-        self.materials.get(id.0 as usize).ok_or_else(|| {
-            DemError::param(
-                name,
-                id.0,
-                format!("unknown material id (have {})", self.materials.len()),
-            )
-        })
+        self.materials.get(id.0 as usize).ok_or_else(|| DemError::param(name, id.0, format!("unknown material id (have {})", self.materials.len())))
     }
 
     /// Number of materials.
@@ -127,10 +102,7 @@ impl MaterialSet {
 
     /// Iterates over `(id, material)`.
     pub fn iter(&self) -> impl Iterator<Item = (MaterialId, &Material)> {
-        self.materials
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (MaterialId(i as u32), m))
+        self.materials.iter().enumerate().map(|(i, m)| (MaterialId(i as u32), m))
     }
 }
 
@@ -153,12 +125,9 @@ mod tests {
 
     #[test]
     fn bad_material_values_are_named() {
-        for (d, e, nu, name) in [
-            (0.0, 1e7, 0.2, "density"),
-            (1.0, -1.0, 0.2, "youngs_modulus"),
-            (1.0, 1e7, 0.5, "poisson_ratio"),
-            (1.0, 1e7, -1.0, "poisson_ratio"),
-        ] {
+        for (d, e, nu, name) in
+            [(0.0, 1e7, 0.2, "density"), (1.0, -1.0, 0.2, "youngs_modulus"), (1.0, 1e7, 0.5, "poisson_ratio"), (1.0, 1e7, -1.0, "poisson_ratio")]
+        {
             match Material::new(d, e, nu) {
                 Err(DemError::Parameter { name: n, .. }) => assert_eq!(n, name),
                 other => panic!("expected error for {name}, got {other:?}"),

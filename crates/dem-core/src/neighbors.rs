@@ -44,12 +44,7 @@ pub(crate) struct PairForces {
 
 impl PairForces {
     pub(crate) fn from_forces(f: &ContactForces) -> Self {
-        PairForces {
-            normal_force: f.normal_force,
-            tangential_force: f.tangential_force,
-            torque_i: f.torque_i,
-            torque_j: f.torque_j,
-        }
+        PairForces { normal_force: f.normal_force, tangential_force: f.tangential_force, torque_i: f.torque_i, torque_j: f.torque_j }
     }
 }
 
@@ -68,9 +63,7 @@ impl PairContacts {
     }
 
     pub(crate) fn bytes(&self) -> usize {
-        self.pair.capacity() * 4
-            + self.forces.capacity() * size_of::<PairForces>()
-            + self.history.capacity() * size_of::<ContactHistory>()
+        self.pair.capacity() * 4 + self.forces.capacity() * size_of::<PairForces>() + self.history.capacity() * size_of::<ContactHistory>()
     }
 }
 
@@ -140,27 +133,17 @@ impl NeighborList {
             return true;
         }
         let half2 = 0.25 * self.skin * self.skin;
-        let wall_moved = walls.iter().zip(&self.wall_pose).any(|(w, p0)| {
-            w.pose.rotation == p0.rotation
-                && (w.pose.translation.vector - p0.translation.vector).norm_squared() > half2
-        });
-        wall_moved
-            || pos
-                .par_iter()
-                .zip(self.built_at.par_iter())
-                .with_min_len(4096)
-                .any(|(x, x0)| (x - x0).norm_squared() > half2)
+        let wall_moved = walls
+            .iter()
+            .zip(&self.wall_pose)
+            .any(|(w, p0)| w.pose.rotation == p0.rotation && (w.pose.translation.vector - p0.translation.vector).norm_squared() > half2);
+        wall_moved || pos.par_iter().zip(self.built_at.par_iter()).with_min_len(4096).any(|(x, x0)| (x - x0).norm_squared() > half2)
     }
 
     /// Walls whose candidate masks hold now: index < 64 and not rotated since the build.
     pub(crate) fn masked_walls(&self, walls: &[Wall]) -> u64 {
         let mut m = 0u64;
-        for (w, (wall, p0)) in walls
-            .iter()
-            .zip(&self.wall_pose)
-            .enumerate()
-            .take(MASK_WALLS)
-        {
+        for (w, (wall, p0)) in walls.iter().zip(&self.wall_pose).enumerate().take(MASK_WALLS) {
             if wall.pose.rotation == p0.rotation {
                 m |= 1 << w;
             }
@@ -170,20 +153,13 @@ impl NeighborList {
 
     /// Rebuilds the list for `pos`, carrying the slots of the contacts in `cur` (which refer to
     /// the old list) over to the new one.
-    pub(crate) fn rebuild(
-        &mut self,
-        parts: &ParticleSet,
-        pos: &[Vec3],
-        walls: &[Wall],
-        cur: &PairContacts,
-    ) {
+    pub(crate) fn rebuild(&mut self, parts: &ParticleSet, pos: &[Vec3], walls: &[Wall], cur: &PairContacts) {
         let n = pos.len();
         self.builds += 1;
         let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
         self.skin = if rmin.is_finite() { 0.2 * rmin } else { 0.0 };
         std::mem::swap(&mut self.pairs, &mut self.old_pairs);
-        self.cells
-            .pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
+        self.cells.pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
         let id = &parts.id;
         for p in &mut self.pairs {
             if id[p.1 as usize] < id[p.0 as usize] {
@@ -194,17 +170,11 @@ impl NeighborList {
         self.carry.clear();
         for (k, &p) in cur.pair.iter().enumerate() {
             let (a, b) = self.old_pairs[p as usize];
-            self.carry
-                .insert((id[a as usize].0, id[b as usize].0), k as u32);
+            self.carry.insert((id[a as usize].0, id[b as usize].0), k as u32);
         }
         let carry = &self.carry;
         self.prev_slot.clear();
-        self.prev_slot.extend(self.pairs.iter().map(|&(a, b)| {
-            carry
-                .get(&(id[a as usize].0, id[b as usize].0))
-                .copied()
-                .unwrap_or(NONE)
-        }));
+        self.prev_slot.extend(self.pairs.iter().map(|&(a, b)| carry.get(&(id[a as usize].0, id[b as usize].0)).copied().unwrap_or(NONE)));
         self.slot.clear();
         self.slot.resize(self.pairs.len(), NONE);
         // CSR of each particle's pairs, ascending.
@@ -231,19 +201,15 @@ impl NeighborList {
         let skin = self.skin;
         self.wall_mask.clear();
         self.wall_mask.resize(n, 0);
-        self.wall_mask
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(256)
-            .for_each_init(Vec::new, |found, (k, mask)| {
-                for (w, wall) in walls.iter().enumerate().take(MASK_WALLS) {
-                    found.clear();
-                    wall.contacts(&pos[k], parts.radius[k] + skin, found);
-                    if !found.is_empty() {
-                        *mask |= 1 << w;
-                    }
+        self.wall_mask.par_iter_mut().enumerate().with_min_len(256).for_each_init(Vec::new, |found, (k, mask)| {
+            for (w, wall) in walls.iter().enumerate().take(MASK_WALLS) {
+                found.clear();
+                wall.contacts(&pos[k], parts.radius[k] + skin, found);
+                if !found.is_empty() {
+                    *mask |= 1 << w;
                 }
-            });
+            }
+        });
         self.wall_pose.clear();
         self.wall_pose.extend(walls.iter().map(|w| w.pose));
         self.built_at.clear();
@@ -254,11 +220,7 @@ impl NeighborList {
     pub(crate) fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
             + self.old_pairs.capacity() * 8
-            + (self.adj_start.capacity()
-                + self.adj.capacity()
-                + self.prev_slot.capacity()
-                + self.slot.capacity())
-                * 4
+            + (self.adj_start.capacity() + self.adj.capacity() + self.prev_slot.capacity() + self.slot.capacity()) * 4
             + self.wall_mask.capacity() * 8
             + self.built_at.capacity() * size_of::<Vec3>()
             + self.carry.capacity() * 24

@@ -85,12 +85,7 @@ impl ParticleSet {
     }
 
     /// Appends a sphere of the given density (inputs already validated) and returns its id.
-    pub(crate) fn push(
-        &mut self,
-        p: &NewParticle,
-        density: f64,
-        material: MaterialId,
-    ) -> ParticleId {
+    pub(crate) fn push(&mut self, p: &NewParticle, density: f64, material: MaterialId) -> ParticleId {
         let id = ParticleId(self.next_id);
         self.next_id += 1;
         let m = density * 4.0 / 3.0 * std::f64::consts::PI * p.radius.powi(3);

@@ -67,11 +67,7 @@ pub fn suggest_dt(sim: &Simulation, v_impact: f64) -> Result<DtSuggestion> {
     positive("v_impact", v_impact)?;
     let parts = sim.particles();
     if parts.is_empty() {
-        return Err(DemError::param(
-            "n_particles",
-            0,
-            "suggest_dt needs at least one particle",
-        ));
+        return Err(DemError::param("n_particles", 0, "suggest_dt needs at least one particle"));
     }
     // Smallest particle of each material in use: (material, radius, mass).
     let mut smallest: Vec<(MaterialId, f64, f64)> = Vec::new();
@@ -87,42 +83,28 @@ pub fn suggest_dt(sim: &Simulation, v_impact: f64) -> Result<DtSuggestion> {
     let mut t_r = f64::INFINITY;
     for &(m, r, _) in &smallest {
         let mat = mats.get(m, "material")?;
-        let t = std::f64::consts::PI * r * (mat.density / mat.shear_modulus()).sqrt()
-            / (0.1631 * mat.poisson_ratio + 0.8766);
+        let t = std::f64::consts::PI * r * (mat.density / mat.shear_modulus()).sqrt() / (0.1631 * mat.poisson_ratio + 0.8766);
         t_r = t_r.min(t);
     }
     // (contact time, rolling period) of a contact of the smallest particles of two materials;
     // for particle pairs `other` is the partner's (radius, mass), for walls None.
-    let contact_time = |ma: MaterialId,
-                        mb: MaterialId,
-                        own: (f64, f64),
-                        other: Option<(f64, f64)>|
-     -> Option<(f64, Option<f64>)> {
+    let contact_time = |ma: MaterialId, mb: MaterialId, own: (f64, f64), other: Option<(f64, f64)>| -> Option<(f64, Option<f64>)> {
         let p = sim.interactions().get(ma, mb)?;
-        let e = EffectiveModuli::of(
-            mats.get(ma, "material").ok()?,
-            mats.get(mb, "material").ok()?,
-        )
-        .ok()?;
+        let e = EffectiveModuli::of(mats.get(ma, "material").ok()?, mats.get(mb, "material").ok()?).ok()?;
         let (rstar, mstar) = match other {
             Some((rb, mb)) => (own.0 * rb / (own.0 + rb), own.1 * mb / (own.1 + mb)),
             None => own,
         };
         let (t, delta, k_n) = match p.normal {
             NormalModel::Hertz => {
-                let delta = (15.0 * mstar * v_impact * v_impact / (16.0 * e.youngs * rstar.sqrt()))
-                    .powf(0.4);
+                let delta = (15.0 * mstar * v_impact * v_impact / (16.0 * e.youngs * rstar.sqrt())).powf(0.4);
                 let t = 2.87 * (mstar * mstar / (rstar * e.youngs * e.youngs * v_impact)).powf(0.2);
                 (t, delta, 4.0 / 3.0 * e.youngs * (rstar * delta).sqrt())
             }
             NormalModel::Hooke(k) => {
                 let kn = k.k_n(rstar, mstar, e.youngs);
                 let zeta = -damping_beta(p.restitution);
-                (
-                    std::f64::consts::PI * (mstar / kn).sqrt() / (1.0 - zeta * zeta).sqrt(),
-                    v_impact * (mstar / kn).sqrt(),
-                    kn,
-                )
+                (std::f64::consts::PI * (mstar / kn).sqrt() / (1.0 - zeta * zeta).sqrt(), v_impact * (mstar / kn).sqrt(), kn)
             }
         };
         let load = k_n * delta;
@@ -134,8 +116,7 @@ pub fn suggest_dt(sim: &Simulation, v_impact: f64) -> Result<DtSuggestion> {
         let (ri, mi) = own;
         let roll = match &p.rolling {
             RollingSpec::C(q) => {
-                let inv = 1.0 / (1.4 * mi * ri * ri)
-                    + other.map_or(0.0, |(rb, mb)| 1.0 / (1.4 * mb * rb * rb));
+                let inv = 1.0 / (1.4 * mi * ri * ri) + other.map_or(0.0, |(rb, mb)| 1.0 / (1.4 * mb * rb * rb));
                 period(q, rstar, 1.0 / inv)
             }
             RollingSpec::CModified(q) => period(q, ri, 0.4 * mi * ri * ri),
@@ -164,21 +145,16 @@ pub fn suggest_dt(sim: &Simulation, v_impact: f64) -> Result<DtSuggestion> {
     let by_r = RAYLEIGH_FRACTION * t_r;
     let by_h = t_h / STEPS_PER_CONTACT;
     let by_roll = t_roll.map_or(f64::INFINITY, |t| t / STEPS_PER_CONTACT);
-    let (recommended, limited_by) = [(by_r, "rayleigh"), (by_h, "hertz"), (by_roll, "rolling")]
-        .into_iter()
-        .fold((f64::INFINITY, "rayleigh"), |best, c| {
-            if c.0 < best.0 {
-                c
-            } else {
-                best
-            }
-        });
-    Ok(DtSuggestion {
-        rayleigh_time: t_r,
-        hertz_time: t_h,
-        rolling_time: t_roll,
-        impact_velocity: v_impact,
-        recommended,
-        limited_by,
-    })
+    let (recommended, limited_by) =
+        [(by_r, "rayleigh"), (by_h, "hertz"), (by_roll, "rolling")].into_iter().fold(
+            (f64::INFINITY, "rayleigh"),
+            |best, c| {
+                if c.0 < best.0 {
+                    c
+                } else {
+                    best
+                }
+            },
+        );
+    Ok(DtSuggestion { rayleigh_time: t_r, hertz_time: t_h, rolling_time: t_roll, impact_velocity: v_impact, recommended, limited_by })
 }

@@ -7,14 +7,11 @@ use crate::integrator;
 use crate::interaction::{CompiledInteractions, InteractionParams, InteractionTable};
 use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
-use crate::neighbors::{
-    NeighborList, PairContacts, PairForces, WallBlock, WallRecord, NONE, WALL_BLOCK,
-};
+use crate::neighbors::{NeighborList, PairContacts, PairForces, WallBlock, WallRecord, NONE, WALL_BLOCK};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
 use rayon::prelude::*;
-use rustc_hash::FxHashMap as HashMap;
 use std::sync::Arc;
 
 /// The other side of a contact.
@@ -81,8 +78,6 @@ pub struct Simulation {
     /// Wall contacts, in blocks of particles, likewise.
     wall_blocks: Vec<WallBlock>,
     next_wall_blocks: Vec<WallBlock>,
-    /// Histories (and normals, to match mesh features) of the accepted wall contacts.
-    wall_histories: HashMap<(ParticleId, WallId, u8), (ContactHistory, Vec3)>,
     ready: bool,
     rolling_kind: Option<RollingKind>,
     warnings: Vec<String>,
@@ -95,11 +90,7 @@ fn finite3(name: &str, v: &Vec3) -> Result<()> {
     if v.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
-        Err(DemError::param(
-            name,
-            format!("[{}, {}, {}]", v.x, v.y, v.z),
-            "must be finite",
-        ))
+        Err(DemError::param(name, format!("[{}, {}, {}]", v.x, v.y, v.z), "must be finite"))
     }
 }
 
@@ -108,11 +99,7 @@ impl Simulation {
     pub fn new(dt: f64, gravity: Vec3) -> Result<Self> {
         positive("dt", dt)?;
         finite3("gravity", &gravity)?;
-        Ok(Simulation {
-            dt,
-            gravity,
-            ..Default::default()
-        })
+        Ok(Simulation { dt, gravity, ..Default::default() })
     }
 
     /// Runs the force loops on a pool of `threads` threads (`None`: rayon's global pool, all
@@ -120,28 +107,15 @@ impl Simulation {
     pub fn set_threads(&mut self, threads: Option<usize>) -> Result<()> {
         self.pool = match threads {
             None => None,
-            Some(0) => {
-                return Err(DemError::param(
-                    "threads",
-                    0,
-                    "must be >= 1 (or None for all cores)",
-                ))
-            }
-            Some(n) => Some(Arc::new(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(n)
-                    .build()
-                    .map_err(|e| DemError::param("threads", n, e.to_string()))?,
-            )),
+            Some(0) => return Err(DemError::param("threads", 0, "must be >= 1 (or None for all cores)")),
+            Some(n) => Some(Arc::new(rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| DemError::param("threads", n, e.to_string()))?)),
         };
         Ok(())
     }
 
     /// Number of threads the force loops run on.
     pub fn threads(&self) -> usize {
-        self.pool
-            .as_ref()
-            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+        self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
 
     /// Adds a material and returns its id.
@@ -151,12 +125,7 @@ impl Simulation {
     }
 
     /// Sets the interaction of two materials (order does not matter).
-    pub fn set_interaction(
-        &mut self,
-        a: MaterialId,
-        b: MaterialId,
-        p: InteractionParams,
-    ) -> Result<()> {
+    pub fn set_interaction(&mut self, a: MaterialId, b: MaterialId, p: InteractionParams) -> Result<()> {
         self.materials.get(a, "m1")?;
         self.materials.get(b, "m2")?;
         self.interactions.set(a, b, p);
@@ -165,19 +134,11 @@ impl Simulation {
     }
 
     /// Adds spheres of one material; all are checked before any is added.
-    pub fn add_particles(
-        &mut self,
-        new: &[NewParticle],
-        material: MaterialId,
-    ) -> Result<Vec<ParticleId>> {
+    pub fn add_particles(&mut self, new: &[NewParticle], material: MaterialId) -> Result<Vec<ParticleId>> {
         self.list.invalidate();
         let mat = *self.materials.get(material, "material")?;
         if mat.is_rigid() {
-            return Err(DemError::param(
-                "material",
-                material.0,
-                "is rigid (youngs_modulus = inf); rigid materials are for walls only",
-            ));
+            return Err(DemError::param("material", material.0, "is rigid (youngs_modulus = inf); rigid materials are for walls only"));
         }
         for p in new {
             positive("radius", p.radius)?;
@@ -186,19 +147,11 @@ impl Simulation {
             finite3("angular_velocities", &p.angular_velocity)?;
         }
         self.ready = false;
-        Ok(new
-            .iter()
-            .map(|p| self.particles.push(p, mat.density, material))
-            .collect())
+        Ok(new.iter().map(|p| self.particles.push(p, mat.density, material)).collect())
     }
 
     /// Adds a wall of any shape with a prescribed motion.
-    pub fn add_wall(
-        &mut self,
-        shape: WallShape,
-        material: MaterialId,
-        motion: Motion,
-    ) -> Result<WallId> {
+    pub fn add_wall(&mut self, shape: WallShape, material: MaterialId, motion: Motion) -> Result<WallId> {
         self.materials.get(material, "material")?;
         self.walls.push(Wall::new(shape, material, motion));
         self.ready = false;
@@ -216,20 +169,10 @@ impl Simulation {
     }
 
     /// Adds a triangle-mesh wall; returns its id and what the mesh builder merged or dropped.
-    pub fn add_mesh(
-        &mut self,
-        vertices: &[Vec3],
-        triangles: &[[u32; 3]],
-        material: MaterialId,
-        motion: Motion,
-        what: &str,
-    ) -> Result<(WallId, MeshReport)> {
+    pub fn add_mesh(&mut self, vertices: &[Vec3], triangles: &[[u32; 3]], material: MaterialId, motion: Motion, what: &str) -> Result<(WallId, MeshReport)> {
         self.materials.get(material, "material")?;
         let (mesh, report) = MeshShape::new(vertices, triangles, what)?;
-        Ok((
-            self.add_wall(WallShape::Mesh(mesh), material, motion)?,
-            report,
-        ))
+        Ok((self.add_wall(WallShape::Mesh(mesh), material, motion)?, report))
     }
 
     /// Replaces the prescribed motion of wall `w` (from the current time on; its pose is kept).
@@ -252,13 +195,7 @@ impl Simulation {
 
     /// The wall with this id, or a parameter error.
     pub fn wall(&self, w: WallId) -> Result<&Wall> {
-        self.walls.get(w.0 as usize).ok_or_else(|| {
-            DemError::param(
-                "wall_id",
-                w.0,
-                format!("unknown wall (have {})", self.walls.len()),
-            )
-        })
+        self.walls.get(w.0 as usize).ok_or_else(|| DemError::param("wall_id", w.0, format!("unknown wall (have {})", self.walls.len())))
     }
 
     /// Time step, s.
@@ -305,8 +242,7 @@ impl Simulation {
             let f = &c.forces[k];
             // The positions are those the forces were evaluated at, so the geometry is the same.
             let (overlap, normal, point) =
-                pair_geometry(&s.position[i], &s.position[j], p.radius[i], p.radius[j])
-                    .unwrap_or((0.0, Vec3::zeros(), s.position[i]));
+                pair_geometry(&s.position[i], &s.position[j], p.radius[i], p.radius[j]).unwrap_or((0.0, Vec3::zeros(), s.position[i]));
             let ft = f.tangential_force;
             let forces = ContactForces {
                 normal_force: f.normal_force,
@@ -316,15 +252,7 @@ impl Simulation {
                 rolling_torque_i: f.torque_i - (point - s.position[i]).cross(&ft),
                 rolling_torque_j: f.torque_j - (point - s.position[j]).cross(&(-ft)),
             };
-            out.push(ContactRecord {
-                i: p.id[i],
-                j: Partner::Particle(p.id[j]),
-                overlap,
-                normal,
-                point,
-                forces,
-                history: c.history[k],
-            });
+            out.push(ContactRecord { i: p.id[i], j: Partner::Particle(p.id[j]), overlap, normal, point, forces, history: c.history[k] });
         }
         for r in self.wall_blocks.iter().flat_map(|b| &b.records) {
             out.push(ContactRecord {
@@ -342,12 +270,7 @@ impl Simulation {
 
     /// Number of active contacts (particle pairs and wall contacts) of the last evaluation.
     pub fn n_contacts(&self) -> usize {
-        self.pair_contacts.len()
-            + self
-                .wall_blocks
-                .iter()
-                .map(|b| b.records.len())
-                .sum::<usize>()
+        self.pair_contacts.len() + self.wall_blocks.iter().map(|b| b.records.len()).sum::<usize>()
     }
 
     /// Times the neighbour list has been built.
@@ -359,23 +282,12 @@ impl Simulation {
     /// capacities; walls' meshes excluded).
     pub fn memory_bytes(&self) -> usize {
         let v3 = size_of::<Vec3>();
-        let state = |s: &ParticleState| {
-            (s.position.capacity()
-                + s.velocity.capacity()
-                + s.angular_velocity.capacity()
-                + s.force.capacity()
-                + s.torque.capacity())
-                * v3
-        };
+        let state =
+            |s: &ParticleState| (s.position.capacity() + s.velocity.capacity() + s.angular_velocity.capacity() + s.force.capacity() + s.torque.capacity()) * v3;
         let p = &self.particles;
-        let props = p.id.capacity() * 8
-            + (p.radius.capacity() + p.mass.capacity() + p.inertia.capacity()) * 8
-            + p.material.capacity() * size_of::<MaterialId>();
-        let walls = |b: &[WallBlock]| {
-            b.iter()
-                .map(|b| b.records.capacity() * size_of::<WallRecord>() + b.scratch.capacity() * 64)
-                .sum::<usize>()
-        };
+        let props =
+            p.id.capacity() * 8 + (p.radius.capacity() + p.mass.capacity() + p.inertia.capacity()) * 8 + p.material.capacity() * size_of::<MaterialId>();
+        let walls = |b: &[WallBlock]| b.iter().map(|b| b.records.capacity() * size_of::<WallRecord>() + b.scratch.capacity() * 64).sum::<usize>();
         state(&p.state)
             + state(&self.next)
             + props
@@ -384,8 +296,6 @@ impl Simulation {
             + self.next_pair_contacts.bytes()
             + walls(&self.wall_blocks)
             + walls(&self.next_wall_blocks)
-            + self.wall_histories.capacity()
-                * (size_of::<(ParticleId, WallId, u8)>() + size_of::<(ContactHistory, Vec3)>() + 1)
     }
     /// Warnings raised since the last call (e.g. an unsafe time step); drains them.
     pub fn take_warnings(&mut self) -> Vec<String> {
@@ -415,17 +325,9 @@ impl Simulation {
         let mut kind: Option<RollingKind> = None;
         for (k, &a) in used.iter().enumerate() {
             let self_pair = (count(a) > 1).then_some(&a);
-            for &b in self_pair
-                .into_iter()
-                .chain(&used[k + 1..])
-                .chain(&wall_mats)
-            {
+            for &b in self_pair.into_iter().chain(&used[k + 1..]).chain(&wall_mats) {
                 let Some(p) = self.compiled.get(a, b) else {
-                    return Err(DemError::param(
-                        "interaction",
-                        format!("({}, {})", a.0, b.0),
-                        "no interaction set for these materials: call set_interaction",
-                    ));
+                    return Err(DemError::param("interaction", format!("({}, {})", a.0, b.0), "no interaction set for these materials: call set_interaction"));
                 };
                 kind = match kind {
                     None => Some(p.rolling.kind()),
@@ -436,13 +338,7 @@ impl Simulation {
         }
         self.rolling_kind = kind;
         if !self.particles.is_empty() {
-            let vmax = self
-                .particles
-                .state
-                .velocity
-                .iter()
-                .map(|v| v.norm())
-                .fold(0.0, f64::max);
+            let vmax = self.particles.state.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
             if let Ok(s) = suggest_dt(self, (2.0 * vmax).clamp(1.0, f64::MAX)) {
                 self.warnings.extend(s.warning(self.dt));
             }
@@ -461,17 +357,11 @@ impl Simulation {
         std::mem::swap(&mut self.pair_contacts, &mut self.next_pair_contacts);
         std::mem::swap(&mut self.wall_blocks, &mut self.next_wall_blocks);
         std::mem::swap(&mut self.list.prev_slot, &mut self.list.slot);
-        self.wall_histories.clear();
         for w in &mut self.walls {
             w.force = Vec3::zeros();
             w.torque = Vec3::zeros();
         }
-        let ids = &self.particles.id;
         for r in self.wall_blocks.iter().flat_map(|b| &b.records) {
-            self.wall_histories.insert(
-                (ids[r.a as usize], WallId(r.w), r.sub),
-                (r.history, r.normal),
-            );
             let f = -r.forces.force();
             let wall = &mut self.walls[r.w as usize];
             wall.force += f;
@@ -491,9 +381,8 @@ impl Simulation {
             compiled,
             pair_contacts,
             next_pair_contacts,
-            wall_blocks: _,
+            wall_blocks,
             next_wall_blocks,
-            wall_histories,
             walls,
             rolling_kind,
             gravity,
@@ -507,26 +396,20 @@ impl Simulation {
                 parts: particles,
                 state,
                 params: compiled,
-                wall_hist: wall_histories,
+                prev_walls: wall_blocks,
                 walls,
                 dt: spring_dt,
                 time,
                 masked: list.masked_walls(walls),
             };
             // The rolling model is picked here, once; the loops below are generic over it.
-            let (cur, next, blocks) = (
-                &*pair_contacts,
-                &mut *next_pair_contacts,
-                &mut *next_wall_blocks,
-            );
+            let (cur, next, blocks) = (&*pair_contacts, &mut *next_pair_contacts, &mut *next_wall_blocks);
             match rolling_kind.unwrap_or(RollingKind::None) {
                 RollingKind::None => ctx.evaluate::<NoRolling>(list, cur, next, blocks),
                 RollingKind::A => ctx.evaluate::<rolling::type_a::TypeA>(list, cur, next, blocks),
                 RollingKind::B => ctx.evaluate::<rolling::type_b::TypeB>(list, cur, next, blocks),
                 RollingKind::C => ctx.evaluate::<rolling::type_c::TypeC>(list, cur, next, blocks),
-                RollingKind::CModified => {
-                    ctx.evaluate::<rolling::type_c_modified::TypeCModified>(list, cur, next, blocks)
-                }
+                RollingKind::CModified => ctx.evaluate::<rolling::type_c_modified::TypeCModified>(list, cur, next, blocks),
                 RollingKind::D => ctx.evaluate::<rolling::type_d::TypeD>(list, cur, next, blocks),
                 RollingKind::E => ctx.evaluate::<rolling::type_e::TypeE>(list, cur, next, blocks),
                 RollingKind::F => ctx.evaluate::<rolling::type_f::TypeF>(list, cur, next, blocks),
@@ -534,34 +417,27 @@ impl Simulation {
             }
             // Per-particle sums in a fixed order: gravity, pairs in list order, then walls.
             let (g, mass) = (*gravity, &particles.mass);
-            let (adj_start, adj, slot, forces) =
-                (&list.adj_start, &list.adj, &list.slot, &next.forces);
-            state
-                .force
-                .par_iter_mut()
-                .zip(state.torque.par_iter_mut())
-                .enumerate()
-                .with_min_len(512)
-                .for_each(|(k, (fk, tk))| {
-                    let mut f = g * mass[k];
-                    let mut t = Vec3::zeros();
-                    for &e in &adj[adj_start[k] as usize..adj_start[k + 1] as usize] {
-                        let s = slot[(e >> 1) as usize];
-                        if s == NONE {
-                            continue;
-                        }
-                        let c = &forces[s as usize];
-                        if e & 1 == 0 {
-                            f += c.normal_force + c.tangential_force;
-                            t += c.torque_i;
-                        } else {
-                            f -= c.normal_force + c.tangential_force;
-                            t += c.torque_j;
-                        }
+            let (adj_start, adj, slot, forces) = (&list.adj_start, &list.adj, &list.slot, &next.forces);
+            state.force.par_iter_mut().zip(state.torque.par_iter_mut()).enumerate().with_min_len(512).for_each(|(k, (fk, tk))| {
+                let mut f = g * mass[k];
+                let mut t = Vec3::zeros();
+                for &e in &adj[adj_start[k] as usize..adj_start[k + 1] as usize] {
+                    let s = slot[(e >> 1) as usize];
+                    if s == NONE {
+                        continue;
                     }
-                    *fk = f;
-                    *tk = t;
-                });
+                    let c = &forces[s as usize];
+                    if e & 1 == 0 {
+                        f += c.normal_force + c.tangential_force;
+                        t += c.torque_i;
+                    } else {
+                        f -= c.normal_force + c.tangential_force;
+                        t += c.torque_j;
+                    }
+                }
+                *fk = f;
+                *tk = t;
+            });
         });
         for r in next_wall_blocks.iter().flat_map(|b| &b.records) {
             let a = r.a as usize;
@@ -577,9 +453,7 @@ impl Simulation {
         self.prepare()?;
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
-        in_pool(&self.pool, || {
-            integrator::first_half(&self.particles, &mut next, dt)
-        });
+        in_pool(&self.pool, || integrator::first_half(&self.particles, &mut next, dt));
         // Walls move to their poses at t + dt; kept to restore if the step fails.
         self.saved_poses.clear();
         self.saved_poses.extend(self.walls.iter().map(|w| w.pose));
@@ -590,9 +464,7 @@ impl Simulation {
         let mut bad = integrator::first_non_finite(&next);
         if bad.is_none() {
             self.evaluate_forces(&mut next, dt)?;
-            in_pool(&self.pool, || {
-                integrator::second_half(&self.particles, &mut next, dt)
-            });
+            in_pool(&self.pool, || integrator::second_half(&self.particles, &mut next, dt));
             bad = integrator::first_non_finite(&next);
         }
         if let Some((k, quantity)) = bad {
@@ -600,12 +472,7 @@ impl Simulation {
             for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
                 w.pose = *p;
             }
-            return Err(DemError::Diverged {
-                step: self.steps,
-                time: self.time,
-                particle: self.particles.id[k].0,
-                quantity: quantity.into(),
-            });
+            return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
         }
         std::mem::swap(&mut self.particles.state, &mut next);
         self.next = next;
@@ -626,11 +493,7 @@ impl Simulation {
     /// Number of steps that `duration` (s) takes, rounded to the nearest step.
     pub fn steps_for(&self, duration: f64) -> Result<u64> {
         if !(duration.is_finite() && duration >= 0.0) {
-            return Err(DemError::param(
-                "duration",
-                duration,
-                "must be finite and >= 0",
-            ));
+            return Err(DemError::param("duration", duration, "must be finite and >= 0"));
         }
         Ok((duration / self.dt).round() as u64)
     }
@@ -655,7 +518,8 @@ struct ForceContext<'a> {
     parts: &'a ParticleSet,
     state: &'a ParticleState,
     params: &'a CompiledInteractions,
-    wall_hist: &'a HashMap<(ParticleId, WallId, u8), (ContactHistory, Vec3)>,
+    /// The accepted wall contacts, in blocks of particles (sorted by particle within a block).
+    prev_walls: &'a [WallBlock],
     walls: &'a [Wall],
     dt: f64,
     /// Time of the state being evaluated, s (for wall velocities).
@@ -668,30 +532,16 @@ impl ForceContext<'_> {
     /// All contacts of the current state with rolling model `R`: the touching pairs of the list,
     /// compacted into `next` in list order (their slots into `list.slot`), and the wall contacts
     /// into `blocks` by particle and wall.
-    fn evaluate<R: RollingModel>(
-        &self,
-        list: &mut NeighborList,
-        cur: &PairContacts,
-        next: &mut PairContacts,
-        blocks: &mut Vec<WallBlock>,
-    ) {
+    fn evaluate<R: RollingModel>(&self, list: &mut NeighborList, cur: &PairContacts, next: &mut PairContacts, blocks: &mut Vec<WallBlock>) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
         // Which pairs touch (a distance test), then their slots in list order.
-        list.slot
-            .par_iter_mut()
-            .zip(pairs.par_iter())
-            .with_min_len(2048)
-            .for_each(|(slot, &(i, j))| {
-                let (i, j) = (i as usize, j as usize);
-                // The same test as `pair_geometry`, so every slot is a contact.
-                let dist = (s.position[i] - s.position[j]).norm();
-                *slot = if p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0 {
-                    0
-                } else {
-                    NONE
-                };
-            });
+        list.slot.par_iter_mut().zip(pairs.par_iter()).with_min_len(2048).for_each(|(slot, &(i, j))| {
+            let (i, j) = (i as usize, j as usize);
+            // The same test as `pair_geometry`, so every slot is a contact.
+            let dist = (s.position[i] - s.position[j]).norm();
+            *slot = if p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0 { 0 } else { NONE };
+        });
         next.pair.clear();
         for (k, slot) in list.slot.iter_mut().enumerate() {
             if *slot != NONE {
@@ -703,21 +553,12 @@ impl ForceContext<'_> {
         next.forces.resize(m, PairForces::default());
         next.history.resize(m, ContactHistory::default());
         let prev = &list.prev_slot;
-        next.pair
-            .par_iter()
-            .zip(next.forces.par_iter_mut())
-            .zip(next.history.par_iter_mut())
-            .with_min_len(128)
-            .for_each(|((&k, f), h)| {
-                let (i, j) = pairs[k as usize];
-                let slot = prev[k as usize];
-                *h = if slot == NONE {
-                    ContactHistory::default()
-                } else {
-                    cur.history[slot as usize]
-                };
-                *f = self.pair::<R>(i as usize, j as usize, h);
-            });
+        next.pair.par_iter().zip(next.forces.par_iter_mut()).zip(next.history.par_iter_mut()).with_min_len(128).for_each(|((&k, f), h)| {
+            let (i, j) = pairs[k as usize];
+            let slot = prev[k as usize];
+            *h = if slot == NONE { ContactHistory::default() } else { cur.history[slot as usize] };
+            *f = self.pair::<R>(i as usize, j as usize, h);
+        });
         let n = p.len();
         blocks.resize_with(n.div_ceil(WALL_BLOCK), WallBlock::default);
         if self.walls.is_empty() {
@@ -735,30 +576,21 @@ impl ForceContext<'_> {
 
     fn params(&self, a: MaterialId, b: MaterialId) -> &PairParams {
         // `prepare` has checked every pair in use.
-        self.params
-            .get(a, b)
-            .expect("interaction checked in prepare")
+        self.params.get(a, b).expect("interaction checked in prepare")
     }
 
     /// Contact of the touching particles at indices i, j (id i < id j), updating `history`.
     #[inline]
-    fn pair<R: RollingModel>(
-        &self,
-        i: usize,
-        j: usize,
-        history: &mut ContactHistory,
-    ) -> PairForces {
+    fn pair<R: RollingModel>(&self, i: usize, j: usize, history: &mut ContactHistory) -> PairForces {
         let (p, s) = (self.parts, self.state);
         let (ri, rj) = (p.radius[i], p.radius[j]);
-        let Some((overlap, n, point)) = pair_geometry(&s.position[i], &s.position[j], ri, rj)
-        else {
+        let Some((overlap, n, point)) = pair_geometry(&s.position[i], &s.position[j], ri, rj) else {
             *history = ContactHistory::default();
             return PairForces::default();
         };
         let lever_i = point - s.position[i];
         let lever_j = point - s.position[j];
-        let velocity = (s.velocity[i] + s.angular_velocity[i].cross(&lever_i))
-            - (s.velocity[j] + s.angular_velocity[j].cross(&lever_j));
+        let velocity = (s.velocity[i] + s.angular_velocity[i].cross(&lever_i)) - (s.velocity[j] + s.angular_velocity[j].cross(&lever_j));
         let (mi, mj) = (p.mass[i], p.mass[j]);
         let input = ContactInput {
             normal: n,
@@ -780,55 +612,41 @@ impl ForceContext<'_> {
                 wall: false,
             },
         };
-        PairForces::from_forces(&contact::resolve::<R>(
-            self.params(p.material[i], p.material[j]),
-            &input,
-            history,
-            self.dt,
-        ))
+        PairForces::from_forces(&contact::resolve::<R>(self.params(p.material[i], p.material[j]), &input, history, self.dt))
+    }
+
+    /// The accepted wall contacts of particle `a` with wall `w`: found in its block by binary
+    /// search (records are in particle order), no hashing.
+    fn prev_wall_contacts(&self, a: usize, w: u32) -> impl Iterator<Item = &WallRecord> {
+        let recs: &[WallRecord] = self.prev_walls.get(a / WALL_BLOCK).map_or(&[], |b| &b.records);
+        let lo = recs.partition_point(|r| (r.a as usize) < a);
+        recs[lo..].iter().take_while(move |r| r.a as usize == a).filter(move |r| r.w == w)
     }
 
     /// History of a wall contact: planes and boxes by their sub-contact id; meshes by matching
     /// the normal to the particle's previous contacts with that wall, so the history follows a
     /// sphere from one triangle to its neighbour.
-    fn wall_history(
-        &self,
-        id: ParticleId,
-        w: WallId,
-        sub: u8,
-        normal: &Vec3,
-        mesh: bool,
-        taken: &mut [bool; 8],
-    ) -> (u8, ContactHistory) {
+    fn wall_history(&self, a: usize, w: u32, sub: u8, normal: &Vec3, mesh: bool, taken: &mut [bool; 8]) -> (u8, ContactHistory) {
         if !mesh {
-            return (
-                sub,
-                self.wall_hist
-                    .get(&(id, w, sub))
-                    .map(|h| h.0)
-                    .unwrap_or_default(),
-            );
+            return (sub, self.prev_wall_contacts(a, w).find(|r| r.sub == sub).map(|r| r.history).unwrap_or_default());
         }
         let mut best: Option<(f64, u8, ContactHistory)> = None;
-        for s in 0..crate::walls::MAX_MESH_CONTACTS as u8 {
-            if taken[s as usize] {
+        for r in self.prev_wall_contacts(a, w) {
+            if taken[r.sub as usize] {
                 continue;
             }
-            if let Some((h, n0)) = self.wall_hist.get(&(id, w, s)) {
-                let d = n0.dot(normal);
-                if d > 0.5 && best.is_none_or(|b| d > b.0) {
-                    best = Some((d, s, *h));
-                }
+            let d = r.normal.dot(normal);
+            if d > 0.5 && best.is_none_or(|b| d > b.0) {
+                best = Some((d, r.sub, r.history));
             }
         }
         let (s, h) = match best {
             Some((_, s, h)) => (s, h),
             None => {
+                let used = |s: u8| self.prev_wall_contacts(a, w).any(|r| r.sub == s);
                 let free = (0..crate::walls::MAX_MESH_CONTACTS as u8)
-                    .find(|&s| !taken[s as usize] && !self.wall_hist.contains_key(&(id, w, s)))
-                    .or_else(|| {
-                        (0..crate::walls::MAX_MESH_CONTACTS as u8).find(|&s| !taken[s as usize])
-                    })
+                    .find(|&s| !taken[s as usize] && !used(s))
+                    .or_else(|| (0..crate::walls::MAX_MESH_CONTACTS as u8).find(|&s| !taken[s as usize]))
                     .unwrap_or(0);
                 (free, ContactHistory::default())
             }
@@ -855,8 +673,7 @@ impl ForceContext<'_> {
                 let n = wc.normal;
                 let point = x - n * (r - 0.5 * wc.overlap);
                 let lever_i = point - x;
-                let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i)
-                    - wall.velocity_at(&point, self.time);
+                let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i) - wall.velocity_at(&point, self.time);
                 let input = ContactInput {
                     normal: n,
                     overlap: wc.overlap,
@@ -877,25 +694,9 @@ impl ForceContext<'_> {
                         wall: true,
                     },
                 };
-                let wid = WallId(w as u32);
-                let (sub, mut history) =
-                    self.wall_history(p.id[a], wid, sub, &n, wall.is_mesh(), &mut taken);
-                let forces = contact::resolve::<R>(
-                    self.params(p.material[a], wall.material),
-                    &input,
-                    &mut history,
-                    self.dt,
-                );
-                block.records.push(WallRecord {
-                    a: a as u32,
-                    w: w as u32,
-                    sub,
-                    overlap: wc.overlap,
-                    normal: n,
-                    point,
-                    forces,
-                    history,
-                });
+                let (sub, mut history) = self.wall_history(a, w as u32, sub, &n, wall.is_mesh(), &mut taken);
+                let forces = contact::resolve::<R>(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
+                block.records.push(WallRecord { a: a as u32, w: w as u32, sub, overlap: wc.overlap, normal: n, point, forces, history });
             }
         }
     }

@@ -28,44 +28,14 @@ fn test1_two_identical_glass_spheres() {
 fn test2_sphere_on_rigid_plane_alumina_and_cast_iron() {
     // R = 0.1 m at 0.2 m/s; alumina E = 380 GPa, ν = 0.23, ρ = 4000; cast iron E = 100 GPa,
     // ν = 0.25, ρ = 7000. The plane is rigid (E = ∞), so E* = E/(1−ν²), R* = R, m* = m.
-    for (name, rho, e, nu) in [
-        ("alumina", 4000.0, 3.8e11, 0.23),
-        ("cast iron", 7000.0, 1.0e11, 0.25),
-    ] {
+    for (name, rho, e, nu) in [("alumina", 4000.0, 3.8e11, 0.23), ("cast iron", 7000.0, 1.0e11, 0.25)] {
         let mat = Material::new(rho, e, nu).unwrap();
         let (r, v) = (0.1, 0.2);
         let (d, f, t) = hertz_theory(e / (1.0 - nu * nu), r, sphere_mass(rho, r), v);
-        let out = sphere_on_plane(
-            mat,
-            r,
-            Vec3::new(0.0, 0.0, -v),
-            Vec3::zeros(),
-            Law::hertz(1.0, 0.0),
-            t / 997.3,
-        );
-        assert_rel(
-            &format!("test 2 {name} max overlap"),
-            out.max_overlap,
-            d,
-            5e-3,
-        );
-        assert_rel(
-            &format!("test 2 {name} max force"),
-            out.max_normal_force,
-            f,
-            5e-3,
-        );
-        assert_rel(
-            &format!("test 2 {name} contact time"),
-            out.contact_time,
-            t,
-            5e-3,
-        );
-        assert_rel(
-            &format!("test 2 {name} rebound speed"),
-            out.velocity_after.z,
-            v,
-            1e-4,
-        );
+        let out = sphere_on_plane(mat, r, Vec3::new(0.0, 0.0, -v), Vec3::zeros(), Law::hertz(1.0, 0.0), t / 997.3);
+        assert_rel(&format!("test 2 {name} max overlap"), out.max_overlap, d, 5e-3);
+        assert_rel(&format!("test 2 {name} max force"), out.max_normal_force, f, 5e-3);
+        assert_rel(&format!("test 2 {name} contact time"), out.contact_time, t, 5e-3);
+        assert_rel(&format!("test 2 {name} rebound speed"), out.velocity_after.z, v, 1e-4);
     }
 }

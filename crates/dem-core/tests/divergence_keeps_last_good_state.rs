@@ -9,22 +9,11 @@ use dem_core::{DemError, Material, Simulation, Vec3};
 fn non_finite_state_is_an_error_naming_step_and_particle() {
     let mut sim = Simulation::new(1.0, Vec3::zeros()).unwrap();
     let m = sim.add_material(Material::new(1000.0, 1e7, 0.3).unwrap());
-    sim.set_interaction(m, m, Law::hertz(0.5, 0.5).params())
-        .unwrap();
+    sim.set_interaction(m, m, Law::hertz(0.5, 0.5).params()).unwrap();
     sim.add_particles(
         &[
-            particle(
-                Vec3::new(0.0, 0.0, 0.0),
-                0.01,
-                Vec3::new(1.0, 0.0, 0.0),
-                Vec3::zeros(),
-            ),
-            particle(
-                Vec3::new(1.0, 0.0, 0.0),
-                0.01,
-                Vec3::new(f64::MAX, 0.0, 0.0),
-                Vec3::zeros(),
-            ),
+            particle(Vec3::new(0.0, 0.0, 0.0), 0.01, Vec3::new(1.0, 0.0, 0.0), Vec3::zeros()),
+            particle(Vec3::new(1.0, 0.0, 0.0), 0.01, Vec3::new(f64::MAX, 0.0, 0.0), Vec3::zeros()),
         ],
         m,
     )
@@ -33,26 +22,14 @@ fn non_finite_state_is_an_error_naming_step_and_particle() {
     sim.step().unwrap();
     let before: Vec<Vec3> = sim.particles().state.position.clone();
     match sim.step() {
-        Err(DemError::Diverged {
-            step,
-            particle,
-            quantity,
-            ..
-        }) => {
+        Err(DemError::Diverged { step, particle, quantity, .. }) => {
             assert_eq!((step, particle, quantity.as_str()), (1, 1, "position"));
         }
         other => panic!("expected divergence, got {other:?}"),
     }
-    assert_eq!(
-        sim.particles().state.position,
-        before,
-        "last good state kept"
-    );
+    assert_eq!(sim.particles().state.position, before, "last good state kept");
     assert_eq!(sim.steps(), 1);
     assert_eq!(sim.time(), 1.0);
     let msg = sim.step().unwrap_err().to_string();
-    assert!(
-        msg.contains("step 1") && msg.contains("particle 1"),
-        "{msg}"
-    );
+    assert!(msg.contains("step 1") && msg.contains("particle 1"), "{msg}");
 }

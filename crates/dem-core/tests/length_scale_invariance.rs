@@ -12,12 +12,7 @@ fn rebound(lambda: f64) -> (f64, f64, f64, f64) {
     let v0 = Vec3::new(1.0, 0.3, -2.0);
     let w0 = Vec3::new(20.0, -40.0, 5.0) / lambda;
     let out = sphere_on_plane(mat, r, v0, w0, Law::hertz(0.6, 0.4), 2e-6 * lambda);
-    (
-        out.velocity_after.x,
-        out.velocity_after.z,
-        out.spin_after.y * lambda,
-        out.max_overlap / lambda,
-    )
+    (out.velocity_after.x, out.velocity_after.z, out.spin_after.y * lambda, out.max_overlap / lambda)
 }
 
 #[test]
@@ -25,16 +20,8 @@ fn oblique_spinning_impact_is_scale_free() {
     let base = rebound(1.0);
     for lambda in [1e-6, 1e3] {
         let s = rebound(lambda);
-        for (a, b, what) in [
-            (s.0, base.0, "v_x'"),
-            (s.1, base.1, "v_z'"),
-            (s.2, base.2, "ω_y' R"),
-            (s.3, base.3, "δ_max/R"),
-        ] {
-            assert!(
-                (a / b - 1.0).abs() < 1e-9,
-                "λ = {lambda}: {what} {a} vs {b}"
-            );
+        for (a, b, what) in [(s.0, base.0, "v_x'"), (s.1, base.1, "v_z'"), (s.2, base.2, "ω_y' R"), (s.3, base.3, "δ_max/R")] {
+            assert!((a / b - 1.0).abs() < 1e-9, "λ = {lambda}: {what} {a} vs {b}");
         }
     }
 }

@@ -10,14 +10,7 @@ fn measured_e(law: Law) -> f64 {
     let mat = Material::new(2500.0, 1e8, 0.3).unwrap();
     let (r, v) = (0.005, 1.0);
     let (_, _, t) = hertz_theory(1e8 / (1.0 - 0.09), r, sphere_mass(2500.0, r), v);
-    let out = sphere_on_plane(
-        mat,
-        r,
-        Vec3::new(0.0, 0.0, -v),
-        Vec3::zeros(),
-        law,
-        t / 2000.0,
-    );
+    let out = sphere_on_plane(mat, r, Vec3::new(0.0, 0.0, -v), Vec3::zeros(), law, t / 2000.0);
     out.velocity_after.z / v
 }
 
@@ -72,27 +65,14 @@ fn hertz_restitution_equals_input_with_tension() {
 fn hertz_no_tension_matches_independent_quadrature() {
     // The known e_out table of the no_tension option: above e_in, e.g. 0.2 → 0.325, 0.5 → 0.550.
     for e in [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0] {
-        let got = measured_e(Law {
-            no_tension: true,
-            ..Law::hertz(e, 0.0)
-        });
+        let got = measured_e(Law { no_tension: true, ..Law::hertz(e, 0.0) });
         let reference = reference_e(e, true);
-        assert_rel(
-            &format!("hertz no_tension e_in={e} e_out"),
-            got,
-            reference,
-            2e-3,
-        );
+        assert_rel(&format!("hertz no_tension e_in={e} e_out"), got, reference, 2e-3);
         assert!(got >= e - 1e-9, "clipping can only reduce dissipation");
     }
     // The quadrature with tension reproduces e itself: the reference is sound.
     for e in [0.2, 0.6] {
-        assert_rel(
-            &format!("quadrature with tension e={e}"),
-            reference_e(e, false),
-            e,
-            1e-3,
-        );
+        assert_rel(&format!("quadrature with tension e={e}"), reference_e(e, false), e, 1e-3);
     }
 }
 
@@ -104,31 +84,9 @@ fn hooke_restitution_and_contact_time_are_exact() {
     for e in [0.2, 0.5, 0.8, 1.0] {
         let zeta = -damping_beta(e);
         let tc = std::f64::consts::PI * (m / k).sqrt() / (1.0 - zeta * zeta).sqrt();
-        let law = Law {
-            restitution: e,
-            friction: 0.0,
-            normal: NormalModel::Hooke(HookeStiffness::Given(k)),
-            no_tension: false,
-        };
-        let out = sphere_on_plane(
-            mat,
-            r,
-            Vec3::new(0.0, 0.0, -v),
-            Vec3::zeros(),
-            law,
-            tc / 1997.0,
-        );
-        assert_rel(
-            &format!("hooke e={e} restitution"),
-            out.velocity_after.z / v,
-            e,
-            2e-3,
-        );
-        assert_rel(
-            &format!("hooke e={e} contact time"),
-            out.contact_time,
-            tc,
-            2e-3,
-        );
+        let law = Law { restitution: e, friction: 0.0, normal: NormalModel::Hooke(HookeStiffness::Given(k)), no_tension: false };
+        let out = sphere_on_plane(mat, r, Vec3::new(0.0, 0.0, -v), Vec3::zeros(), law, tc / 1997.0);
+        assert_rel(&format!("hooke e={e} restitution"), out.velocity_after.z / v, e, 2e-3);
+        assert_rel(&format!("hooke e={e} contact time"), out.contact_time, tc, 2e-3);
     }
 }

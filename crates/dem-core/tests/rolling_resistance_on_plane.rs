@@ -30,27 +30,12 @@ fn setup(rolling: RollingSpec, v0: f64, tilt: f64) -> Simulation {
     let mut sim = Simulation::new(2e-5, Vec3::new(G * tilt.sin(), 0.0, -G * tilt.cos())).unwrap();
     let m = sim.add_material(Material::new(RHO, 4e7, 0.49).unwrap());
     let wall = sim.add_material(Material::new(1.0, f64::INFINITY, 0.49).unwrap());
-    sim.set_interaction(
-        m,
-        wall,
-        InteractionParams::new(0.9, MU_S, NormalModel::Hertz, false, rolling).unwrap(),
-    )
-    .unwrap();
-    sim.add_plane(Plane::new(Vec3::zeros(), Vec3::z()).unwrap(), wall)
-        .unwrap();
+    sim.set_interaction(m, wall, InteractionParams::new(0.9, MU_S, NormalModel::Hertz, false, rolling).unwrap()).unwrap();
+    sim.add_plane(Plane::new(Vec3::zeros(), Vec3::z()).unwrap(), wall).unwrap();
     let mass = sphere_mass(RHO, R);
     let e_star = 4e7 / (1.0 - 0.49 * 0.49);
     let delta = (mass * G * tilt.cos() / (4.0 / 3.0 * e_star * R.sqrt())).powf(2.0 / 3.0);
-    sim.add_particles(
-        &[particle(
-            Vec3::new(0.0, 0.0, R - delta),
-            R,
-            Vec3::new(v0, 0.0, 0.0),
-            Vec3::zeros(),
-        )],
-        m,
-    )
-    .unwrap();
+    sim.add_particles(&[particle(Vec3::new(0.0, 0.0, R - delta), R, Vec3::new(v0, 0.0, 0.0), Vec3::zeros())], m).unwrap();
     sim
 }
 
@@ -78,25 +63,10 @@ fn model_a_slip_time_rolling_speed_stopping_time_and_distance() {
                 x_stop = s.position[0].x;
             }
         }
-        assert_rel(
-            &format!("A mu_r={mu_r} slip time"),
-            t_slip.expect("rolling reached"),
-            t1,
-            0.01,
-        );
+        assert_rel(&format!("A mu_r={mu_r} slip time"), t_slip.expect("rolling reached"), t1, 0.01);
         assert_rel(&format!("A mu_r={mu_r} rolling speed"), v_slip, v1, 0.01);
-        assert_rel(
-            &format!("A mu_r={mu_r} stopping time"),
-            t_stop.expect("stopped"),
-            t2,
-            0.02,
-        );
-        assert_rel(
-            &format!("A mu_r={mu_r} stopping distance"),
-            x_stop,
-            dist,
-            0.02,
-        );
+        assert_rel(&format!("A mu_r={mu_r} stopping time"), t_stop.expect("stopped"), t2, 0.02);
+        assert_rel(&format!("A mu_r={mu_r} stopping distance"), x_stop, dist, 0.02);
     }
 }
 
@@ -110,24 +80,11 @@ fn model_c_brings_the_sphere_to_rest_and_keeps_it_there() {
     let x_rest = sim.particles().state.position[0].x;
     sim.run(1.0).unwrap();
     let s = &sim.particles().state;
-    println!(
-        "C: rest at x = {x_rest:.6} m, 1 s later {:.6} m, |v| = {:.2e} m/s",
-        s.position[0].x,
-        s.velocity[0].norm()
-    );
-    assert!(
-        s.velocity[0].norm() < 1e-5,
-        "at rest: |v| = {}",
-        s.velocity[0].norm()
-    );
-    assert!(
-        (s.position[0].x - x_rest).abs() < 1e-6,
-        "stays put: moved {} m",
-        s.position[0].x - x_rest
-    );
+    println!("C: rest at x = {x_rest:.6} m, 1 s later {:.6} m, |v| = {:.2e} m/s", s.position[0].x, s.velocity[0].norm());
+    assert!(s.velocity[0].norm() < 1e-5, "at rest: |v| = {}", s.velocity[0].norm());
+    assert!((s.position[0].x - x_rest).abs() < 1e-6, "stays put: moved {} m", s.position[0].x - x_rest);
     // It stops close to where the rigid solution says (the spring adds its small elastic roll).
-    let dist = t1 * 1.0 - 0.5 * MU_S * G * t1 * t1
-        + (1.0 - MU_S * G * t1).powi(2) / (2.0 * 5.0 / 7.0 * mu_r * G);
+    let dist = t1 * 1.0 - 0.5 * MU_S * G * t1 * t1 + (1.0 - MU_S * G * t1).powi(2) / (2.0 * 5.0 / 7.0 * mu_r * G);
     assert_rel("C stopping distance", x_rest, dist, 0.05);
 }
 
@@ -147,16 +104,11 @@ fn incline_holds_below_the_critical_angle_and_rolls_above_it() {
     for key in ["A", "C"] {
         let below = late_drift(spec(key, mu_r), 0.98 * critical);
         let above = late_drift(spec(key, mu_r), 1.02 * critical);
-        println!(
-            "{key}: drift in the last 0.5 s at 0.98 θc {below:.2e} m, at 1.02 θc {above:.2e} m"
-        );
+        println!("{key}: drift in the last 0.5 s at 0.98 θc {below:.2e} m, at 1.02 θc {above:.2e} m");
         assert!(below.abs() < 5e-5, "{key} holds at 0.98 θc: drift {below}");
         assert!(above > 2e-3, "{key} rolls at 1.02 θc: drift {above}");
     }
     // Viscous B never holds: zero torque at zero speed.
     let b = late_drift(spec("B", 10.0), 0.5 * critical);
-    assert!(
-        b > 2e-3,
-        "B rolls even at half the critical angle: drift {b}"
-    );
+    assert!(b > 2e-3, "B rolls even at half the critical angle: drift {b}");
 }

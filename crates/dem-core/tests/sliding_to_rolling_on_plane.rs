@@ -14,26 +14,14 @@ fn reaches_five_sevenths_of_launch_speed_at_two_v0_over_seven_mu_g() {
     let mut sim = Simulation::new(1e-5, Vec3::new(0.0, 0.0, -g)).unwrap();
     let m = sim.add_material(mat);
     let wall = sim.add_material(Material::new(1.0, f64::INFINITY, 0.25).unwrap());
-    sim.set_interaction(m, wall, Law::hertz(0.5, mu).params())
-        .unwrap();
-    sim.set_interaction(m, m, Law::hertz(0.5, mu).params())
-        .unwrap();
-    sim.add_plane(Plane::new(Vec3::zeros(), Vec3::z()).unwrap(), wall)
-        .unwrap();
+    sim.set_interaction(m, wall, Law::hertz(0.5, mu).params()).unwrap();
+    sim.set_interaction(m, m, Law::hertz(0.5, mu).params()).unwrap();
+    sim.add_plane(Plane::new(Vec3::zeros(), Vec3::z()).unwrap(), wall).unwrap();
     // Start at the static Hertz overlap so the normal load is m g from the first step.
     let mass = sphere_mass(rho, r);
     let e_star = 1e7 / (1.0 - 0.0625);
     let delta = (mass * g / (4.0 / 3.0 * e_star * r.sqrt())).powf(2.0 / 3.0);
-    sim.add_particles(
-        &[particle(
-            Vec3::new(0.0, 0.0, r - delta),
-            r,
-            Vec3::new(v0, 0.0, 0.0),
-            Vec3::zeros(),
-        )],
-        m,
-    )
-    .unwrap();
+    sim.add_particles(&[particle(Vec3::new(0.0, 0.0, r - delta), r, Vec3::new(v0, 0.0, 0.0), Vec3::zeros())], m).unwrap();
     let t_star = 2.0 * v0 / (7.0 * mu * g);
     let mut t_roll = None;
     while sim.time() < 2.0 * t_star {
@@ -46,10 +34,5 @@ fn reaches_five_sevenths_of_launch_speed_at_two_v0_over_seven_mu_g() {
     }
     let t_roll = t_roll.expect("the sphere never started rolling");
     assert_rel("time to rolling", t_roll, t_star, 0.01);
-    assert_rel(
-        "rolling speed",
-        sim.particles().state.velocity[0].x,
-        5.0 / 7.0 * v0,
-        2e-3,
-    );
+    assert_rel("rolling speed", sim.particles().state.velocity[0].x, 5.0 / 7.0 * v0, 2e-3);
 }

@@ -10,8 +10,7 @@ fn settle(threads: usize) -> Vec<Vec3> {
     let m = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
     let w = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
     for b in [m, w] {
-        sim.set_interaction(m, b, Law::hertz(0.5, 0.5).params())
-            .unwrap();
+        sim.set_interaction(m, b, Law::hertz(0.5, 0.5).params()).unwrap();
     }
     let l = 0.1;
     for (p, n) in [
@@ -26,38 +25,19 @@ fn settle(threads: usize) -> Vec<Vec3> {
     // A jittered lattice of 1 000 polydisperse spheres.
     let mut seed: u64 = 7;
     let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
     let mut ps = Vec::new();
     for k in 0..1000 {
         let (ix, iy, iz) = (k % 10, (k / 10) % 10, k / 100);
-        let x = Vec3::new(
-            -0.09 + 0.02 * ix as f64,
-            -0.09 + 0.02 * iy as f64,
-            0.01 + 0.02 * iz as f64,
-        ) + Vec3::new(rnd(), rnd(), rnd()) * 0.002;
-        ps.push(particle(
-            x,
-            0.005 + 0.004 * rnd(),
-            Vec3::zeros(),
-            Vec3::zeros(),
-        ));
+        let x = Vec3::new(-0.09 + 0.02 * ix as f64, -0.09 + 0.02 * iy as f64, 0.01 + 0.02 * iz as f64) + Vec3::new(rnd(), rnd(), rnd()) * 0.002;
+        ps.push(particle(x, 0.005 + 0.004 * rnd(), Vec3::zeros(), Vec3::zeros()));
     }
     sim.add_particles(&ps, m).unwrap();
     sim.step_n(6_000).unwrap();
-    println!(
-        "{} contacts after {} steps",
-        sim.contacts().len(),
-        sim.steps()
-    );
-    assert!(
-        sim.contacts().len() > 500,
-        "the bed is dense: {} contacts",
-        sim.contacts().len()
-    );
+    println!("{} contacts after {} steps", sim.contacts().len(), sim.steps());
+    assert!(sim.contacts().len() > 500, "the bed is dense: {} contacts", sim.contacts().len());
     sim.particles().state.position.clone()
 }
 
@@ -66,11 +46,6 @@ fn one_and_two_threads_give_the_same_bits() {
     let one = settle(1);
     let two = settle(2);
     let again = settle(2);
-    assert!(one
-        .iter()
-        .zip(&two)
-        .all(|(a, b)| a.x.to_bits() == b.x.to_bits()
-            && a.y.to_bits() == b.y.to_bits()
-            && a.z.to_bits() == b.z.to_bits()));
+    assert!(one.iter().zip(&two).all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits() && a.z.to_bits() == b.z.to_bits()));
     assert_eq!(two, again);
 }

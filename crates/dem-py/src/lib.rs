@@ -4,12 +4,9 @@
 //! onto the exception tree of `demcal.errors` in [`to_py_err`], the one place that does so.
 
 use dem_core::contact::rolling::{ParamValue, REGISTRY};
-use dem_core::walls::{
-    stl, Motion as CoreMotion, Rotate as CoreRotate, Translate as CoreTranslate,
-};
+use dem_core::walls::{stl, Motion as CoreMotion, Rotate as CoreRotate, Translate as CoreTranslate};
 use dem_core::{
-    AabbBox, DemError, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle,
-    NormalModel, Partner, Plane, RollingSpec, Vec3, WallId,
+    AabbBox, DemError, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, Partner, Plane, RollingSpec, Vec3, WallId,
 };
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods};
@@ -34,12 +31,7 @@ fn to_py_err(py: Python<'_>, e: DemError) -> PyErr {
                 exc.setattr("source", what)?;
                 exc
             }
-            DemError::Diverged {
-                step,
-                time,
-                particle,
-                quantity,
-            } => {
+            DemError::Diverged { step, time, particle, quantity } => {
                 let exc = errors.getattr("SimulationDiverged")?.call1((msg,))?;
                 exc.setattr("step", step)?;
                 exc.setattr("time", time)?;
@@ -59,47 +51,19 @@ fn param_err(py: Python<'_>, name: &str, value: impl std::fmt::Display, reason: 
 
 /// `obj` as an owned float64 array, via `numpy.asarray`, with its shape checked against `shape`
 /// (`None` = any length). Errors name the argument.
-fn float_array(
-    py: Python<'_>,
-    obj: &Bound<'_, PyAny>,
-    name: &str,
-    shape: &[Option<usize>],
-) -> PyResult<numpy::ndarray::ArrayD<f64>> {
+fn float_array(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, shape: &[Option<usize>]) -> PyResult<numpy::ndarray::ArrayD<f64>> {
     let np = py.import("numpy")?;
-    let arr = np
-        .call_method1("asarray", (obj,))
-        .and_then(|a| a.call_method1("astype", ("float64",)));
+    let arr = np.call_method1("asarray", (obj,)).and_then(|a| a.call_method1("astype", ("float64",)));
     let arr = match arr {
         Ok(a) => a,
-        Err(_) => {
-            return Err(param_err(
-                py,
-                name,
-                obj.repr()?,
-                "must be convertible to a float array",
-            ))
-        }
+        Err(_) => return Err(param_err(py, name, obj.repr()?, "must be convertible to a float array")),
     };
-    let arr = arr
-        .downcast_into::<PyArrayDyn<f64>>()
-        .map_err(|_| param_err(py, name, "?", "must be a float array"))?;
+    let arr = arr.downcast_into::<PyArrayDyn<f64>>().map_err(|_| param_err(py, name, "?", "must be a float array"))?;
     let a = arr.readonly().as_array().to_owned();
-    let ok = a.ndim() == shape.len()
-        && a.shape()
-            .iter()
-            .zip(shape)
-            .all(|(&got, want)| want.is_none_or(|w| w == got));
+    let ok = a.ndim() == shape.len() && a.shape().iter().zip(shape).all(|(&got, want)| want.is_none_or(|w| w == got));
     if !ok {
-        let want: Vec<String> = shape
-            .iter()
-            .map(|s| s.map_or("N".to_string(), |v| v.to_string()))
-            .collect();
-        return Err(param_err(
-            py,
-            name,
-            format!("array of shape {:?}", a.shape()),
-            &format!("must have shape ({})", want.join(", ")),
-        ));
+        let want: Vec<String> = shape.iter().map(|s| s.map_or("N".to_string(), |v| v.to_string())).collect();
+        return Err(param_err(py, name, format!("array of shape {:?}", a.shape()), &format!("must have shape ({})", want.join(", "))));
     }
     Ok(a)
 }
@@ -109,20 +73,13 @@ fn vec3(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec3> {
     Ok(Vec3::new(a[0], a[1], a[2]))
 }
 
-fn rows(
-    py: Python<'_>,
-    obj: Option<&Bound<'_, PyAny>>,
-    name: &str,
-    n: usize,
-) -> PyResult<Vec<Vec3>> {
+fn rows(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, n: usize) -> PyResult<Vec<Vec3>> {
     match obj {
         None => Ok(vec![Vec3::zeros(); n]),
         Some(o) if o.is_none() => Ok(vec![Vec3::zeros(); n]),
         Some(o) => {
             let a = float_array(py, o, name, &[Some(n), Some(3)])?;
-            Ok(a.outer_iter()
-                .map(|r| Vec3::new(r[0], r[1], r[2]))
-                .collect())
+            Ok(a.outer_iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect())
         }
     }
 }
@@ -134,33 +91,18 @@ fn motion_of(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<CoreMot
     if obj.is_none() {
         return Ok(m);
     }
-    let items: Vec<Bound<'_, PyAny>> =
-        if obj.downcast::<Translate>().is_ok() || obj.downcast::<Rotate>().is_ok() {
-            vec![obj.clone()]
-        } else {
-            obj.try_iter()
-                .map_err(|_| {
-                    param_err(
-                        py,
-                        "motion",
-                        "?",
-                        "must be None, a motion, or a list of motions",
-                    )
-                })?
-                .collect::<PyResult<_>>()?
-        };
+    let items: Vec<Bound<'_, PyAny>> = if obj.downcast::<Translate>().is_ok() || obj.downcast::<Rotate>().is_ok() {
+        vec![obj.clone()]
+    } else {
+        obj.try_iter().map_err(|_| param_err(py, "motion", "?", "must be None, a motion, or a list of motions"))?.collect::<PyResult<_>>()?
+    };
     for it in items {
         if let Ok(t) = it.downcast::<Translate>() {
             m.translations.push(t.get().inner);
         } else if let Ok(r) = it.downcast::<Rotate>() {
             m.rotations.push(r.get().inner);
         } else {
-            return Err(param_err(
-                py,
-                "motion",
-                it.repr()?,
-                "must be demcal.motion.Translate or demcal.motion.Rotate",
-            ));
+            return Err(param_err(py, "motion", it.repr()?, "must be demcal.motion.Translate or demcal.motion.Rotate"));
         }
     }
     Ok(m)
@@ -168,38 +110,24 @@ fn motion_of(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<CoreMot
 
 fn wall_id(py: Python<'_>, id: i64, n: usize) -> PyResult<WallId> {
     if id < 0 || id as usize >= n {
-        return Err(param_err(
-            py,
-            "wall_id",
-            id,
-            &format!("unknown wall (have {n})"),
-        ));
+        return Err(param_err(py, "wall_id", id, &format!("unknown wall (have {n})")));
     }
     Ok(WallId(id as u32))
 }
 
 fn vec3s_of(a: &numpy::ndarray::ArrayD<f64>) -> Vec<Vec3> {
-    a.outer_iter()
-        .map(|r| Vec3::new(r[0], r[1], r[2]))
-        .collect()
+    a.outer_iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect()
 }
 
 fn triangles_of(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<[u32; 3]>> {
     let a = float_array(py, obj, "triangles", &[None, Some(3)])?;
     a.outer_iter()
         .map(|r| {
-            let ok = r
-                .iter()
-                .all(|&x| x >= 0.0 && x.fract() == 0.0 && x < u32::MAX as f64);
+            let ok = r.iter().all(|&x| x >= 0.0 && x.fract() == 0.0 && x < u32::MAX as f64);
             if ok {
                 Ok([r[0] as u32, r[1] as u32, r[2] as u32])
             } else {
-                Err(param_err(
-                    py,
-                    "triangles",
-                    format!("[{}, {}, {}]", r[0], r[1], r[2]),
-                    "must hold non-negative integer vertex indices",
-                ))
+                Err(param_err(py, "triangles", format!("[{}, {}, {}]", r[0], r[1], r[2]), "must hold non-negative integer vertex indices"))
             }
         })
         .collect()
@@ -207,12 +135,7 @@ fn triangles_of(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<[u32; 3]
 
 fn material_id(py: Python<'_>, id: i64, name: &str, n: usize) -> PyResult<MaterialId> {
     if id < 0 || id as usize >= n {
-        return Err(param_err(
-            py,
-            name,
-            id,
-            &format!("unknown material id (have {n})"),
-        ));
+        return Err(param_err(py, name, id, &format!("unknown material id (have {n})")));
     }
     Ok(MaterialId(id as u32))
 }
@@ -223,10 +146,7 @@ fn vec3_array<'py>(py: Python<'py>, v: impl ExactSizeIterator<Item = Vec3>) -> B
     for x in v {
         flat.extend_from_slice(x.as_slice());
     }
-    Array2::from_shape_vec((n, 3), flat)
-        .expect("n×3")
-        .into_pyarray(py)
-        .into_any()
+    Array2::from_shape_vec((n, 3), flat).expect("n×3").into_pyarray(py).into_any()
 }
 
 /// A discrete element simulation of spheres. SI units, z up.
@@ -238,12 +158,7 @@ pub struct Simulation {
 impl Simulation {
     /// Runs `n` steps with the GIL released, in chunks of about 0.1 s between which Ctrl-C is
     /// checked and `on_chunk(steps_done)` is called.
-    fn run_steps(
-        &mut self,
-        py: Python<'_>,
-        n: u64,
-        mut on_chunk: impl FnMut(u64) -> PyResult<()>,
-    ) -> PyResult<()> {
+    fn run_steps(&mut self, py: Python<'_>, n: u64, mut on_chunk: impl FnMut(u64) -> PyResult<()>) -> PyResult<()> {
         let mut done = 0u64;
         let mut chunk = 16u64;
         while done < n {
@@ -266,19 +181,8 @@ impl Simulation {
         Ok(())
     }
 
-    fn mesh(
-        &mut self,
-        py: Python<'_>,
-        v: &[Vec3],
-        t: &[[u32; 3]],
-        mat: MaterialId,
-        motion: CoreMotion,
-        what: &str,
-    ) -> PyResult<i64> {
-        let (id, report) = self
-            .inner
-            .add_mesh(v, t, mat, motion, what)
-            .map_err(|e| to_py_err(py, e))?;
+    fn mesh(&mut self, py: Python<'_>, v: &[Vec3], t: &[[u32; 3]], mat: MaterialId, motion: CoreMotion, what: &str) -> PyResult<i64> {
+        let (id, report) = self.inner.add_mesh(v, t, mat, motion, what).map_err(|e| to_py_err(py, e))?;
         if report.dropped_triangles > 0 {
             let cat = py.import("demcal.errors")?.getattr("GeometryWarning")?;
             let msg = format!(
@@ -311,31 +215,16 @@ impl Simulation {
 impl Simulation {
     #[new]
     #[pyo3(signature = (dt, gravity = None, threads = None))]
-    fn new(
-        py: Python<'_>,
-        dt: f64,
-        gravity: Option<&Bound<'_, PyAny>>,
-        threads: Option<i64>,
-    ) -> PyResult<Self> {
+    fn new(py: Python<'_>, dt: f64, gravity: Option<&Bound<'_, PyAny>>, threads: Option<i64>) -> PyResult<Self> {
         let g = match gravity {
             Some(g) => vec3(py, g, "gravity")?,
             None => Vec3::new(0.0, 0.0, -9.81),
         };
         let mut inner = dem_core::Simulation::new(dt, g).map_err(|e| to_py_err(py, e))?;
         let threads = match threads {
-            Some(t) if t < 1 => {
-                return Err(param_err(
-                    py,
-                    "threads",
-                    t,
-                    "must be >= 1 (or None for all cores)",
-                ))
-            }
+            Some(t) if t < 1 => return Err(param_err(py, "threads", t, "must be >= 1 (or None for all cores)")),
             Some(t) => Some(t as usize),
-            None => std::env::var("DEMCAL_NUM_THREADS")
-                .ok()
-                .and_then(|s| s.trim().parse::<usize>().ok())
-                .filter(|&t| t >= 1),
+            None => std::env::var("DEMCAL_NUM_THREADS").ok().and_then(|s| s.trim().parse::<usize>().ok()).filter(|&t| t >= 1),
         };
         inner.set_threads(threads).map_err(|e| to_py_err(py, e))?;
         Ok(Simulation { inner })
@@ -343,15 +232,8 @@ impl Simulation {
 
     /// Adds a material; returns its id.
     #[pyo3(signature = (density, youngs_modulus, poisson_ratio))]
-    fn add_material(
-        &mut self,
-        py: Python<'_>,
-        density: f64,
-        youngs_modulus: f64,
-        poisson_ratio: f64,
-    ) -> PyResult<i64> {
-        let m =
-            Material::new(density, youngs_modulus, poisson_ratio).map_err(|e| to_py_err(py, e))?;
+    fn add_material(&mut self, py: Python<'_>, density: f64, youngs_modulus: f64, poisson_ratio: f64) -> PyResult<i64> {
+        let m = Material::new(density, youngs_modulus, poisson_ratio).map_err(|e| to_py_err(py, e))?;
         Ok(self.inner.add_material(m).0 as i64)
     }
 
@@ -376,32 +258,11 @@ impl Simulation {
         let b = material_id(py, m2, "m2", n)?;
         let normal = match (normal, k_n, characteristic_velocity) {
             ("hertz", None, None) => NormalModel::Hertz,
-            ("hertz", _, _) => {
-                return Err(param_err(
-                    py,
-                    "k_n",
-                    "given",
-                    "k_n and characteristic_velocity apply to normal='hooke' only",
-                ))
-            }
+            ("hertz", _, _) => return Err(param_err(py, "k_n", "given", "k_n and characteristic_velocity apply to normal='hooke' only")),
             ("hooke", Some(k), None) => NormalModel::Hooke(HookeStiffness::Given(k)),
             ("hooke", None, Some(v)) => NormalModel::Hooke(HookeStiffness::FromImpactVelocity(v)),
-            ("hooke", _, _) => {
-                return Err(param_err(
-                    py,
-                    "k_n",
-                    format!("{k_n:?}"),
-                    "normal='hooke' needs exactly one of k_n or characteristic_velocity",
-                ))
-            }
-            (other, _, _) => {
-                return Err(param_err(
-                    py,
-                    "normal",
-                    other,
-                    "unknown normal model; valid: hertz, hooke",
-                ))
-            }
+            ("hooke", _, _) => return Err(param_err(py, "k_n", format!("{k_n:?}"), "normal='hooke' needs exactly one of k_n or characteristic_velocity")),
+            (other, _, _) => return Err(param_err(py, "normal", other, "unknown normal model; valid: hertz, hooke")),
         };
         let rolling = match rolling {
             None => RollingSpec::None,
@@ -412,20 +273,12 @@ impl Simulation {
                 } else if let Ok(key) = r.extract::<String>() {
                     RollingSpec::from_key(&key).map_err(|e| to_py_err(py, e))?
                 } else {
-                    return Err(param_err(
-                        py,
-                        "rolling",
-                        r.repr()?,
-                        "must be None, a key, or demcal.rolling.model(...)",
-                    ));
+                    return Err(param_err(py, "rolling", r.repr()?, "must be None, a key, or demcal.rolling.model(...)"));
                 }
             }
         };
-        let p = InteractionParams::new(restitution, sliding_friction, normal, no_tension, rolling)
-            .map_err(|e| to_py_err(py, e))?;
-        self.inner
-            .set_interaction(a, b, p)
-            .map_err(|e| to_py_err(py, e))
+        let p = InteractionParams::new(restitution, sliding_friction, normal, no_tension, rolling).map_err(|e| to_py_err(py, e))?;
+        self.inner.set_interaction(a, b, p).map_err(|e| to_py_err(py, e))
     }
 
     /// Adds spheres; returns their ids.
@@ -446,40 +299,19 @@ impl Simulation {
         let v = rows(py, velocities, "velocities", n)?;
         let w = rows(py, angular_velocities, "angular_velocities", n)?;
         let new: Vec<NewParticle> = (0..n)
-            .map(|k| NewParticle {
-                position: Vec3::new(x[[k, 0]], x[[k, 1]], x[[k, 2]]),
-                radius: r[k],
-                velocity: v[k],
-                angular_velocity: w[k],
-            })
+            .map(|k| NewParticle { position: Vec3::new(x[[k, 0]], x[[k, 1]], x[[k, 2]]), radius: r[k], velocity: v[k], angular_velocity: w[k] })
             .collect();
-        let ids = self
-            .inner
-            .add_particles(&new, mat)
-            .map_err(|e| to_py_err(py, e))?;
-        Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64))
-            .into_pyarray(py)
-            .into_any())
+        let ids = self.inner.add_particles(&new, mat).map_err(|e| to_py_err(py, e))?;
+        Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any())
     }
 
     /// Adds an infinite plane through `point` whose `normal` points into the free side; returns
     /// the wall id.
     #[pyo3(signature = (point, normal, material))]
-    fn add_plane(
-        &mut self,
-        py: Python<'_>,
-        point: &Bound<'_, PyAny>,
-        normal: &Bound<'_, PyAny>,
-        material: i64,
-    ) -> PyResult<i64> {
+    fn add_plane(&mut self, py: Python<'_>, point: &Bound<'_, PyAny>, normal: &Bound<'_, PyAny>, material: i64) -> PyResult<i64> {
         let mat = material_id(py, material, "material", self.inner.materials().len())?;
-        let plane = Plane::new(vec3(py, point, "point")?, vec3(py, normal, "normal")?)
-            .map_err(|e| to_py_err(py, e))?;
-        Ok(self
-            .inner
-            .add_plane(plane, mat)
-            .map_err(|e| to_py_err(py, e))?
-            .0 as i64)
+        let plane = Plane::new(vec3(py, point, "point")?, vec3(py, normal, "normal")?).map_err(|e| to_py_err(py, e))?;
+        Ok(self.inner.add_plane(plane, mat).map_err(|e| to_py_err(py, e))?.0 as i64)
     }
 
     /// Adds an axis-aligned box `lo`–`hi`; `inside=True` keeps particles in, `False` keeps them
@@ -495,14 +327,9 @@ impl Simulation {
         motion: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<i64> {
         let mat = material_id(py, material, "material", self.inner.materials().len())?;
-        let b = AabbBox::new(vec3(py, lo, "lo")?, vec3(py, hi, "hi")?, inside)
-            .map_err(|e| to_py_err(py, e))?;
+        let b = AabbBox::new(vec3(py, lo, "lo")?, vec3(py, hi, "hi")?, inside).map_err(|e| to_py_err(py, e))?;
         let motion = motion_of(py, motion)?;
-        Ok(self
-            .inner
-            .add_box(b, mat, motion)
-            .map_err(|e| to_py_err(py, e))?
-            .0 as i64)
+        Ok(self.inner.add_box(b, mat, motion).map_err(|e| to_py_err(py, e))?.0 as i64)
     }
 
     /// Adds a triangle mesh (vertices (N, 3) in m, triangles (M, 3) of vertex indices). Coincident
@@ -551,91 +378,53 @@ impl Simulation {
 
     /// Replaces a wall's prescribed motion (None: the wall stops); its current pose is kept.
     #[pyo3(signature = (wall_id, motion))]
-    fn set_wall_motion(
-        &mut self,
-        py: Python<'_>,
-        wall_id: i64,
-        motion: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<()> {
+    fn set_wall_motion(&mut self, py: Python<'_>, wall_id: i64, motion: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
         let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
         let m = motion_of(py, motion)?;
-        self.inner
-            .set_wall_motion(w, m)
-            .map_err(|e| to_py_err(py, e))
+        self.inner.set_wall_motion(w, m).map_err(|e| to_py_err(py, e))
     }
 
     /// Force the particles exerted on a wall in the last step, N (array of 3).
     fn wall_force<'py>(&self, py: Python<'py>, wall_id: i64) -> PyResult<Bound<'py, PyAny>> {
         let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
         let f = self.inner.wall_force(w).map_err(|e| to_py_err(py, e))?;
-        Ok(Array1::from_vec(vec![f.x, f.y, f.z])
-            .into_pyarray(py)
-            .into_any())
+        Ok(Array1::from_vec(vec![f.x, f.y, f.z]).into_pyarray(py).into_any())
     }
 
     /// Torque of those forces about the point `about`, N·m (array of 3).
     #[pyo3(signature = (wall_id, about = None))]
-    fn wall_torque<'py>(
-        &self,
-        py: Python<'py>,
-        wall_id: i64,
-        about: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
+    fn wall_torque<'py>(&self, py: Python<'py>, wall_id: i64, about: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
         let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
         let c = match about {
             Some(a) if !a.is_none() => vec3(py, a, "about")?,
             _ => Vec3::zeros(),
         };
         let t = self.inner.wall_torque(w, c).map_err(|e| to_py_err(py, e))?;
-        Ok(Array1::from_vec(vec![t.x, t.y, t.z])
-            .into_pyarray(py)
-            .into_any())
+        Ok(Array1::from_vec(vec![t.x, t.y, t.z]).into_pyarray(py).into_any())
     }
 
     /// Current vertex positions of a wall's surface (N, 3), m: a mesh's vertices, a box's eight
     /// corners, a plane's drawing square (side 1 m).
     fn wall_vertices<'py>(&self, py: Python<'py>, wall_id: i64) -> PyResult<Bound<'py, PyAny>> {
         let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
-        let (v, _) = self
-            .inner
-            .wall(w)
-            .map_err(|e| to_py_err(py, e))?
-            .surface(1.0);
+        let (v, _) = self.inner.wall(w).map_err(|e| to_py_err(py, e))?.surface(1.0);
         Ok(vec3_array(py, v.into_iter()))
     }
 
     /// A wall's surface as (vertices (N, 3), triangles (M, 3)), for output; planes are drawn as
     /// a square of side `plane_size` m.
     #[pyo3(signature = (wall_id, plane_size = 1.0))]
-    fn wall_surface<'py>(
-        &self,
-        py: Python<'py>,
-        wall_id: i64,
-        plane_size: f64,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    fn wall_surface<'py>(&self, py: Python<'py>, wall_id: i64, plane_size: f64) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let w = self::wall_id(py, wall_id, self.inner.walls().len())?;
-        let (v, t) = self
-            .inner
-            .wall(w)
-            .map_err(|e| to_py_err(py, e))?
-            .surface(plane_size);
-        let tri = Array2::from_shape_vec(
-            (t.len(), 3),
-            t.iter().flatten().map(|&i| i as i64).collect(),
-        )
-        .expect("m×3");
-        Ok((
-            vec3_array(py, v.into_iter()),
-            tri.into_pyarray(py).into_any(),
-        ))
+        let (v, t) = self.inner.wall(w).map_err(|e| to_py_err(py, e))?.surface(plane_size);
+        let tri = Array2::from_shape_vec((t.len(), 3), t.iter().flatten().map(|&i| i as i64).collect()).expect("m×3");
+        Ok((vec3_array(py, v.into_iter()), tri.into_pyarray(py).into_any()))
     }
 
     /// Material id of each wall.
     #[getter]
     fn wall_materials<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_iter(self.inner.walls().iter().map(|w| w.material.0 as i64))
-            .into_pyarray(py)
-            .into_any()
+        Array1::from_iter(self.inner.walls().iter().map(|w| w.material.0 as i64)).into_pyarray(py).into_any()
     }
 
     /// Advances `n` steps (GIL released; Ctrl-C stops between chunks).
@@ -650,10 +439,7 @@ impl Simulation {
     /// Runs for `duration` seconds (rounded to whole steps), optionally with a progress bar.
     #[pyo3(signature = (duration, progress = false))]
     fn run(&mut self, py: Python<'_>, duration: f64, progress: bool) -> PyResult<()> {
-        let n = self
-            .inner
-            .steps_for(duration)
-            .map_err(|e| to_py_err(py, e))?;
+        let n = self.inner.steps_for(duration).map_err(|e| to_py_err(py, e))?;
         if !progress {
             return self.run_steps(py, n, |_| Ok(()));
         }
@@ -661,10 +447,7 @@ impl Simulation {
         kwargs.set_item("total", n)?;
         kwargs.set_item("unit", "step")?;
         kwargs.set_item("desc", "demcal")?;
-        let bar = py
-            .import("tqdm")?
-            .getattr("tqdm")?
-            .call((), Some(&kwargs))?;
+        let bar = py.import("tqdm")?.getattr("tqdm")?.call((), Some(&kwargs))?;
         let result = self.run_steps(py, n, |k| bar.call_method1("update", (k,)).map(|_| ()));
         bar.call_method0("close")?;
         result
@@ -723,9 +506,7 @@ impl Simulation {
     /// Stable particle ids (copy).
     #[getter]
     fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_iter(self.inner.particles().id.iter().map(|i| i.0 as i64))
-            .into_pyarray(py)
-            .into_any()
+        Array1::from_iter(self.inner.particles().id.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any()
     }
     /// Positions (N, 3), m (copy).
     #[getter]
@@ -740,15 +521,7 @@ impl Simulation {
     /// Angular velocities (N, 3), rad/s (copy).
     #[getter]
     fn angular_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        vec3_array(
-            py,
-            self.inner
-                .particles()
-                .state
-                .angular_velocity
-                .iter()
-                .copied(),
-        )
+        vec3_array(py, self.inner.particles().state.angular_velocity.iter().copied())
     }
     /// Total forces (contacts + gravity) of the last evaluation (N, 3), N (copy).
     #[getter]
@@ -758,23 +531,17 @@ impl Simulation {
     /// Radii (N,), m (copy).
     #[getter]
     fn radii<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_vec(self.inner.particles().radius.clone())
-            .into_pyarray(py)
-            .into_any()
+        Array1::from_vec(self.inner.particles().radius.clone()).into_pyarray(py).into_any()
     }
     /// Masses (N,), kg (copy).
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_vec(self.inner.particles().mass.clone())
-            .into_pyarray(py)
-            .into_any()
+        Array1::from_vec(self.inner.particles().mass.clone()).into_pyarray(py).into_any()
     }
     /// Material id of each particle (N,) (copy).
     #[getter]
     fn materials<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_iter(self.inner.particles().material.iter().map(|m| m.0 as i64))
-            .into_pyarray(py)
-            .into_any()
+        Array1::from_iter(self.inner.particles().material.iter().map(|m| m.0 as i64)).into_pyarray(py).into_any()
     }
 
     /// (translational, rotational) kinetic energy, J.
@@ -787,46 +554,25 @@ impl Simulation {
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.contacts();
         let d = PyDict::new(py);
-        d.set_item(
-            "i",
-            Array1::from_iter(c.iter().map(|c| c.i.0 as i64)).into_pyarray(py),
-        )?;
+        d.set_item("i", Array1::from_iter(c.iter().map(|c| c.i.0 as i64)).into_pyarray(py))?;
         let j = c.iter().map(|c| match c.j {
             Partner::Particle(p) => p.0 as i64,
             Partner::Wall(w, _) => -1 - w.0 as i64,
         });
         d.set_item("j", Array1::from_iter(j).into_pyarray(py))?;
-        d.set_item(
-            "overlap",
-            Array1::from_iter(c.iter().map(|c| c.overlap)).into_pyarray(py),
-        )?;
+        d.set_item("overlap", Array1::from_iter(c.iter().map(|c| c.overlap)).into_pyarray(py))?;
         d.set_item("normal", vec3_array(py, c.iter().map(|c| c.normal)))?;
         d.set_item("point", vec3_array(py, c.iter().map(|c| c.point)))?;
-        d.set_item(
-            "normal_force",
-            vec3_array(py, c.iter().map(|c| c.forces.normal_force)),
-        )?;
-        d.set_item(
-            "tangential_force",
-            vec3_array(py, c.iter().map(|c| c.forces.tangential_force)),
-        )?;
-        d.set_item(
-            "rolling_torque_i",
-            vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_i)),
-        )?;
-        d.set_item(
-            "rolling_torque_j",
-            vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_j)),
-        )?;
+        d.set_item("normal_force", vec3_array(py, c.iter().map(|c| c.forces.normal_force)))?;
+        d.set_item("tangential_force", vec3_array(py, c.iter().map(|c| c.forces.tangential_force)))?;
+        d.set_item("rolling_torque_i", vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_i)))?;
+        d.set_item("rolling_torque_j", vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_j)))?;
         Ok(d)
     }
 
     /// Time-step criteria for an impact at `v_impact` m/s, and the recommended step.
     fn suggest_dt<'py>(&self, py: Python<'py>, v_impact: f64) -> PyResult<Bound<'py, PyDict>> {
-        let s = self
-            .inner
-            .suggest_dt(v_impact)
-            .map_err(|e| to_py_err(py, e))?;
+        let s = self.inner.suggest_dt(v_impact).map_err(|e| to_py_err(py, e))?;
         let d = PyDict::new(py);
         d.set_item("rayleigh_time", s.rayleigh_time)?;
         d.set_item("hertz_time", s.hertz_time)?;
@@ -861,17 +607,11 @@ impl Translate {
     #[new]
     #[pyo3(signature = (velocity, start = 0.0, stop = f64::INFINITY))]
     fn new(py: Python<'_>, velocity: &Bound<'_, PyAny>, start: f64, stop: f64) -> PyResult<Self> {
-        Ok(Translate {
-            inner: CoreTranslate::new(vec3(py, velocity, "velocity")?, start, stop)
-                .map_err(|e| to_py_err(py, e))?,
-        })
+        Ok(Translate { inner: CoreTranslate::new(vec3(py, velocity, "velocity")?, start, stop).map_err(|e| to_py_err(py, e))? })
     }
     fn __repr__(&self) -> String {
         let v = self.inner.velocity;
-        format!(
-            "Translate(velocity=({}, {}, {}), start={}, stop={})",
-            v.x, v.y, v.z, self.inner.start, self.inner.stop
-        )
+        format!("Translate(velocity=({}, {}, {}), start={}, stop={})", v.x, v.y, v.z, self.inner.start, self.inner.stop)
     }
 }
 
@@ -885,22 +625,8 @@ pub struct Rotate {
 impl Rotate {
     #[new]
     #[pyo3(signature = (axis_point, axis, omega, start = 0.0, stop = f64::INFINITY))]
-    fn new(
-        py: Python<'_>,
-        axis_point: &Bound<'_, PyAny>,
-        axis: &Bound<'_, PyAny>,
-        omega: f64,
-        start: f64,
-        stop: f64,
-    ) -> PyResult<Self> {
-        let r = CoreRotate::new(
-            vec3(py, axis_point, "axis_point")?,
-            vec3(py, axis, "axis")?,
-            omega,
-            start,
-            stop,
-        )
-        .map_err(|e| to_py_err(py, e))?;
+    fn new(py: Python<'_>, axis_point: &Bound<'_, PyAny>, axis: &Bound<'_, PyAny>, omega: f64, start: f64, stop: f64) -> PyResult<Self> {
+        let r = CoreRotate::new(vec3(py, axis_point, "axis_point")?, vec3(py, axis, "axis")?, omega, start, stop).map_err(|e| to_py_err(py, e))?;
         Ok(Rotate { inner: r })
     }
     fn __repr__(&self) -> String {
@@ -914,41 +640,20 @@ impl Rotate {
 
 /// Reads an ASCII or binary STL file: (vertices (3M, 3), triangles (M, 3)).
 #[pyfunction]
-fn read_stl<'py>(
-    py: Python<'py>,
-    path: std::path::PathBuf,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+fn read_stl<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let (v, t) = stl::read(&path).map_err(|e| to_py_err(py, e))?;
-    let tri = Array2::from_shape_vec(
-        (t.len(), 3),
-        t.iter().flatten().map(|&i| i as i64).collect(),
-    )
-    .expect("m×3");
-    Ok((
-        vec3_array(py, v.into_iter()),
-        tri.into_pyarray(py).into_any(),
-    ))
+    let tri = Array2::from_shape_vec((t.len(), 3), t.iter().flatten().map(|&i| i as i64).collect()).expect("m×3");
+    Ok((vec3_array(py, v.into_iter()), tri.into_pyarray(py).into_any()))
 }
 
 /// Writes an STL file (binary by default).
 #[pyfunction]
 #[pyo3(signature = (path, vertices, triangles, binary = true))]
-fn write_stl(
-    py: Python<'_>,
-    path: std::path::PathBuf,
-    vertices: &Bound<'_, PyAny>,
-    triangles: &Bound<'_, PyAny>,
-    binary: bool,
-) -> PyResult<()> {
+fn write_stl(py: Python<'_>, path: std::path::PathBuf, vertices: &Bound<'_, PyAny>, triangles: &Bound<'_, PyAny>, binary: bool) -> PyResult<()> {
     let v = vec3s_of(&float_array(py, vertices, "vertices", &[None, Some(3)])?);
     let t = triangles_of(py, triangles)?;
     if let Some(bad) = t.iter().find(|t| t.iter().any(|&i| i as usize >= v.len())) {
-        return Err(param_err(
-            py,
-            "triangles",
-            format!("{bad:?}"),
-            &format!("vertex index beyond the {} vertices", v.len()),
-        ));
+        return Err(param_err(py, "triangles", format!("{bad:?}"), &format!("vertex index beyond the {} vertices", v.len())));
     }
     stl::write(&path, &v, &t, binary).map_err(|e| to_py_err(py, e))
 }
@@ -974,9 +679,7 @@ impl RollingModel {
         let d = PyDict::new(py);
         match &self.spec {
             RollingSpec::None => {}
-            RollingSpec::A(p) | RollingSpec::B(p) | RollingSpec::D(p) => {
-                d.set_item("mu_r", p.mu_r)?
-            }
+            RollingSpec::A(p) | RollingSpec::B(p) | RollingSpec::D(p) => d.set_item("mu_r", p.mu_r)?,
             RollingSpec::C(p) | RollingSpec::CModified(p) => {
                 d.set_item("mu_r", p.mu_r)?;
                 d.set_item("eta_r", p.eta_r)?;
@@ -1014,9 +717,7 @@ impl RollingModel {
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other
-            .downcast::<RollingModel>()
-            .is_ok_and(|o| o.get().spec == self.spec)
+        other.downcast::<RollingModel>().is_ok_and(|o| o.get().spec == self.spec)
     }
 }
 
@@ -1034,12 +735,7 @@ fn rolling_model(py: Python<'_>, key: &str, params: &Bound<'_, PyDict>) -> PyRes
         } else if v.is_none() {
             continue;
         } else {
-            return Err(param_err(
-                py,
-                &name,
-                v.repr()?,
-                "must be a number (or a text for stiffness)",
-            ));
+            return Err(param_err(py, &name, v.repr()?, "must be a number (or a text for stiffness)"));
         };
         given.push((name, value));
     }

@@ -19,8 +19,7 @@ pub struct CellList {
 impl CellList {
     /// Bytes held (capacities), for memory reports.
     pub fn bytes(&self) -> usize {
-        (self.cell_of.capacity() + self.start.capacity()) * size_of::<usize>()
-            + self.sorted.capacity() * 4
+        (self.cell_of.capacity() + self.start.capacity()) * size_of::<usize>() + self.sorted.capacity() * 4
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
@@ -30,13 +29,7 @@ impl CellList {
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b + `margin` (a Verlet list
     /// with skin `margin`), appending to `out` (cleared).
-    pub fn pairs_within(
-        &mut self,
-        pos: &[Vec3],
-        radius: &[f64],
-        margin: f64,
-        out: &mut Vec<(u32, u32)>,
-    ) {
+    pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) {
         out.clear();
         let n = pos.len();
         if n < 2 {
@@ -52,11 +45,7 @@ impl CellList {
         }
         let extent = hi - lo;
         // Non-finite extents (the world checks positions first) fall back to one cell.
-        let mut h = if extent.iter().all(|e| e.is_finite()) {
-            (2.0 * rmax + margin).max(f64::MIN_POSITIVE)
-        } else {
-            f64::INFINITY
-        };
+        let mut h = if extent.iter().all(|e| e.is_finite()) { (2.0 * rmax + margin).max(f64::MIN_POSITIVE) } else { f64::INFINITY };
         let max_cells = 8 * n + 64;
         let dims = loop {
             let d = [0, 1, 2].map(|k| (extent[k] / h).floor().min(1e12) as usize + 1);
@@ -66,9 +55,7 @@ impl CellList {
             h *= 2.0;
         };
         let inv_h = 1.0 / h;
-        let coord = |x: &Vec3| -> [usize; 3] {
-            [0, 1, 2].map(|k| (((x[k] - lo[k]) * inv_h).min(1e12) as usize).min(dims[k] - 1))
-        };
+        let coord = |x: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((x[k] - lo[k]) * inv_h).min(1e12) as usize).min(dims[k] - 1)) };
         let ncell = dims[0] * dims[1] * dims[2];
         self.cell_of.clear();
         self.cell_of.extend(pos.iter().map(|x| {
@@ -137,15 +124,11 @@ mod tests {
         // A deterministic pseudo-random cloud, diameters 1–3 mm.
         let mut s: u64 = 12345;
         let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         let n = 2000;
-        let pos: Vec<Vec3> = (0..n)
-            .map(|_| Vec3::new(rnd(), rnd(), rnd()) * 0.05)
-            .collect();
+        let pos: Vec<Vec3> = (0..n).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 0.05).collect();
         let rad: Vec<f64> = (0..n).map(|_| 0.0005 + 0.001 * rnd()).collect();
         let mut out = Vec::new();
         CellList::default().overlapping_pairs(&pos, &rad, &mut out);

@@ -91,12 +91,7 @@ impl ContactForces {
 ///
 /// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
 #[inline]
-pub fn resolve<R: RollingModel>(
-    p: &PairParams,
-    c: &ContactInput,
-    hist: &mut ContactHistory,
-    dt: f64,
-) -> ContactForces {
+pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
     let n = c.normal;
     let vn = c.velocity.dot(&n);
     let vt = c.velocity - n * vn;

@@ -27,10 +27,7 @@ impl AabbBox {
             if !(lo[k].is_finite() && hi[k].is_finite()) || lo[k] >= hi[k] {
                 return Err(DemError::param(
                     "lo",
-                    format!(
-                        "[{}, {}, {}] with hi = [{}, {}, {}]",
-                        lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
-                    ),
+                    format!("[{}, {}, {}] with hi = [{}, {}, {}]", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z),
                     "lo must be < hi in every component, all finite",
                 ));
             }
@@ -46,25 +43,13 @@ impl AabbBox {
                 if below > 0.0 {
                     let mut n = Vec3::zeros();
                     n[k] = 1.0;
-                    out.push((
-                        2 * k as u8,
-                        WallContact {
-                            normal: n,
-                            overlap: below,
-                        },
-                    ));
+                    out.push((2 * k as u8, WallContact { normal: n, overlap: below }));
                 }
                 let above = r - (self.hi[k] - x[k]);
                 if above > 0.0 {
                     let mut n = Vec3::zeros();
                     n[k] = -1.0;
-                    out.push((
-                        2 * k as u8 + 1,
-                        WallContact {
-                            normal: n,
-                            overlap: above,
-                        },
-                    ));
+                    out.push((2 * k as u8 + 1, WallContact { normal: n, overlap: above }));
                 }
             }
         } else {
@@ -73,13 +58,7 @@ impl AabbBox {
             let dist = d.norm();
             if dist > 0.0 {
                 if dist < r {
-                    out.push((
-                        0,
-                        WallContact {
-                            normal: d / dist,
-                            overlap: r - dist,
-                        },
-                    ));
+                    out.push((0, WallContact { normal: d / dist, overlap: r - dist }));
                 }
             } else {
                 // Centre inside the box: push out through the nearest face.
@@ -93,13 +72,7 @@ impl AabbBox {
                 }
                 let mut n = Vec3::zeros();
                 n[best.1] = best.2;
-                out.push((
-                    0,
-                    WallContact {
-                        normal: n,
-                        overlap: r + best.0,
-                    },
-                ));
+                out.push((0, WallContact { normal: n, overlap: r + best.0 }));
             }
         }
     }

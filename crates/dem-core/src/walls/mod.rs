@@ -66,14 +66,7 @@ pub const MAX_MESH_CONTACTS: usize = 8;
 impl Wall {
     /// A static wall at identity pose.
     pub fn new(shape: WallShape, material: MaterialId, motion: Motion) -> Self {
-        Wall {
-            shape,
-            material,
-            motion,
-            pose: Isometry3::identity(),
-            force: Vec3::zeros(),
-            torque: Vec3::zeros(),
-        }
+        Wall { shape, material, motion, pose: Isometry3::identity(), force: Vec3::zeros(), torque: Vec3::zeros() }
     }
 
     /// Contacts of a sphere (lab frame), appended to `out` as (sub-contact id, contact). Planes
@@ -82,23 +75,14 @@ impl Wall {
     #[inline]
     pub fn contacts(&self, x: &Vec3, r: f64, out: &mut Vec<(u8, WallContact)>) {
         let start = out.len();
-        let local = if self.motion.is_static() {
-            *x
-        } else {
-            self.pose.inverse_transform_point(&Point3::from(*x)).coords
-        };
+        let local = if self.motion.is_static() { *x } else { self.pose.inverse_transform_point(&Point3::from(*x)).coords };
         match &self.shape {
             WallShape::Plane(p) => out.extend(p.contact(&local, r).map(|c| (0, c))),
             WallShape::Box(b) => b.contacts(&local, r, out),
             WallShape::Mesh(m) => {
                 let mut tmp = Vec::new();
                 m.contacts(&local, r, &mut tmp);
-                out.extend(
-                    tmp.into_iter()
-                        .take(MAX_MESH_CONTACTS)
-                        .enumerate()
-                        .map(|(k, c)| (k as u8, c)),
-                );
+                out.extend(tmp.into_iter().take(MAX_MESH_CONTACTS).enumerate().map(|(k, c)| (k as u8, c)));
             }
         }
         if !self.motion.is_static() {
@@ -131,51 +115,20 @@ impl Wall {
         let (v, t): (Vec<Vec3>, Vec<[u32; 3]>) = match &self.shape {
             WallShape::Mesh(m) => (m.vertices(), m.triangles().to_vec()),
             WallShape::Plane(p) => {
-                let a = if p.normal.x.abs() < 0.9 {
-                    Vec3::x()
-                } else {
-                    Vec3::y()
-                };
+                let a = if p.normal.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
                 let u = p.normal.cross(&a).normalize() * (0.5 * plane_size);
                 let w = p.normal.cross(&u);
-                (
-                    vec![
-                        p.point - u - w,
-                        p.point + u - w,
-                        p.point + u + w,
-                        p.point - u + w,
-                    ],
-                    vec![[0, 1, 2], [0, 2, 3]],
-                )
+                (vec![p.point - u - w, p.point + u - w, p.point + u + w, p.point - u + w], vec![[0, 1, 2], [0, 2, 3]])
             }
             WallShape::Box(b) => {
                 let c = |i: usize| {
-                    Vec3::new(
-                        if i & 1 == 0 { b.lo.x } else { b.hi.x },
-                        if i & 2 == 0 { b.lo.y } else { b.hi.y },
-                        if i & 4 == 0 { b.lo.z } else { b.hi.z },
-                    )
+                    Vec3::new(if i & 1 == 0 { b.lo.x } else { b.hi.x }, if i & 2 == 0 { b.lo.y } else { b.hi.y }, if i & 4 == 0 { b.lo.z } else { b.hi.z })
                 };
-                let quads = [
-                    [0, 2, 3, 1],
-                    [4, 5, 7, 6],
-                    [0, 1, 5, 4],
-                    [2, 6, 7, 3],
-                    [0, 4, 6, 2],
-                    [1, 3, 7, 5],
-                ];
-                let tris = quads
-                    .iter()
-                    .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-                    .collect();
+                let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+                let tris = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
                 ((0..8).map(c).collect(), tris)
             }
         };
-        (
-            v.into_iter()
-                .map(|x| (self.pose * Point3::from(x)).coords)
-                .collect(),
-            t,
-        )
+        (v.into_iter().map(|x| (self.pose * Point3::from(x)).coords).collect(), t)
     }
 }

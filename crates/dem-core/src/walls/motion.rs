@@ -38,11 +38,7 @@ fn window(start: f64, stop: f64) -> Result<()> {
         return Err(DemError::param("start", start, "must be finite and >= 0"));
     }
     if stop.is_nan() || stop < start {
-        return Err(DemError::param(
-            "stop",
-            stop,
-            format!("must be >= start ({start})"),
-        ));
+        return Err(DemError::param("stop", stop, format!("must be >= start ({start})")));
     }
     Ok(())
 }
@@ -51,11 +47,7 @@ fn finite(name: &str, v: &Vec3) -> Result<()> {
     if v.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
-        Err(DemError::param(
-            name,
-            format!("[{}, {}, {}]", v.x, v.y, v.z),
-            "must be finite",
-        ))
+        Err(DemError::param(name, format!("[{}, {}, {}]", v.x, v.y, v.z), "must be finite"))
     }
 }
 
@@ -64,11 +56,7 @@ impl Translate {
     pub fn new(velocity: Vec3, start: f64, stop: f64) -> Result<Self> {
         finite("velocity", &velocity)?;
         window(start, stop)?;
-        Ok(Translate {
-            velocity,
-            start,
-            stop,
-        })
+        Ok(Translate { velocity, start, stop })
     }
 }
 
@@ -85,13 +73,7 @@ impl Rotate {
             return Err(DemError::param("omega", omega, "must be finite"));
         }
         window(start, stop)?;
-        Ok(Rotate {
-            point,
-            axis: axis / len,
-            omega,
-            start,
-            stop,
-        })
+        Ok(Rotate { point, axis: axis / len, omega, start, stop })
     }
 }
 
@@ -119,11 +101,7 @@ impl Motion {
     #[inline]
     pub fn velocity_at(&self, x: &Vec3, t: f64) -> Vec3 {
         let mut v = Vec3::zeros();
-        for m in self
-            .translations
-            .iter()
-            .filter(|m| active(m.start, m.stop, t))
-        {
+        for m in self.translations.iter().filter(|m| active(m.start, m.stop, t)) {
             v += m.velocity;
         }
         for r in self.rotations.iter().filter(|r| active(r.start, r.stop, t)) {
@@ -135,35 +113,20 @@ impl Motion {
     /// Angular velocity at time `t`, rad/s.
     #[inline]
     pub fn angular_velocity(&self, t: f64) -> Vec3 {
-        self.rotations
-            .iter()
-            .filter(|r| active(r.start, r.stop, t))
-            .map(|r| r.axis * r.omega)
-            .sum()
+        self.rotations.iter().filter(|r| active(r.start, r.stop, t)).map(|r| r.axis * r.omega).sum()
     }
 
     /// The pose after advancing `pose` from `t` by `dt` (activity judged at mid-step).
     pub fn advance(&self, pose: &Isometry3<f64>, t: f64, dt: f64) -> Isometry3<f64> {
         let tm = t + 0.5 * dt;
         let mut p = *pose;
-        for r in self
-            .rotations
-            .iter()
-            .filter(|r| active(r.start, r.stop, tm))
-        {
+        for r in self.rotations.iter().filter(|r| active(r.start, r.stop, tm)) {
             let q = UnitQuaternion::from_axis_angle(&Unit::new_unchecked(r.axis), r.omega * dt);
             // Rotation about the axis through r.point: x ↦ c + q (x − c).
-            let about = Translation3::from(r.point)
-                * Isometry3::from_parts(Translation3::identity(), q)
-                * Translation3::from(-r.point);
+            let about = Translation3::from(r.point) * Isometry3::from_parts(Translation3::identity(), q) * Translation3::from(-r.point);
             p = about * p;
         }
-        let shift: Vec3 = self
-            .translations
-            .iter()
-            .filter(|m| active(m.start, m.stop, tm))
-            .map(|m| m.velocity * dt)
-            .sum();
+        let shift: Vec3 = self.translations.iter().filter(|m| active(m.start, m.stop, tm)).map(|m| m.velocity * dt).sum();
         Translation3::from(shift) * p
     }
 }
@@ -174,17 +137,7 @@ mod tests {
 
     #[test]
     fn rotation_about_an_offset_axis_moves_points_on_circles() {
-        let m = Motion {
-            translations: vec![],
-            rotations: vec![Rotate::new(
-                Vec3::new(1.0, 0.0, 0.0),
-                Vec3::z(),
-                1.0,
-                0.0,
-                f64::INFINITY,
-            )
-            .unwrap()],
-        };
+        let m = Motion { translations: vec![], rotations: vec![Rotate::new(Vec3::new(1.0, 0.0, 0.0), Vec3::z(), 1.0, 0.0, f64::INFINITY).unwrap()] };
         let mut pose = Isometry3::identity();
         let n = 1000;
         let dt = std::f64::consts::FRAC_PI_2 / n as f64;
@@ -200,18 +153,11 @@ mod tests {
     #[test]
     fn windows_and_bad_input() {
         let t = Translate::new(Vec3::x(), 0.5, 1.0).unwrap();
-        let m = Motion {
-            translations: vec![t],
-            rotations: vec![],
-        };
+        let m = Motion { translations: vec![t], rotations: vec![] };
         assert_eq!(m.velocity_at(&Vec3::zeros(), 0.4), Vec3::zeros());
         assert_eq!(m.velocity_at(&Vec3::zeros(), 0.7), Vec3::x());
         assert_eq!(m.velocity_at(&Vec3::zeros(), 1.0), Vec3::zeros());
-        assert!(
-            matches!(Translate::new(Vec3::x(), 1.0, 0.5), Err(DemError::Parameter { name, .. }) if name == "stop")
-        );
-        assert!(
-            matches!(Rotate::new(Vec3::zeros(), Vec3::zeros(), 1.0, 0.0, 1.0), Err(DemError::Parameter { name, .. }) if name == "axis")
-        );
+        assert!(matches!(Translate::new(Vec3::x(), 1.0, 0.5), Err(DemError::Parameter { name, .. }) if name == "stop"));
+        assert!(matches!(Rotate::new(Vec3::zeros(), Vec3::zeros(), 1.0, 0.0, 1.0), Err(DemError::Parameter { name, .. }) if name == "axis"));
     }
 }

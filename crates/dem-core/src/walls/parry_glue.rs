@@ -57,28 +57,12 @@ impl MeshShape {
     /// Builds a mesh: checks indices and coordinates, merges coincident vertices (relative
     /// tolerance 1e-9 of the bounding-box diagonal), drops degenerate triangles. `what` names the
     /// source (argument or file) in errors.
-    pub fn new(
-        vertices: &[Vec3],
-        triangles: &[[u32; 3]],
-        what: &str,
-    ) -> Result<(Self, MeshReport)> {
+    pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]], what: &str) -> Result<(Self, MeshReport)> {
         if let Some(v) = vertices.iter().find(|v| !v.iter().all(|c| c.is_finite())) {
-            return Err(DemError::geometry(
-                what,
-                format!("non-finite vertex [{}, {}, {}]", v.x, v.y, v.z),
-            ));
+            return Err(DemError::geometry(what, format!("non-finite vertex [{}, {}, {}]", v.x, v.y, v.z)));
         }
-        if let Some(t) = triangles
-            .iter()
-            .find(|t| t.iter().any(|&i| i as usize >= vertices.len()))
-        {
-            return Err(DemError::geometry(
-                what,
-                format!(
-                    "triangle {t:?} refers to a vertex beyond the {} given",
-                    vertices.len()
-                ),
-            ));
+        if let Some(t) = triangles.iter().find(|t| t.iter().any(|&i| i as usize >= vertices.len())) {
+            return Err(DemError::geometry(what, format!("triangle {t:?} refers to a vertex beyond the {} given", vertices.len())));
         }
         if triangles.is_empty() {
             return Err(DemError::geometry(what, "no triangles"));
@@ -101,18 +85,11 @@ impl MeshShape {
                 })
             })
             .collect();
-        let mut report = MeshReport {
-            merged_vertices: vertices.len() - welded.len(),
-            dropped_triangles: 0,
-        };
+        let mut report = MeshReport { merged_vertices: vertices.len() - welded.len(), dropped_triangles: 0 };
         let mut tris = Vec::with_capacity(triangles.len());
         for t in triangles {
             let t = t.map(|i| remap[i as usize]);
-            let (a, b, c) = (
-                welded[t[0] as usize].coords,
-                welded[t[1] as usize].coords,
-                welded[t[2] as usize].coords,
-            );
+            let (a, b, c) = (welded[t[0] as usize].coords, welded[t[1] as usize].coords, welded[t[2] as usize].coords);
             let area2 = (b - a).cross(&(c - a)).norm();
             if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || area2 <= tol * tol {
                 report.dropped_triangles += 1;
@@ -121,13 +98,9 @@ impl MeshShape {
             }
         }
         if tris.is_empty() {
-            return Err(DemError::geometry(
-                what,
-                format!("all {} triangles are degenerate", triangles.len()),
-            ));
+            return Err(DemError::geometry(what, format!("all {} triangles are degenerate", triangles.len())));
         }
-        let mesh = TriMesh::with_flags(welded, tris, TriMeshFlags::empty())
-            .map_err(|e| DemError::geometry(what, e.to_string()))?;
+        let mesh = TriMesh::with_flags(welded, tris, TriMeshFlags::empty()).map_err(|e| DemError::geometry(what, e.to_string()))?;
         Ok((MeshShape { mesh, lo, hi }, report))
     }
 
@@ -147,10 +120,7 @@ impl MeshShape {
             return;
         }
         let p = Point::from(*x);
-        let aabb = Aabb::new(
-            Point::from(x - Vec3::repeat(r)),
-            Point::from(x + Vec3::repeat(r)),
-        );
+        let aabb = Aabb::new(Point::from(x - Vec3::repeat(r)), Point::from(x + Vec3::repeat(r)));
         let idx = self.mesh.indices();
         // (feature, closest point, distance, triangle)
         let mut found: Vec<(Feature, Vec3, f64, u32)> = Vec::new();
@@ -179,16 +149,7 @@ impl MeshShape {
         // Closest first; a later candidate is dropped if it repeats a feature, belongs to a touched
         // face, or lies in the tangent plane of a contact already kept (a flat neighbourhood).
         found.sort_by(|a, b| a.2.total_cmp(&b.2).then(a.3.cmp(&b.3)));
-        let faces: Vec<u32> = found
-            .iter()
-            .filter_map(|f| {
-                if let Feature::Face(t) = f.0 {
-                    Some(t)
-                } else {
-                    None
-                }
-            })
-            .collect();
+        let faces: Vec<u32> = found.iter().filter_map(|f| if let Feature::Face(t) = f.0 { Some(t) } else { None }).collect();
         let owns = |t: u32, vs: &[u32]| vs.iter().all(|v| idx[t as usize].contains(v));
         let tol = 1e-9 * r;
         let mut kept: Vec<(Feature, Vec3, Vec3)> = Vec::new();
@@ -205,17 +166,12 @@ impl MeshShape {
                 Feature::Edge(i, j) => faces.iter().any(|&f| owns(f, &[*i, *j])),
                 Feature::Vertex(i) => faces.iter().any(|&f| owns(f, &[*i])),
             };
-            let in_kept_plane = kept
-                .iter()
-                .any(|(_, kq, kn)| kn.dot(&(q - kq)).abs() <= tol);
+            let in_kept_plane = kept.iter().any(|(_, kq, kn)| kn.dot(&(q - kq)).abs() <= tol);
             if duplicate || owned || in_kept_plane {
                 continue;
             }
             kept.push((*feature, *q, normal));
-            out.push(WallContact {
-                normal,
-                overlap: r - dist,
-            });
+            out.push(WallContact { normal, overlap: r - dist });
         }
     }
 }
@@ -237,28 +193,14 @@ mod tests {
             Vec3::new(1.0, 2.0, 0.0),
             Vec3::new(2.0, 2.0, 0.0),
         ];
-        let t = vec![
-            [0, 1, 4],
-            [0, 4, 3],
-            [1, 2, 5],
-            [1, 5, 4],
-            [3, 4, 7],
-            [3, 7, 6],
-            [4, 5, 8],
-            [4, 8, 7],
-        ];
+        let t = vec![[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [3, 4, 7], [3, 7, 6], [4, 5, 8], [4, 8, 7]];
         MeshShape::new(&v, &t, "square").unwrap().0
     }
 
     #[test]
     fn flat_region_gives_one_plane_contact_at_face_edge_and_vertex() {
         let m = square();
-        for x in [
-            Vec3::new(0.7, 0.2, 0.3),
-            Vec3::new(1.0, 0.5, 0.3),
-            Vec3::new(0.5, 0.5, 0.3),
-            Vec3::new(1.0, 1.0, 0.3),
-        ] {
+        for x in [Vec3::new(0.7, 0.2, 0.3), Vec3::new(1.0, 0.5, 0.3), Vec3::new(0.5, 0.5, 0.3), Vec3::new(1.0, 1.0, 0.3)] {
             let mut out = Vec::new();
             m.contacts(&x, 0.4, &mut out);
             assert_eq!(out.len(), 1, "at {x:?}: {out:?}");
@@ -283,26 +225,10 @@ mod tests {
 
     #[test]
     fn welding_and_degenerate_triangles_are_reported() {
-        let v = vec![
-            Vec3::zeros(),
-            Vec3::x(),
-            Vec3::y(),
-            Vec3::x(),
-            Vec3::zeros(),
-            Vec3::new(2.0, 0.0, 0.0),
-        ];
+        let v = vec![Vec3::zeros(), Vec3::x(), Vec3::y(), Vec3::x(), Vec3::zeros(), Vec3::new(2.0, 0.0, 0.0)];
         let (m, rep) = MeshShape::new(&v, &[[0, 1, 2], [3, 4, 5]], "t").unwrap();
-        assert_eq!(
-            rep,
-            MeshReport {
-                merged_vertices: 2,
-                dropped_triangles: 1
-            }
-        );
+        assert_eq!(rep, MeshReport { merged_vertices: 2, dropped_triangles: 1 });
         assert_eq!(m.triangles().len(), 1);
-        assert!(matches!(
-            MeshShape::new(&v, &[[0, 1, 9]], "t"),
-            Err(DemError::Geometry { .. })
-        ));
+        assert!(matches!(MeshShape::new(&v, &[[0, 1, 9]], "t"), Err(DemError::Geometry { .. })));
     }
 }

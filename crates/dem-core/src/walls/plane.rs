@@ -22,24 +22,13 @@ impl Plane {
     /// Builds a plane; the normal is normalised and must be finite and non-zero.
     pub fn new(point: Vec3, normal: Vec3) -> Result<Self> {
         if !point.iter().all(|c| c.is_finite()) {
-            return Err(DemError::param(
-                "point",
-                format!("{:?}", point.as_slice()),
-                "must be finite",
-            ));
+            return Err(DemError::param("point", format!("{:?}", point.as_slice()), "must be finite"));
         }
         let len = normal.norm();
         if !(len.is_finite() && len > 0.0) {
-            return Err(DemError::param(
-                "normal",
-                format!("{:?}", normal.as_slice()),
-                "must be finite and non-zero",
-            ));
+            return Err(DemError::param("normal", format!("{:?}", normal.as_slice()), "must be finite and non-zero"));
         }
-        Ok(Plane {
-            point,
-            normal: normal / len,
-        })
+        Ok(Plane { point, normal: normal / len })
     }
 
     /// Contact with a sphere, if any.
@@ -47,9 +36,6 @@ impl Plane {
     pub fn contact(&self, x: &Vec3, r: f64) -> Option<WallContact> {
         let h = (x - self.point).dot(&self.normal);
         let overlap = r - h;
-        (overlap > 0.0).then_some(WallContact {
-            normal: self.normal,
-            overlap,
-        })
+        (overlap > 0.0).then_some(WallContact { normal: self.normal, overlap })
     }
 }

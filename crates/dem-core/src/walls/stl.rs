@@ -13,20 +13,15 @@ use std::path::Path;
 /// Reads an STL file.
 pub fn read(path: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>)> {
     let name = path.display().to_string();
-    let bytes =
-        std::fs::read(path).map_err(|e| DemError::geometry(&name, format!("cannot read: {e}")))?;
+    let bytes = std::fs::read(path).map_err(|e| DemError::geometry(&name, format!("cannot read: {e}")))?;
     if bytes.len() >= 84 {
         let count = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
         if bytes.len() == 84 + 50 * count {
             return Ok(binary(&bytes[84..], count));
         }
     }
-    let text = std::str::from_utf8(&bytes).map_err(|_| {
-        DemError::geometry(
-            &name,
-            "neither a binary STL (size does not match its triangle count) nor ASCII text",
-        )
-    })?;
+    let text =
+        std::str::from_utf8(&bytes).map_err(|_| DemError::geometry(&name, "neither a binary STL (size does not match its triangle count) nor ASCII text"))?;
     ascii(text).map_err(|reason| DemError::geometry(&name, reason))
 }
 
@@ -40,9 +35,7 @@ fn binary(body: &[u8], count: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
             v.push(Vec3::new(f(o), f(o + 4), f(o + 8)));
         }
     }
-    let tris = (0..count as u32)
-        .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
-        .collect();
+    let tris = (0..count as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
     (v, tris)
 }
 
@@ -57,32 +50,20 @@ fn ascii(text: &str) -> std::result::Result<(Vec<Vec3>, Vec<[u32; 3]>), String> 
             let mut c = [0.0; 3];
             for x in &mut c {
                 let tok = words.next().ok_or("file ends inside a vertex")?;
-                *x = tok.parse::<f64>().map_err(|_| {
-                    format!("bad vertex coordinate '{tok}' after {} vertices", v.len())
-                })?;
+                *x = tok.parse::<f64>().map_err(|_| format!("bad vertex coordinate '{tok}' after {} vertices", v.len()))?;
             }
             v.push(Vec3::new(c[0], c[1], c[2]));
         }
     }
     if v.is_empty() || v.len() % 3 != 0 {
-        return Err(format!(
-            "{} vertices: not a whole number of triangles",
-            v.len()
-        ));
+        return Err(format!("{} vertices: not a whole number of triangles", v.len()));
     }
-    let tris = (0..(v.len() / 3) as u32)
-        .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
-        .collect();
+    let tris = (0..(v.len() / 3) as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
     Ok((v, tris))
 }
 
 /// Writes a binary (or ASCII) STL file.
-pub fn write(
-    path: &Path,
-    vertices: &[Vec3],
-    triangles: &[[u32; 3]],
-    binary_format: bool,
-) -> Result<()> {
+pub fn write(path: &Path, vertices: &[Vec3], triangles: &[[u32; 3]], binary_format: bool) -> Result<()> {
     let name = path.display().to_string();
     let normal = |t: &[u32; 3]| {
         let [a, b, c] = t.map(|i| vertices[i as usize]);
@@ -110,10 +91,7 @@ pub fn write(
         let mut s = String::from("solid demcal\n");
         for t in triangles {
             let n = normal(t);
-            s += &format!(
-                "  facet normal {:e} {:e} {:e}\n    outer loop\n",
-                n.x, n.y, n.z
-            );
+            s += &format!("  facet normal {:e} {:e} {:e}\n    outer loop\n", n.x, n.y, n.z);
             for &i in t {
                 let v = vertices[i as usize];
                 s += &format!("      vertex {:e} {:e} {:e}\n", v.x, v.y, v.z);

@@ -1,9 +1,7 @@
 //! Shared set-up for the single-contact verification tests.
 #![allow(dead_code)]
 
-use dem_core::{
-    InteractionParams, Material, NewParticle, NormalModel, Plane, RollingSpec, Simulation, Vec3,
-};
+use dem_core::{InteractionParams, Material, NewParticle, NormalModel, Plane, RollingSpec, Simulation, Vec3};
 
 /// What one impact produced.
 #[derive(Debug, Clone, Copy)]
@@ -28,37 +26,15 @@ pub struct Law {
 
 impl Law {
     pub fn hertz(restitution: f64, friction: f64) -> Self {
-        Law {
-            restitution,
-            friction,
-            normal: NormalModel::Hertz,
-            no_tension: false,
-        }
+        Law { restitution, friction, normal: NormalModel::Hertz, no_tension: false }
     }
     pub fn params(&self) -> InteractionParams {
-        InteractionParams::new(
-            self.restitution,
-            self.friction,
-            self.normal,
-            self.no_tension,
-            RollingSpec::None,
-        )
-        .unwrap()
+        InteractionParams::new(self.restitution, self.friction, self.normal, self.no_tension, RollingSpec::None).unwrap()
     }
 }
 
-pub fn particle(
-    position: Vec3,
-    radius: f64,
-    velocity: Vec3,
-    angular_velocity: Vec3,
-) -> NewParticle {
-    NewParticle {
-        position,
-        radius,
-        velocity,
-        angular_velocity,
-    }
+pub fn particle(position: Vec3, radius: f64, velocity: Vec3, angular_velocity: Vec3) -> NewParticle {
+    NewParticle { position, radius, velocity, angular_velocity }
 }
 
 /// Signed overlap of the single contact of a test scene: a sphere over the plane z = 0, or two
@@ -98,9 +74,7 @@ pub fn measure(sim: &mut Simulation, max_steps: u64) -> Impact {
             break;
         }
     }
-    let (Some(start), Some(end)) = (start, end) else {
-        panic!("contact did not start and end within {max_steps} steps")
-    };
+    let (Some(start), Some(end)) = (start, end) else { panic!("contact did not start and end within {max_steps} steps") };
     assert!(sim.contacts().is_empty());
     let s = &sim.particles().state;
     Impact {
@@ -109,11 +83,7 @@ pub fn measure(sim: &mut Simulation, max_steps: u64) -> Impact {
         contact_time: end - start,
         velocity_after: s.velocity[0],
         spin_after: s.angular_velocity[0],
-        velocity_after_j: if s.len() > 1 {
-            s.velocity[1]
-        } else {
-            Vec3::zeros()
-        },
+        velocity_after_j: if s.len() > 1 { s.velocity[1] } else { Vec3::zeros() },
     }
 }
 
@@ -124,12 +94,10 @@ pub fn sphere_on_plane(mat: Material, r: f64, v0: Vec3, w0: Vec3, law: Law, dt: 
     let wall = sim.add_material(Material::new(1.0, f64::INFINITY, mat.poisson_ratio).unwrap());
     sim.set_interaction(m, wall, law.params()).unwrap();
     sim.set_interaction(m, m, law.params()).unwrap();
-    sim.add_plane(Plane::new(Vec3::zeros(), Vec3::z()).unwrap(), wall)
-        .unwrap();
+    sim.add_plane(Plane::new(Vec3::zeros(), Vec3::z()).unwrap(), wall).unwrap();
     // Start a fraction of a step above the plane so contact begins on the first step.
     let gap = 0.5 * (-v0.z) * dt;
-    sim.add_particles(&[particle(Vec3::new(0.0, 0.0, r + gap), r, v0, w0)], m)
-        .unwrap();
+    sim.add_particles(&[particle(Vec3::new(0.0, 0.0, r + gap), r, v0, w0)], m).unwrap();
     measure(&mut sim, 10_000_000)
 }
 
@@ -141,18 +109,8 @@ pub fn two_spheres(mat: Material, r: f64, v: f64, law: Law, dt: f64) -> Impact {
     let gap = 0.5 * v * dt;
     sim.add_particles(
         &[
-            particle(
-                Vec3::new(-r - gap, 0.0, 0.0),
-                r,
-                Vec3::new(v, 0.0, 0.0),
-                Vec3::zeros(),
-            ),
-            particle(
-                Vec3::new(r + gap, 0.0, 0.0),
-                r,
-                Vec3::new(-v, 0.0, 0.0),
-                Vec3::zeros(),
-            ),
+            particle(Vec3::new(-r - gap, 0.0, 0.0), r, Vec3::new(v, 0.0, 0.0), Vec3::zeros()),
+            particle(Vec3::new(r + gap, 0.0, 0.0), r, Vec3::new(-v, 0.0, 0.0), Vec3::zeros()),
         ],
         m,
     )
@@ -177,8 +135,5 @@ pub fn sphere_mass(density: f64, r: f64) -> f64 {
 pub fn assert_rel(what: &str, measured: f64, expected: f64, tol: f64) {
     let err = (measured / expected - 1.0).abs();
     println!("{what}: measured {measured:.6e}, analytical {expected:.6e}, rel. error {err:.2e} (tol {tol:.1e})");
-    assert!(
-        err <= tol,
-        "{what}: measured {measured:e} vs analytical {expected:e}: rel. error {err:e} > {tol:e}"
-    );
+    assert!(err <= tol, "{what}: measured {measured:e} vs analytical {expected:e}: rel. error {err:e} > {tol:e}");
 }

@@ -22,12 +22,7 @@ pub fn evaluate(inp: &NormalInput) -> NormalOutput {
     let gamma_n = -2.0 * SQRT_5_6 * inp.beta * (s_n * inp.mass).sqrt();
     let s_t = 8.0 * inp.shear * sqrt_rd;
     let gamma_t = -2.0 * SQRT_5_6 * inp.beta * (s_t * inp.mass).sqrt();
-    NormalOutput {
-        force: elastic - gamma_n * inp.normal_velocity,
-        elastic,
-        tangential_stiffness: s_t,
-        tangential_damping: gamma_t,
-    }
+    NormalOutput { force: elastic - gamma_n * inp.normal_velocity, elastic, tangential_stiffness: s_t, tangential_damping: gamma_t }
 }
 
 #[cfg(test)]
@@ -36,15 +31,7 @@ mod tests {
     use crate::contact::normal::damping_beta;
 
     fn input(overlap: f64, vn: f64, e: f64) -> NormalInput {
-        NormalInput {
-            overlap,
-            normal_velocity: vn,
-            radius: 0.01,
-            mass: 0.02,
-            youngs: 1e8,
-            shear: 4e7,
-            beta: damping_beta(e),
-        }
+        NormalInput { overlap, normal_velocity: vn, radius: 0.01, mass: 0.02, youngs: 1e8, shear: 4e7, beta: damping_beta(e) }
     }
 
     #[test]

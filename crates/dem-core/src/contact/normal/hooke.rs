@@ -45,12 +45,7 @@ pub fn evaluate(k: &HookeStiffness, inp: &NormalInput) -> NormalOutput {
     let gamma_n = -2.0 * inp.beta * (k_n * inp.mass).sqrt();
     let k_t = k_n * 4.0 * inp.shear / inp.youngs;
     let gamma_t = -2.0 * inp.beta * (k_t * inp.mass).sqrt();
-    NormalOutput {
-        force: elastic - gamma_n * inp.normal_velocity,
-        elastic,
-        tangential_stiffness: k_t,
-        tangential_damping: gamma_t,
-    }
+    NormalOutput { force: elastic - gamma_n * inp.normal_velocity, elastic, tangential_stiffness: k_t, tangential_damping: gamma_t }
 }
 
 #[cfg(test)]

@@ -418,31 +418,12 @@ pub(crate) mod test_support {
     /// the torque on i opposes i's rolling.
     pub fn common_checks<M: RollingModel>(p: &M::Params) {
         let zero = once::<M>(p, &pair_input(Vec3::zeros(), Vec3::zeros(), 1e-5));
-        assert_eq!(
-            zero,
-            RollingTorque::default(),
-            "zero torque at zero rolling"
-        );
-        let twist = once::<M>(
-            p,
-            &pair_input(Vec3::new(0.0, 0.0, 30.0), Vec3::new(0.0, 0.0, -30.0), 1e-5),
-        );
-        assert_eq!(
-            twist,
-            RollingTorque::default(),
-            "twist about n is not resisted"
-        );
+        assert_eq!(zero, RollingTorque::default(), "zero torque at zero rolling");
+        let twist = once::<M>(p, &pair_input(Vec3::new(0.0, 0.0, 30.0), Vec3::new(0.0, 0.0, -30.0), 1e-5));
+        assert_eq!(twist, RollingTorque::default(), "twist about n is not resisted");
         let w = Vec3::new(3.0, -2.0, 0.0);
         let t = once::<M>(p, &pair_input(w, -w, 1e-5));
-        assert!(
-            t.on_i.dot(&w) < 0.0,
-            "torque on i opposes rolling: {:?}",
-            t.on_i
-        );
-        assert!(
-            t.on_j.dot(&(-w)) < 0.0,
-            "torque on j opposes its rolling: {:?}",
-            t.on_j
-        );
+        assert!(t.on_i.dot(&w) < 0.0, "torque on i opposes rolling: {:?}", t.on_i);
+        assert!(t.on_j.dot(&(-w)) < 0.0, "torque on j opposes its rolling: {:?}", t.on_j);
     }
 }

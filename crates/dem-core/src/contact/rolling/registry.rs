@@ -38,97 +38,25 @@ pub enum ParamValue {
     Text(String),
 }
 
-const MU_R: ParamInfo = ParamInfo {
-    name: "mu_r",
-    unit: "1",
-    default: "required",
-    doc: "rolling friction coefficient",
-};
-const MU_R_B: ParamInfo = ParamInfo {
-    name: "mu_r",
-    unit: "s/m",
-    default: "required",
-    doc: "viscous rolling coefficient",
-};
-const ETA_R: ParamInfo = ParamInfo {
-    name: "eta_r",
-    unit: "1",
-    default: "0.3",
-    doc: "rolling viscous damping ratio",
-};
-const J_N: ParamInfo = ParamInfo {
-    name: "j_n",
-    unit: "1",
-    default: "0.4",
-    doc: "J_n of the seed stiffness k_r = 2 J_n R F_N",
-};
-const STIFFNESS: ParamInfo = ParamInfo {
-    name: "stiffness",
-    unit: "text",
-    default: "seed",
-    doc: "k_r rule: seed | ai2011 | iwashita",
-};
-const K_ROLL: ParamInfo = ParamInfo {
-    name: "k_roll",
-    unit: "N/m",
-    default: "S_t",
-    doc: "rolling spring stiffness (default: tangential stiffness)",
-};
-const GAMMA_ROLL: ParamInfo = ParamInfo {
-    name: "gamma_roll",
-    unit: "N*s/m",
-    default: "2 eta_r sqrt(m* k_roll)",
-    doc: "rolling dashpot coefficient",
-};
-const ETA_R_F: ParamInfo = ParamInfo {
-    name: "eta_r",
-    unit: "1",
-    default: "0.3",
-    doc: "damping ratio of the default gamma_roll",
-};
+const MU_R: ParamInfo = ParamInfo { name: "mu_r", unit: "1", default: "required", doc: "rolling friction coefficient" };
+const MU_R_B: ParamInfo = ParamInfo { name: "mu_r", unit: "s/m", default: "required", doc: "viscous rolling coefficient" };
+const ETA_R: ParamInfo = ParamInfo { name: "eta_r", unit: "1", default: "0.3", doc: "rolling viscous damping ratio" };
+const J_N: ParamInfo = ParamInfo { name: "j_n", unit: "1", default: "0.4", doc: "J_n of the seed stiffness k_r = 2 J_n R F_N" };
+const STIFFNESS: ParamInfo = ParamInfo { name: "stiffness", unit: "text", default: "seed", doc: "k_r rule: seed | ai2011 | iwashita" };
+const K_ROLL: ParamInfo = ParamInfo { name: "k_roll", unit: "N/m", default: "S_t", doc: "rolling spring stiffness (default: tangential stiffness)" };
+const GAMMA_ROLL: ParamInfo = ParamInfo { name: "gamma_roll", unit: "N*s/m", default: "2 eta_r sqrt(m* k_roll)", doc: "rolling dashpot coefficient" };
+const ETA_R_F: ParamInfo = ParamInfo { name: "eta_r", unit: "1", default: "0.3", doc: "damping ratio of the default gamma_roll" };
 
 /// Every model, in documentation order.
 pub const REGISTRY: &[ModelInfo] = &[
-    ModelInfo {
-        key: "none",
-        group: "no rolling resistance",
-        params: &[],
-    },
-    ModelInfo {
-        key: "A",
-        group: "constant directional torque",
-        params: &[MU_R],
-    },
-    ModelInfo {
-        key: "B",
-        group: "viscous",
-        params: &[MU_R_B],
-    },
-    ModelInfo {
-        key: "C",
-        group: "elastic-plastic spring-dashpot (EPSD)",
-        params: &[MU_R, ETA_R, J_N, STIFFNESS],
-    },
-    ModelInfo {
-        key: "C-modified",
-        group: "EPSD with each particle's own quantities (seed paper)",
-        params: &[MU_R, ETA_R, J_N, STIFFNESS],
-    },
-    ModelInfo {
-        key: "D",
-        group: "individual angular velocity",
-        params: &[MU_R],
-    },
-    ModelInfo {
-        key: "E",
-        group: "rolling-velocity spring",
-        params: &[MU_R, K_ROLL],
-    },
-    ModelInfo {
-        key: "F",
-        group: "spring-dashpot-slider (LAMMPS rolling sds)",
-        params: &[MU_R, K_ROLL, GAMMA_ROLL, ETA_R_F],
-    },
+    ModelInfo { key: "none", group: "no rolling resistance", params: &[] },
+    ModelInfo { key: "A", group: "constant directional torque", params: &[MU_R] },
+    ModelInfo { key: "B", group: "viscous", params: &[MU_R_B] },
+    ModelInfo { key: "C", group: "elastic-plastic spring-dashpot (EPSD)", params: &[MU_R, ETA_R, J_N, STIFFNESS] },
+    ModelInfo { key: "C-modified", group: "EPSD with each particle's own quantities (seed paper)", params: &[MU_R, ETA_R, J_N, STIFFNESS] },
+    ModelInfo { key: "D", group: "individual angular velocity", params: &[MU_R] },
+    ModelInfo { key: "E", group: "rolling-velocity spring", params: &[MU_R, K_ROLL] },
+    ModelInfo { key: "F", group: "spring-dashpot-slider (LAMMPS rolling sds)", params: &[MU_R, K_ROLL, GAMMA_ROLL, ETA_R_F] },
 ];
 
 struct Given<'a> {
@@ -137,38 +65,17 @@ struct Given<'a> {
 }
 
 impl Given<'_> {
-    fn number(
-        &self,
-        name: &str,
-        default: Option<f64>,
-        strictly_positive: bool,
-    ) -> Result<Option<f64>> {
+    fn number(&self, name: &str, default: Option<f64>, strictly_positive: bool) -> Result<Option<f64>> {
         let Some((_, v)) = self.params.iter().find(|(n, _)| n == name) else {
             return match default {
                 Some(d) => Ok(Some(d)),
-                None if name == "mu_r" => Err(DemError::param(
-                    "mu_r",
-                    "missing",
-                    format!("rolling model {} needs mu_r", self.model.key),
-                )),
+                None if name == "mu_r" => Err(DemError::param("mu_r", "missing", format!("rolling model {} needs mu_r", self.model.key))),
                 None => Ok(None),
             };
         };
         match v {
-            ParamValue::Number(x)
-                if x.is_finite() && (*x > 0.0 || (!strictly_positive && *x == 0.0)) =>
-            {
-                Ok(Some(*x))
-            }
-            ParamValue::Number(x) => Err(DemError::param(
-                name,
-                x,
-                if strictly_positive {
-                    "must be finite and > 0"
-                } else {
-                    "must be finite and >= 0"
-                },
-            )),
+            ParamValue::Number(x) if x.is_finite() && (*x > 0.0 || (!strictly_positive && *x == 0.0)) => Ok(Some(*x)),
+            ParamValue::Number(x) => Err(DemError::param(name, x, if strictly_positive { "must be finite and > 0" } else { "must be finite and >= 0" })),
             ParamValue::Text(t) => Err(DemError::param(name, t, "must be a number")),
         }
     }
@@ -178,34 +85,18 @@ fn names(m: &ModelInfo) -> String {
     if m.params.is_empty() {
         "no parameters".into()
     } else {
-        m.params
-            .iter()
-            .map(|p| p.name)
-            .collect::<Vec<_>>()
-            .join(", ")
+        m.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
     }
 }
 
 /// Builds a [`RollingSpec`] from a key and named parameters.
 pub fn build(key: &str, params: &[(String, ParamValue)]) -> Result<RollingSpec> {
     let keys: Vec<&str> = REGISTRY.iter().map(|m| m.key).collect();
-    let model = REGISTRY.iter().find(|m| m.key == key).ok_or_else(|| {
-        DemError::param(
-            "rolling",
-            key,
-            format!("unknown rolling model; valid: {}", keys.join(", ")),
-        )
-    })?;
+    let model =
+        REGISTRY.iter().find(|m| m.key == key).ok_or_else(|| DemError::param("rolling", key, format!("unknown rolling model; valid: {}", keys.join(", "))))?;
     for (name, _) in params {
         if !model.params.iter().any(|p| p.name == name) {
-            return Err(DemError::param(
-                name,
-                "given",
-                format!(
-                    "rolling model {key} does not take it; valid: {}",
-                    names(model)
-                ),
-            ));
+            return Err(DemError::param(name, "given", format!("rolling model {key} does not take it; valid: {}", names(model))));
         }
     }
     let g = Given { model, params };
@@ -217,28 +108,12 @@ pub fn build(key: &str, params: &[(String, ParamValue)]) -> Result<RollingSpec> 
                 "seed" => RollingStiffness::Seed,
                 "ai2011" => RollingStiffness::Ai2011,
                 "iwashita" => RollingStiffness::Iwashita,
-                other => {
-                    return Err(DemError::param(
-                        "stiffness",
-                        other,
-                        format!("valid: {}", RollingStiffness::KEYS.join(", ")),
-                    ))
-                }
+                other => return Err(DemError::param("stiffness", other, format!("valid: {}", RollingStiffness::KEYS.join(", ")))),
             },
-            Some((_, ParamValue::Number(x))) => {
-                return Err(DemError::param(
-                    "stiffness",
-                    x,
-                    format!("must be one of {}", RollingStiffness::KEYS.join(", ")),
-                ))
-            }
+            Some((_, ParamValue::Number(x))) => return Err(DemError::param("stiffness", x, format!("must be one of {}", RollingStiffness::KEYS.join(", ")))),
         };
         if stiffness != RollingStiffness::Seed && params.iter().any(|(n, _)| n == "j_n") {
-            return Err(DemError::param(
-                "j_n",
-                "given",
-                "j_n applies to stiffness='seed' only",
-            ));
+            return Err(DemError::param("j_n", "given", "j_n applies to stiffness='seed' only"));
         }
         Ok(EpsdParams {
             mu_r: mu()?,
@@ -279,11 +154,7 @@ mod tests {
     #[test]
     fn every_registered_key_builds() {
         for m in REGISTRY {
-            let p = if m.key == "none" {
-                vec![]
-            } else {
-                vec![num("mu_r", 0.1)]
-            };
+            let p = if m.key == "none" { vec![] } else { vec![num("mu_r", 0.1)] };
             assert_eq!(build(m.key, &p).unwrap().key(), m.key);
         }
     }
@@ -302,36 +173,9 @@ mod tests {
         let (n, r) = err("A", &[num("mu_r", 0.1), num("eta_r", 0.3)]);
         assert_eq!(n, "eta_r");
         assert!(r.contains("valid: mu_r"));
-        assert_eq!(
-            err(
-                "C",
-                &[
-                    num("mu_r", 0.1),
-                    ("stiffness".into(), ParamValue::Text("x".into()))
-                ]
-            )
-            .0,
-            "stiffness"
-        );
-        assert_eq!(
-            err(
-                "C",
-                &[
-                    num("mu_r", 0.1),
-                    num("j_n", 0.4),
-                    ("stiffness".into(), ParamValue::Text("iwashita".into()))
-                ]
-            )
-            .0,
-            "j_n"
-        );
-        assert_eq!(
-            err("E", &[num("mu_r", 0.1), num("gamma_roll", 1.0)]).0,
-            "gamma_roll"
-        );
-        assert_eq!(
-            err("F", &[num("mu_r", 0.1), num("k_roll", 0.0)]).0,
-            "k_roll"
-        );
+        assert_eq!(err("C", &[num("mu_r", 0.1), ("stiffness".into(), ParamValue::Text("x".into()))]).0, "stiffness");
+        assert_eq!(err("C", &[num("mu_r", 0.1), num("j_n", 0.4), ("stiffness".into(), ParamValue::Text("iwashita".into()))]).0, "j_n");
+        assert_eq!(err("E", &[num("mu_r", 0.1), num("gamma_roll", 1.0)]).0, "gamma_roll");
+        assert_eq!(err("F", &[num("mu_r", 0.1), num("k_roll", 0.0)]).0, "k_roll");
     }
 }

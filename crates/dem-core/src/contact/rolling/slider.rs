@@ -30,12 +30,7 @@ pub struct SliderHistory {
 
 /// One spring-slider update with dashpot coefficient `gamma` (0 for E).
 #[inline]
-pub fn update(
-    p: &SliderParams,
-    c: &RollingInput,
-    h: &mut SliderHistory,
-    gamma: impl Fn(f64) -> f64,
-) -> RollingTorque {
+pub fn update(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory, gamma: impl Fn(f64) -> f64) -> RollingTorque {
     let n = c.normal;
     let v_roll = c.relative_rolling().cross(&n) * c.radius;
     let k = p.k_roll.unwrap_or(c.tangential_stiffness);
@@ -46,11 +41,7 @@ pub fn update(
     let f2 = f.norm_squared();
     if f2 > cap * cap {
         f *= if f2 > 0.0 { cap / f2.sqrt() } else { 0.0 };
-        xi = if k > 0.0 {
-            -(f + v_roll * g) / k
-        } else {
-            Vec3::zeros()
-        };
+        xi = if k > 0.0 { -(f + v_roll * g) / k } else { Vec3::zeros() };
     }
     h.spring = xi;
     RollingTorque::pair(n.cross(&f) * c.radius)

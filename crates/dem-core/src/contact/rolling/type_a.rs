@@ -6,10 +6,7 @@
 //! direction of ω_r only, never on its magnitude (a viscous variant is a different model, B).
 //! Source: SPEC §5; Ai et al. (2011) model type A.
 
-use super::{
-    unit_or_zero, FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec,
-    RollingTorque,
-};
+use super::{unit_or_zero, FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
 
 /// Marker of model A.
 #[derive(Debug, Clone, Copy)]
@@ -42,11 +39,7 @@ mod tests {
         for w in [1e-6, 1.0, 1e4] {
             let t = once::<TypeA>(&P, &pair_input(Vec3::new(w, 0.0, 0.0), Vec3::zeros(), 1e-5));
             // R_r = R* = 2.5 mm, F_N = 1 N.
-            assert!(
-                (t.on_i.x + 0.1 * 0.0025).abs() < 1e-15,
-                "|ω| = {w}: {:?}",
-                t.on_i
-            );
+            assert!((t.on_i.x + 0.1 * 0.0025).abs() < 1e-15, "|ω| = {w}: {:?}", t.on_i);
             assert_eq!(t.on_j, -t.on_i);
         }
     }
@@ -54,9 +47,6 @@ mod tests {
     #[test]
     fn rigid_co_rotation_gives_no_torque() {
         let w = Vec3::new(2.0, 5.0, 0.0);
-        assert_eq!(
-            once::<TypeA>(&P, &pair_input(w, w, 1e-5)),
-            RollingTorque::default()
-        );
+        assert_eq!(once::<TypeA>(&P, &pair_input(w, w, 1e-5)), RollingTorque::default());
     }
 }

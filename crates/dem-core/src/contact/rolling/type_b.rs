@@ -5,9 +5,7 @@
 //! Parameters: μ_r in **s/m** (required): the torque grows with the rolling speed R_r ω_r, so
 //! μ_r carries the inverse of a velocity. History: none. Source: SPEC §5.
 
-use super::{
-    FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque,
-};
+use super::{FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
 
 /// Marker of model B.
 #[derive(Debug, Clone, Copy)]
@@ -36,14 +34,8 @@ mod tests {
 
     #[test]
     fn proportional_to_rolling_speed() {
-        let t1 = once::<TypeB>(
-            &P,
-            &pair_input(Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), 1e-5),
-        );
-        let t10 = once::<TypeB>(
-            &P,
-            &pair_input(Vec3::new(10.0, 0.0, 0.0), Vec3::zeros(), 1e-5),
-        );
+        let t1 = once::<TypeB>(&P, &pair_input(Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), 1e-5));
+        let t10 = once::<TypeB>(&P, &pair_input(Vec3::new(10.0, 0.0, 0.0), Vec3::zeros(), 1e-5));
         assert!((t1.on_i.x + 0.1 * 0.0025 * 0.0025).abs() < 1e-18);
         assert!((t10.on_i.x / t1.on_i.x - 10.0).abs() < 1e-12);
     }
@@ -51,9 +43,6 @@ mod tests {
     #[test]
     fn rigid_co_rotation_gives_no_torque() {
         let w = Vec3::new(2.0, 5.0, 0.0);
-        assert_eq!(
-            once::<TypeB>(&P, &pair_input(w, w, 1e-5)),
-            RollingTorque::default()
-        );
+        assert_eq!(once::<TypeB>(&P, &pair_input(w, w, 1e-5)), RollingTorque::default());
     }
 }

@@ -21,26 +21,11 @@ impl RollingModel for TypeC {
     rolling_boilerplate!(C, EpsdParams, Epsd(EpsdHistory));
     #[inline]
     fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory) -> RollingTorque {
-        let k_r = p.stiffness.k_r(
-            p,
-            c.radius,
-            c.normal_load,
-            c.normal_stiffness,
-            c.tangential_stiffness,
-        );
-        let inv_i = 1.0 / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i)
-            + 1.0 / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
+        let k_r = p.stiffness.k_r(p, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
+        let inv_i = 1.0 / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + 1.0 / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
         let c_r = 2.0 * p.eta_r * (k_r / inv_i).sqrt();
         let m_max = p.mu_r * c.radius * c.normal_load;
-        RollingTorque::pair(epsd::update(
-            h,
-            &c.normal,
-            &c.relative_rolling(),
-            k_r,
-            m_max,
-            c_r,
-            c.dt,
-        ))
+        RollingTorque::pair(epsd::update(h, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt))
     }
 }
 
@@ -51,12 +36,7 @@ mod tests {
     use super::*;
     use crate::Vec3;
 
-    const P: EpsdParams = EpsdParams {
-        mu_r: 0.1,
-        eta_r: 0.0,
-        j_n: 0.4,
-        stiffness: RollingStiffness::Seed,
-    };
+    const P: EpsdParams = EpsdParams { mu_r: 0.1, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed };
 
     #[test]
     fn common() {
@@ -75,11 +55,7 @@ mod tests {
             let t = TypeC::torque(&P, &input, &mut h);
             let angle = step as f64 * w * dt;
             let expected = -(k_r * angle).min(m_max);
-            assert!(
-                (t.on_i.x - expected).abs() < 1e-15,
-                "step {step}: {} vs {expected}",
-                t.on_i.x
-            );
+            assert!((t.on_i.x - expected).abs() < 1e-15, "step {step}: {} vs {expected}", t.on_i.x);
         }
         // Reverse: unloads along the spring slope from the plateau, elastic (no jump).
         let back = pair_input(Vec3::new(-w, 0.0, 0.0), Vec3::zeros(), dt);
@@ -96,47 +72,26 @@ mod tests {
         let input = pair_input(Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), 1e-3);
         let mut h = EpsdHistory::default();
         let first = TypeC::torque(&p, &input, &mut h);
-        assert!(
-            first.on_i.x < h.spring.x,
-            "dashpot adds to the spring before mobilisation"
-        );
+        assert!(first.on_i.x < h.spring.x, "dashpot adds to the spring before mobilisation");
         for _ in 0..300 {
             TypeC::torque(&p, &input, &mut h);
         }
         let late = TypeC::torque(&p, &input, &mut h);
-        assert!(
-            (late.on_i.x + 2.5e-4).abs() < 1e-15,
-            "plateau is the cap alone"
-        );
+        assert!((late.on_i.x + 2.5e-4).abs() < 1e-15, "plateau is the cap alone");
     }
 
     #[test]
     fn stiffness_options() {
         let c = pair_input(Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), 1e-5);
-        let ai = RollingStiffness::Ai2011.k_r(
-            &P,
-            c.radius,
-            c.normal_load,
-            c.normal_stiffness,
-            c.tangential_stiffness,
-        );
+        let ai = RollingStiffness::Ai2011.k_r(&P, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
         assert!((ai - 2.25 * 1e4 * 0.01 * 0.0025 * 0.0025).abs() < 1e-15);
-        let iw = RollingStiffness::Iwashita.k_r(
-            &P,
-            c.radius,
-            c.normal_load,
-            c.normal_stiffness,
-            c.tangential_stiffness,
-        );
+        let iw = RollingStiffness::Iwashita.k_r(&P, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
         assert!((iw - 8e3 * 0.0025 * 0.0025).abs() < 1e-15);
     }
 
     #[test]
     fn rigid_co_rotation_gives_no_torque() {
         let w = Vec3::new(2.0, 5.0, 0.0);
-        assert_eq!(
-            once::<TypeC>(&P, &pair_input(w, w, 1e-5)),
-            RollingTorque::default()
-        );
+        assert_eq!(once::<TypeC>(&P, &pair_input(w, w, 1e-5)), RollingTorque::default());
     }
 }

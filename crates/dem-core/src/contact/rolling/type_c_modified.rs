@@ -29,32 +29,11 @@ pub struct EpsdPairHistory {
 }
 
 #[inline]
-fn own(
-    p: &EpsdParams,
-    c: &RollingInput,
-    h: &mut EpsdHistory,
-    omega: &Vec3,
-    r: f64,
-    m: f64,
-) -> Vec3 {
-    let k_r = p.stiffness.k_r(
-        p,
-        r,
-        c.normal_load,
-        c.normal_stiffness,
-        c.tangential_stiffness,
-    );
+fn own(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory, omega: &Vec3, r: f64, m: f64) -> Vec3 {
+    let k_r = p.stiffness.k_r(p, r, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
     let inertia = 0.4 * m * r * r;
     let c_r = 2.0 * p.eta_r * (inertia * k_r).sqrt();
-    epsd::update(
-        h,
-        &c.normal,
-        &rolling_part(omega, &c.normal),
-        k_r,
-        p.mu_r * r * c.normal_load,
-        c_r,
-        c.dt,
-    )
+    epsd::update(h, &c.normal, &rolling_part(omega, &c.normal), k_r, p.mu_r * r * c.normal_load, c_r, c.dt)
 }
 
 impl RollingModel for TypeCModified {
@@ -63,15 +42,9 @@ impl RollingModel for TypeCModified {
     fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdPairHistory) -> RollingTorque {
         if c.wall {
             let w = c.omega_i - c.omega_j;
-            return RollingTorque {
-                on_i: own(p, c, &mut h.i, &w, c.radius_i, c.mass_i),
-                on_j: Vec3::zeros(),
-            };
+            return RollingTorque { on_i: own(p, c, &mut h.i, &w, c.radius_i, c.mass_i), on_j: Vec3::zeros() };
         }
-        RollingTorque {
-            on_i: own(p, c, &mut h.i, &c.omega_i, c.radius_i, c.mass_i),
-            on_j: own(p, c, &mut h.j, &c.omega_j, c.radius_j, c.mass_j),
-        }
+        RollingTorque { on_i: own(p, c, &mut h.i, &c.omega_i, c.radius_i, c.mass_i), on_j: own(p, c, &mut h.j, &c.omega_j, c.radius_j, c.mass_j) }
     }
 }
 
@@ -81,12 +54,7 @@ mod tests {
     use super::super::RollingStiffness;
     use super::*;
 
-    const P: EpsdParams = EpsdParams {
-        mu_r: 0.1,
-        eta_r: 0.0,
-        j_n: 0.4,
-        stiffness: RollingStiffness::Seed,
-    };
+    const P: EpsdParams = EpsdParams { mu_r: 0.1, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed };
 
     #[test]
     fn common() {
@@ -106,21 +74,14 @@ mod tests {
             t = TypeCModified::torque(&P, &c, &mut h);
         }
         assert_eq!(t.on_i, Vec3::zeros(), "no reaction on i");
-        assert!(
-            (t.on_j.y + 0.1 * 0.01 * 1.0).abs() < 1e-15,
-            "plateau μ_r R_j F_N: {:?}",
-            t.on_j
-        );
+        assert!((t.on_j.y + 0.1 * 0.01 * 1.0).abs() < 1e-15, "plateau μ_r R_j F_N: {:?}", t.on_j);
     }
 
     #[test]
     fn rigid_co_rotation_is_resisted() {
         let w = Vec3::new(0.0, 4.0, 0.0);
         let t = once::<TypeCModified>(&P, &pair_input(w, w, 1e-5));
-        assert!(
-            t.on_i.y < 0.0 && t.on_j.y < 0.0,
-            "both particles are slowed: {t:?}"
-        );
+        assert!(t.on_i.y < 0.0 && t.on_j.y < 0.0, "both particles are slowed: {t:?}");
     }
 
     #[test]

@@ -7,10 +7,7 @@
 //! Parameters: μ_r (dimensionless, required). History: none. Two spheres rotating together as
 //! one rigid body are resisted (each gets −μ_r R_p F_N along its own spin). Source: SPEC §5.
 
-use super::{
-    rolling_part, unit_or_zero, FrictionParams, RollingHistory, RollingInput, RollingModel,
-    RollingSpec, RollingTorque,
-};
+use super::{rolling_part, unit_or_zero, FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
 use crate::math::Vec3;
 
 /// Marker of model D.
@@ -22,18 +19,11 @@ impl RollingModel for TypeD {
     #[inline]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         let n = &c.normal;
-        let own =
-            |w: &Vec3, r: f64| -unit_or_zero(&rolling_part(w, n)) * (p.mu_r * r * c.normal_load);
+        let own = |w: &Vec3, r: f64| -unit_or_zero(&rolling_part(w, n)) * (p.mu_r * r * c.normal_load);
         if c.wall {
-            return RollingTorque {
-                on_i: own(&(c.omega_i - c.omega_j), c.radius_i),
-                on_j: Vec3::zeros(),
-            };
+            return RollingTorque { on_i: own(&(c.omega_i - c.omega_j), c.radius_i), on_j: Vec3::zeros() };
         }
-        RollingTorque {
-            on_i: own(&c.omega_i, c.radius_i),
-            on_j: own(&c.omega_j, c.radius_j),
-        }
+        RollingTorque { on_i: own(&c.omega_i, c.radius_i), on_j: own(&c.omega_j, c.radius_j) }
     }
 }
 
@@ -56,11 +46,7 @@ mod tests {
             c.bodies.radius_i = 0.008;
             let t = once::<TypeD>(&P, &c);
             assert!((t.on_i.x + 0.1 * 0.008).abs() < 1e-15, "|ω| = {w}");
-            assert_eq!(
-                t.on_j,
-                Vec3::zeros(),
-                "j does not roll and gets no reaction"
-            );
+            assert_eq!(t.on_j, Vec3::zeros(), "j does not roll and gets no reaction");
         }
     }
 

@@ -28,12 +28,7 @@ mod tests {
     use super::*;
     use crate::Vec3;
 
-    const P: SliderParams = SliderParams {
-        mu_r: 0.1,
-        k_roll: None,
-        gamma_roll: None,
-        eta_r: 0.3,
-    };
+    const P: SliderParams = SliderParams { mu_r: 0.1, k_roll: None, gamma_roll: None, eta_r: 0.3 };
 
     #[test]
     fn common() {
@@ -46,28 +41,17 @@ mod tests {
         let c = pair_input(Vec3::new(0.0, 1.0, 0.0), Vec3::zeros(), 1e-3);
         let mut h = SliderHistory::default();
         let t1 = TypeE::torque(&P, &c, &mut h);
-        assert!(
-            (t1.on_i.y + 0.0025 * 8000.0 * 2.5e-3 * 1e-3).abs() < 1e-15,
-            "{:?}",
-            t1.on_i
-        );
+        assert!((t1.on_i.y + 0.0025 * 8000.0 * 2.5e-3 * 1e-3).abs() < 1e-15, "{:?}", t1.on_i);
         for _ in 0..100 {
             TypeE::torque(&P, &c, &mut h);
         }
         let t = TypeE::torque(&P, &c, &mut h);
-        assert!(
-            (t.on_i.y + 0.0025 * 0.1).abs() < 1e-15,
-            "capped: {:?}",
-            t.on_i
-        );
+        assert!((t.on_i.y + 0.0025 * 0.1).abs() < 1e-15, "capped: {:?}", t.on_i);
     }
 
     #[test]
     fn rigid_co_rotation_gives_no_torque() {
         let w = Vec3::new(2.0, 5.0, 0.0);
-        assert_eq!(
-            once::<TypeE>(&P, &pair_input(w, w, 1e-5)),
-            RollingTorque::default()
-        );
+        assert_eq!(once::<TypeE>(&P, &pair_input(w, w, 1e-5)), RollingTorque::default());
     }
 }

@@ -18,10 +18,7 @@ impl RollingModel for TypeF {
     rolling_boilerplate!(F, SliderParams, Slider(SliderHistory));
     #[inline]
     fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
-        slider::update(p, c, h, |k| {
-            p.gamma_roll
-                .unwrap_or_else(|| 2.0 * p.eta_r * (c.mass * k).sqrt())
-        })
+        slider::update(p, c, h, |k| p.gamma_roll.unwrap_or_else(|| 2.0 * p.eta_r * (c.mass * k).sqrt()))
     }
 }
 
@@ -31,20 +28,12 @@ mod tests {
     use super::*;
     use crate::Vec3;
 
-    const P: SliderParams = SliderParams {
-        mu_r: 0.1,
-        k_roll: Some(5000.0),
-        gamma_roll: Some(2.0),
-        eta_r: 0.3,
-    };
+    const P: SliderParams = SliderParams { mu_r: 0.1, k_roll: Some(5000.0), gamma_roll: Some(2.0), eta_r: 0.3 };
 
     #[test]
     fn common() {
         common_checks::<TypeF>(&P);
-        common_checks::<TypeF>(&SliderParams {
-            gamma_roll: None,
-            ..P
-        });
+        common_checks::<TypeF>(&SliderParams { gamma_roll: None, ..P });
     }
 
     #[test]
@@ -65,9 +54,6 @@ mod tests {
     #[test]
     fn rigid_co_rotation_gives_no_torque() {
         let w = Vec3::new(2.0, 5.0, 0.0);
-        assert_eq!(
-            once::<TypeF>(&P, &pair_input(w, w, 1e-5)),
-            RollingTorque::default()
-        );
+        assert_eq!(once::<TypeF>(&P, &pair_input(w, w, 1e-5)), RollingTorque::default());
     }
 }

@@ -47,11 +47,7 @@ pub fn evaluate(hist: &mut TangentialHistory, inp: &TangentialInput) -> Vec3 {
     let f2 = f.norm_squared();
     if f2 > cap * cap {
         f *= if f2 > 0.0 { cap / f2.sqrt() } else { 0.0 };
-        xi = if inp.stiffness > 0.0 {
-            -(f + inp.velocity * inp.damping) / inp.stiffness
-        } else {
-            Vec3::zeros()
-        };
+        xi = if inp.stiffness > 0.0 { -(f + inp.velocity * inp.damping) / inp.stiffness } else { Vec3::zeros() };
     }
     hist.spring = xi;
     f
@@ -62,26 +58,14 @@ mod tests {
     use super::*;
 
     fn inp(v: Vec3, mu: f64) -> TangentialInput {
-        TangentialInput {
-            normal: Vec3::z(),
-            velocity: v,
-            stiffness: 1e4,
-            damping: 0.0,
-            friction: mu,
-            normal_load: 10.0,
-            dt: 1e-4,
-        }
+        TangentialInput { normal: Vec3::z(), velocity: v, stiffness: 1e4, damping: 0.0, friction: mu, normal_load: 10.0, dt: 1e-4 }
     }
 
     #[test]
     fn spring_then_coulomb_cap() {
         let mut h = TangentialHistory::default();
         let f = evaluate(&mut h, &inp(Vec3::new(1.0, 0.0, 0.0), 0.5));
-        assert!(
-            (f.x + 1.0).abs() < 1e-12,
-            "elastic: -k v dt = -1 N, got {}",
-            f.x
-        );
+        assert!((f.x + 1.0).abs() < 1e-12, "elastic: -k v dt = -1 N, got {}", f.x);
         for _ in 0..100 {
             evaluate(&mut h, &inp(Vec3::new(1.0, 0.0, 0.0), 0.5));
         }
@@ -93,9 +77,7 @@ mod tests {
 
     #[test]
     fn history_is_rotated_into_new_plane_keeping_length() {
-        let mut h = TangentialHistory {
-            spring: Vec3::new(1e-4, 0.0, 0.0),
-        };
+        let mut h = TangentialHistory { spring: Vec3::new(1e-4, 0.0, 0.0) };
         let n = Vec3::new(1.0, 0.0, 1.0).normalize();
         let mut i = inp(Vec3::zeros(), 10.0);
         i.normal = n;
