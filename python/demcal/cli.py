@@ -32,7 +32,7 @@ def _drawdown(args: argparse.Namespace) -> int:
 
     kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads)
     if args.quick:
-        kw.update(scale=0.4, t_max=15.0, settle_time=1.0)
+        kw.update(DrawDown.QUICK)
     if args.scale is not None:
         kw["scale"] = args.scale
     if args.n_particles is not None:
@@ -65,7 +65,7 @@ def _heap(args: argparse.Namespace) -> int:
     if args.n_particles is not None:
         kw["n_particles"] = args.n_particles
     elif args.quick:
-        kw["n_particles"] = 800
+        kw.update(LiftingCylinder.QUICK)
     if args.t_max is not None:
         kw["t_max"] = args.t_max
     result = LiftingCylinder(**kw).run(progress=not args.no_progress)
@@ -76,6 +76,27 @@ def _heap(args: argparse.Namespace) -> int:
     for w in result.warnings:
         print(f"note: {w}")
     print(f"wrote {out / 'criteria.json'}")
+    return 0
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from demcal.calibrate import calibrate, load_config
+    from demcal.errors import ParameterError
+
+    try:
+        cfg = load_config(args.config)
+    except ParameterError as e:
+        print(f"demcal calibrate: invalid config {args.config}: {e}", file=sys.stderr)
+        return 2
+    if args.workers is not None:
+        from dataclasses import replace
+
+        cfg.executor = replace(cfg.executor, workers=args.workers)
+    try:
+        calibrate(cfg, args.out, progress=not args.quiet)
+    except KeyboardInterrupt:
+        return 130
+    print(f"wrote {args.out}/trials.csv, best.json, acceptable_region.csv and the plots")
     return 0
 
 
@@ -118,6 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     h.add_argument("--out", default="out/heap")
     h.add_argument("--no-progress", action="store_true")
     h.set_defaults(func=_heap)
+    c = sub.add_parser("calibrate", help="find contact parameters (e.g. mu_r, mu_s) that match lab criteria (docs/calibration.md)")
+    c.add_argument("--config", required=True, help="YAML config: scene, parameters, targets, budget, executor")
+    c.add_argument("--out", default="out/calibration", help="output folder; an existing trials.csv there is resumed")
+    c.add_argument("--workers", type=int, default=None, help="override the executor's worker count")
+    c.add_argument("--quiet", action="store_true", help="no live table")
+    c.set_defaults(func=_calibrate)
     args = parser.parse_args(argv)
     if getattr(args, "only", None):
         from demcal.verify import BENCHMARKS

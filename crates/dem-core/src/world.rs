@@ -12,7 +12,7 @@ use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
 use rayon::prelude::*;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// The other side of a contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -375,7 +375,6 @@ impl Simulation {
     fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
         let time = self.time + spring_dt;
         let Simulation {
-            pool,
             list,
             particles,
             compiled,
@@ -388,7 +387,7 @@ impl Simulation {
             gravity,
             ..
         } = self;
-        in_pool(pool, || {
+        {
             if list.is_stale(&state.position, walls) {
                 list.rebuild(particles, &state.position, walls, pair_contacts);
             }
@@ -438,7 +437,7 @@ impl Simulation {
                 *fk = f;
                 *tk = t;
             });
-        });
+        }
         for r in next_wall_blocks.iter().flat_map(|b| &b.records) {
             let a = r.a as usize;
             state.force[a] += r.forces.force();
@@ -450,10 +449,24 @@ impl Simulation {
     /// Advances one step of velocity Verlet. On divergence the state, histories and contacts
     /// stay those of the start of the step.
     pub fn step(&mut self) -> Result<()> {
+        self.step_n(1)
+    }
+
+    /// The pool the loops run on: the one set by [`Simulation::set_threads`], or one shared
+    /// default pool with a thread per core.
+    fn pool(&self) -> Arc<rayon::ThreadPool> {
+        static DEFAULT: OnceLock<Arc<rayon::ThreadPool>> = OnceLock::new();
+        self.pool.clone().unwrap_or_else(|| {
+            DEFAULT.get_or_init(|| Arc::new(rayon::ThreadPoolBuilder::new().build().expect("rayon's default thread pool"))).clone()
+        })
+    }
+
+    /// One step; runs on a worker of the pool (see [`Simulation::step_n`]).
+    fn step_in_pool(&mut self) -> Result<()> {
         self.prepare()?;
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
-        in_pool(&self.pool, || integrator::first_half(&self.particles, &mut next, dt));
+        integrator::first_half(&self.particles, &mut next, dt);
         // Walls move to their poses at t + dt; kept to restore if the step fails.
         self.saved_poses.clear();
         self.saved_poses.extend(self.walls.iter().map(|w| w.pose));
@@ -464,7 +477,7 @@ impl Simulation {
         let mut bad = integrator::first_non_finite(&next);
         if bad.is_none() {
             self.evaluate_forces(&mut next, dt)?;
-            in_pool(&self.pool, || integrator::second_half(&self.particles, &mut next, dt));
+            integrator::second_half(&self.particles, &mut next, dt);
             bad = integrator::first_non_finite(&next);
         }
         if let Some((k, quantity)) = bad {
@@ -482,12 +495,17 @@ impl Simulation {
         Ok(())
     }
 
-    /// Runs `n` steps, stopping at the first error.
+    /// Runs `n` steps, stopping at the first error. The whole loop runs on one worker of the
+    /// pool, so the parallel loops of each step are started from inside it, with no hand-over
+    /// from the caller's thread per step.
     pub fn step_n(&mut self, n: u64) -> Result<()> {
-        for _ in 0..n {
-            self.step()?;
-        }
-        Ok(())
+        let pool = self.pool();
+        pool.install(|| {
+            for _ in 0..n {
+                self.step_in_pool()?;
+            }
+            Ok(())
+        })
     }
 
     /// Number of steps that `duration` (s) takes, rounded to the nearest step.
@@ -502,14 +520,6 @@ impl Simulation {
     pub fn run(&mut self, duration: f64) -> Result<()> {
         let n = self.steps_for(duration)?;
         self.step_n(n)
-    }
-}
-
-/// Runs `f` on `pool`, or on rayon's global pool.
-fn in_pool<R: Send>(pool: &Option<Arc<rayon::ThreadPool>>, f: impl FnOnce() -> R + Send) -> R {
-    match pool {
-        Some(p) => p.install(f),
-        None => f(),
     }
 }
 

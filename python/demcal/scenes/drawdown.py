@@ -105,6 +105,9 @@ class DrawDownResult:
 class DrawDown:
     """The draw-down scene; every geometry value, the material and the model are keywords."""
 
+    #: The settings of ``demcal drawdown --quick`` (and of ``quick: true`` in a calibration).
+    QUICK = dict(scale=0.4, t_max=15.0, settle_time=1.0)
+
     def __init__(self, *, mu_r: float = 0.0007, mu_s: float = 0.75, rolling: str = "C-modified", mu_s_wall: float | None = None,
                  mu_r_wall: float | None = None, eta_r: float = 0.3, j_n: float = 0.4, psd: PSD = SEED_PELLETS,
                  n_particles: int | None = None, density: float = 7860.0, youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25,

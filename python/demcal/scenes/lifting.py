@@ -66,6 +66,9 @@ def tube(radius: float, height: float, n: int = 48) -> tuple[np.ndarray, np.ndar
 class LiftingCylinder:
     """The lifting-cylinder scene; geometry, material and model are keywords."""
 
+    #: The settings of ``demcal heap --quick`` (and of ``quick: true`` in a calibration).
+    QUICK = dict(n_particles=800)
+
     def __init__(self, *, mu_r: float = 0.0007, mu_s: float = 0.75, rolling: str = "C-modified", psd: PSD = SEED_PELLETS,
                  n_particles: int = 2000, density: float = 7860.0, youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25,
                  restitution: float = 0.75, dt: float = 1.7e-4, cylinder_radius: float = 0.1, cylinder_height: float = 0.4,

@@ -1,0 +1,240 @@
+"""Where to run next: a space-filling start, then Gaussian-process-guided proposals; or the
+seed paper's one-step-at-a-time grid search, for comparison.
+
+Misfit: the weighted mean of squared z-scores, Σ w_k ((y_k − μ_k)/σ_k)² / Σ w_k, with μ_k and
+σ_k the lab mean and standard deviation of criterion k. "Within the lab scatter" means every
+|z_k| ≤ 1.
+
+Surrogate: one scikit-learn Gaussian process per target criterion on the parameters scaled to
+[0, 1] (Matérn 5/2 with a length scale per parameter, plus a white-noise term for the packing
+noise of DEM criteria; hyper-parameters by maximum likelihood with seeded restarts). The
+misfit is not Gaussian under independent Gaussian criteria, so its expected improvement is
+estimated by Monte Carlo (a fixed set of normal draws, so proposals are reproducible). A batch
+is proposed by the kriging believer: each proposal is added to the data at its predicted
+criteria before the next is chosen, so one batch spreads out. Proposals lie on the resolution
+grid and are never a point already run or running.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Sequence
+
+import numpy as np
+
+from demcal.calibrate.config import CalibrationConfig, Parameter, Target
+
+__all__ = ["misfit", "z_scores", "within", "initial_design", "Surrogate", "propose", "GridSearch"]
+
+
+def z_scores(criteria: dict[str, float], targets: Sequence[Target]) -> np.ndarray:
+    return np.array([(criteria.get(t.name, math.nan) - t.mean) / t.std for t in targets])
+
+
+def misfit(criteria: dict[str, float], targets: Sequence[Target]) -> float:
+    z = z_scores(criteria, targets)
+    w = np.array([t.weight for t in targets])
+    if not np.all(np.isfinite(z[w > 0])):
+        return math.inf
+    return float(np.sum(w * z * z) / np.sum(w))
+
+
+def within(criteria: dict[str, float], targets: Sequence[Target]) -> bool:
+    """Every criterion within its lab standard deviation."""
+    z = z_scores(criteria, targets)
+    return bool(np.all(np.isfinite(z)) and np.all(np.abs(z) <= 1.0))
+
+
+def to_unit(x: np.ndarray, params: Sequence[Parameter]) -> np.ndarray:
+    lo = np.array([p.min for p in params])
+    hi = np.array([p.max for p in params])
+    return (np.atleast_2d(x) - lo) / (hi - lo)
+
+
+def from_unit(u: np.ndarray, params: Sequence[Parameter]) -> np.ndarray:
+    lo = np.array([p.min for p in params])
+    hi = np.array([p.max for p in params])
+    return lo + np.atleast_2d(u) * (hi - lo)
+
+
+def snap(x: np.ndarray, params: Sequence[Parameter]) -> tuple[float, ...]:
+    return tuple(p.snap(float(v)) for p, v in zip(params, x))
+
+
+def initial_design(cfg: CalibrationConfig, n: int) -> list[tuple[float, ...]]:
+    """n distinct points of a scrambled Latin hypercube (scipy.stats.qmc, optimised for
+    centred discrepancy), snapped to the resolution grid; seeded by the config's seed."""
+    from scipy.stats import qmc
+
+    d = len(cfg.parameters)
+    out: list[tuple[float, ...]] = []
+    rng_seed = cfg.seed
+    total = math.prod(p.n_steps + 1 for p in cfg.parameters)
+    n = min(n, total)
+    while len(out) < n:
+        lhs = qmc.LatinHypercube(d=d, seed=rng_seed, optimization="random-cd")
+        for u in lhs.random(max(n, 2)):
+            pt = snap(from_unit(u, cfg.parameters)[0], cfg.parameters)
+            if pt not in out:
+                out.append(pt)
+            if len(out) == n:
+                break
+        rng_seed += 1000
+    return out
+
+
+def candidates(cfg: CalibrationConfig, limit: int = 20000) -> np.ndarray:
+    """Every point of the resolution grid if there are at most `limit`, else a Sobol sample of it."""
+    grids = [p.grid() for p in cfg.parameters]
+    total = math.prod(len(g) for g in grids)
+    if total <= limit:
+        mesh = np.meshgrid(*grids, indexing="ij")
+        return np.column_stack([m.ravel() for m in mesh])
+    from scipy.stats import qmc
+
+    u = qmc.Sobol(d=len(grids), scramble=True, seed=cfg.seed).random_base2(int(math.log2(limit)))
+    pts = {snap(x, cfg.parameters) for x in from_unit(u, cfg.parameters)}
+    return np.array(sorted(pts))
+
+
+class Surrogate:
+    """One Gaussian process per target criterion, fitted on the finished trials."""
+
+    def __init__(self, cfg: CalibrationConfig, x: np.ndarray, y: np.ndarray) -> None:
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+        self.cfg = cfg
+        self.targets = cfg.targets
+        d = len(cfg.parameters)
+        u = to_unit(x, cfg.parameters)
+        self.models = []
+        for k, t in enumerate(self.targets):
+            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(length_scale=[0.3] * d, length_scale_bounds=(0.03, 10.0), nu=2.5) \
+                + WhiteKernel(1e-2, (1e-6, 1.0))
+            gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, n_restarts_optimizer=4, random_state=cfg.seed)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                gp.fit(u, y[:, k])
+            self.models.append(gp)
+        self._u, self._y = u, y
+
+    def predict(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mean and standard deviation of each criterion at points x (rows): arrays (n, n_targets)."""
+        u = to_unit(x, self.cfg.parameters)
+        mus, sds = [], []
+        for gp in self.models:
+            m, s = gp.predict(u, return_std=True)
+            mus.append(m)
+            sds.append(s)
+        return np.column_stack(mus), np.column_stack(sds)
+
+    def believer(self, x_new: np.ndarray) -> "Surrogate":
+        """The same kernels refitted (no re-optimisation) with `x_new` added at its predicted means."""
+        from sklearn.gaussian_process import GaussianProcessRegressor
+
+        mu, _ = self.predict(x_new)
+        out = object.__new__(Surrogate)
+        out.cfg, out.targets = self.cfg, self.targets
+        out._u = np.vstack([self._u, to_unit(x_new, self.cfg.parameters)])
+        out._y = np.vstack([self._y, mu])
+        out.models = []
+        for k, gp in enumerate(self.models):
+            g = GaussianProcessRegressor(kernel=gp.kernel_, normalize_y=True, optimizer=None)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                g.fit(out._u, out._y[:, k])
+            out.models.append(g)
+        return out
+
+    def misfit_samples(self, x: np.ndarray, draws: np.ndarray) -> np.ndarray:
+        """Misfit at x for each normal draw (draws: (S, n_targets)) → (n, S)."""
+        mu, sd = self.predict(x)
+        t_mean = np.array([t.mean for t in self.targets])
+        t_std = np.array([t.std for t in self.targets])
+        w = np.array([t.weight for t in self.targets])
+        y = mu[:, None, :] + sd[:, None, :] * draws[None, :, :]
+        z = (y - t_mean) / t_std
+        return np.einsum("nsk,k->ns", z * z, w) / w.sum()
+
+    def predicted_misfit(self, x: np.ndarray) -> np.ndarray:
+        mu, _ = self.predict(x)
+        return np.array([misfit(dict(zip([t.name for t in self.targets], row)), self.targets) for row in mu])
+
+    def acceptable(self, x: np.ndarray) -> np.ndarray:
+        """Points whose predicted criteria all lie within the lab standard deviations."""
+        mu, _ = self.predict(x)
+        t_mean = np.array([t.mean for t in self.targets])
+        t_std = np.array([t.std for t in self.targets])
+        return np.all(np.abs(mu - t_mean) <= t_std, axis=1)
+
+
+def propose(cfg: CalibrationConfig, x: np.ndarray, y: np.ndarray, best: float, exclude: set[tuple[float, ...]], n: int,
+            pending: Sequence[tuple[float, ...]] = ()) -> list[tuple[float, ...]]:
+    """n new grid points by expected improvement of the misfit over the best finished one
+    (kriging believer for a batch and for the `pending` points still running)."""
+    cand = candidates(cfg)
+    keep = np.array([tuple(float(v) for v in c) not in exclude for c in cand])
+    cand = cand[keep]
+    if len(cand) == 0:
+        return []
+    model = Surrogate(cfg, x, y)
+    if len(pending):
+        model = model.believer(np.array(pending, dtype=float))
+    draws = np.random.default_rng(cfg.seed).standard_normal((256, len(cfg.targets)))
+    out: list[tuple[float, ...]] = []
+    for _ in range(min(n, len(cand))):
+        m = model.misfit_samples(cand, draws)
+        ei = np.maximum(best - m, 0.0).mean(axis=1)
+        if ei.max() <= 1e-12 * max(best, 1e-12):
+            k = int(np.argmin(m.mean(axis=1)))  # nothing to gain in expectation: exploit the mean
+        else:
+            k = int(np.argmax(ei))
+        pt = tuple(float(v) for v in cand[k])
+        out.append(pt)
+        cand = np.delete(cand, k, axis=0)
+        if len(cand) == 0:
+            break
+        model = model.believer(np.array([pt]))
+    return out
+
+
+class GridSearch:
+    """The seed's trial and error, made systematic: from a start point, try one resolution step
+    up and down in each parameter (a batch), move to the best neighbour if it lowers the misfit,
+    stop when no neighbour does (a local minimum on the grid) or the budget is spent."""
+
+    def __init__(self, cfg: CalibrationConfig) -> None:
+        self.cfg = cfg
+        start = cfg.start or {p.name: 0.5 * (p.min + p.max) for p in cfg.parameters}
+        self.centre = tuple(p.snap(start[p.name]) for p in cfg.parameters)
+        self.centre_misfit = math.inf
+        self.done = False
+
+    def neighbours(self) -> list[tuple[float, ...]]:
+        out = []
+        for k, p in enumerate(self.cfg.parameters):
+            for s in (-1, 1):
+                v = p.snap(self.centre[k] + s * p.resolution)
+                if v != self.centre[k]:
+                    pt = list(self.centre)
+                    pt[k] = v
+                    out.append(tuple(pt))
+        return out
+
+    def next_batch(self, results: dict[tuple[float, ...], float]) -> list[tuple[float, ...]]:
+        """Points to run next given the misfits known so far (empty: finished)."""
+        if self.centre not in results:
+            return [self.centre]
+        self.centre_misfit = results[self.centre]
+        nb = self.neighbours()
+        todo = [p for p in nb if p not in results]
+        if todo:
+            return todo
+        best = min(nb, key=lambda p: results[p], default=None)
+        if best is not None and results[best] < self.centre_misfit:
+            self.centre = best
+            return self.next_batch(results)
+        self.done = True
+        return []

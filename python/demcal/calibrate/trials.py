@@ -1,0 +1,151 @@
+"""One DEM run of a calibration (a trial), and the append-only table of finished trials.
+
+``run_trial`` is a plain top-level function of plain data, so any ``concurrent.futures``
+executor can run it: a spawned local process pool, or a Dask cluster. It never raises: a
+failed or diverged run comes back as a row with its status and error message.
+
+``TrialTable`` appends each finished trial to ``trials.csv`` as one line, flushed and synced
+at once, so a crash or Ctrl-C loses nothing that finished; reading it back is how a calibration
+resumes.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import time
+import traceback
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from demcal.errors import parameter_error
+
+__all__ = ["TrialSpec", "run_trial", "TrialTable", "Trial"]
+
+STATUS = ("ok", "failed", "diverged")
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """What one trial runs: the scene, its fixed options, the parameters and the packing seed."""
+
+    trial: int
+    kind: str
+    scene: str
+    options: dict[str, Any]
+    params: dict[str, float]
+    seed: int
+    threads: int | None
+    criteria: tuple[str, ...]
+    targets: tuple[str, ...] = ()
+
+
+@dataclass
+class Trial:
+    """A finished trial, as in one row of ``trials.csv``."""
+
+    trial: int
+    kind: str
+    seed: int
+    status: str
+    wall_time_s: float
+    params: dict[str, float]
+    criteria: dict[str, float] = field(default_factory=dict)
+    error: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok" and all(math.isfinite(v) for v in self.criteria.values())
+
+    def key(self) -> tuple:
+        """Identity of the run: the same parameters and seed are the same run."""
+        return (tuple(sorted((k, round(v, 12)) for k, v in self.params.items())), self.seed)
+
+
+def _scene_criteria(spec: TrialSpec) -> dict[str, float]:
+    kw = dict(spec.options)
+    quick = bool(kw.pop("quick", False))
+    kw.update(spec.params)
+    kw["seed"] = spec.seed
+    if spec.scene in ("drawdown", "heap"):
+        from demcal.scenes import DrawDown, LiftingCylinder
+
+        cls = DrawDown if spec.scene == "drawdown" else LiftingCylinder
+        if quick:
+            kw = {**cls.QUICK, **kw}
+        kw["threads"] = spec.threads
+        res = cls(**kw).run(progress=False)
+        crit = res.criteria()
+    else:
+        from demcal.calibrate.config import resolve_function
+
+        if quick:
+            kw["quick"] = True
+        crit = resolve_function(spec.scene)(**kw)
+    return {c: float(crit[c]) if c in crit and crit[c] is not None else math.nan for c in spec.criteria}
+
+
+def run_trial(spec: TrialSpec) -> Trial:
+    """Runs one trial; failures are recorded, never raised."""
+    from demcal.errors import SimulationDiverged
+
+    t0 = time.perf_counter()
+    status, error, crit = "ok", "", {}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            crit = _scene_criteria(spec)
+    except SimulationDiverged as e:
+        status, error = "diverged", str(e)
+    except Exception as e:  # recorded in the table; the calibration goes on
+        status, error = "failed", f"{type(e).__name__}: {e} | {traceback.format_exc(limit=3).splitlines()[-1]}"
+    bad = [c for c in spec.targets if not math.isfinite(crit.get(c, math.nan))] if status == "ok" else []
+    if bad:
+        status, error = "failed", f"target criteria came out NaN: {', '.join(bad)} (e.g. no flank to fit)"
+    return Trial(spec.trial, spec.kind, spec.seed, status, time.perf_counter() - t0, dict(spec.params), crit, error)
+
+
+class TrialTable:
+    """``trials.csv``: one row per finished trial, appended and synced as it finishes."""
+
+    def __init__(self, path: str | os.PathLike[str], params: list[str], criteria: list[str]) -> None:
+        self.path = Path(path)
+        self.params = list(params)
+        self.criteria = list(criteria)
+        self.header = ["trial", "kind", "seed", "status", "wall_time_s"] + self.params + self.criteria + ["misfit", "error"]
+        self.trials: list[Trial] = []
+        if self.path.exists() and self.path.stat().st_size > 0:
+            self._read()
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with open(self.path, "w", newline="") as f:
+                csv.writer(f).writerow(self.header)
+
+    def _read(self) -> None:
+        with open(self.path, newline="") as f:
+            rows = list(csv.reader(f))
+        if not rows or rows[0] != self.header:
+            raise parameter_error("out", str(self.path), "holds a trial table of another calibration (different parameters or criteria); "
+                                  "use a new --out folder")
+        for r in rows[1:]:
+            if len(r) != len(self.header):
+                continue  # a line cut by a crash mid-write: the trial is run again
+            d = dict(zip(self.header, r))
+            num = lambda s: float(s) if s not in ("", "nan") else math.nan  # noqa: E731
+            self.trials.append(Trial(int(d["trial"]), d["kind"], int(d["seed"]), d["status"], num(d["wall_time_s"]),
+                                     {p: float(d[p]) for p in self.params}, {c: num(d[c]) for c in self.criteria}, d["error"]))
+
+    def append(self, t: Trial, misfit: float) -> None:
+        row = [t.trial, t.kind, t.seed, t.status, f"{t.wall_time_s:.3f}"] + [repr(t.params[p]) for p in self.params]
+        row += [repr(t.criteria.get(c, math.nan)) for c in self.criteria] + [repr(misfit), t.error.replace("\n", " ")]
+        with open(self.path, "a", newline="") as f:
+            csv.writer(f).writerow(row)
+            f.flush()
+            os.fsync(f.fileno())
+        self.trials.append(t)
+
+    def next_id(self) -> int:
+        return max((t.trial for t in self.trials), default=-1) + 1

@@ -1,0 +1,236 @@
+"""Calibration: config checks, the search on a known answer, nothing lost and nothing repeated on
+resume, failures recorded, the grid strategy, the CLI, and a real DEM calibration on a Dask
+LocalCluster with two workers."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+import demcal
+from demcal.calibrate import calibrate, load_config, misfit, within
+from demcal.errors import ParameterError
+
+sys.path.insert(0, str(Path(__file__).parent))
+import calib_toy  # noqa: E402
+
+TRUTH = {"mu_r": 0.0012, "mu_s": 0.6}
+#: The seed's lab scatter (Table 3: sd of beta 1.0 deg, phi 1.1 deg, m 0.4 kg, mdot 0.5 kg/s),
+#: with m_DD's widened to 1 % of the toy's larger mass.
+STD = {"beta_dd_deg": 1.0, "phi_dd_deg": 1.1, "m_dd_kg": 0.45, "mdot_dd_kg_s": 0.5}
+
+
+def toy_config(**over):
+    truth = calib_toy.drawdown_like(**TRUTH)
+    cfg = {
+        "scene": "calib_toy:drawdown_like",
+        "scene_options": {},
+        "parameters": {"mu_r": {"min": 0.0, "max": 0.002, "resolution": 0.0001}, "mu_s": {"min": 0.3, "max": 1.0, "resolution": 0.05}},
+        "targets": {k: {"mean": truth[k], "std": STD[k]} for k in STD},
+        "budget": 15,
+        "replicates": 0,
+        "seed": 3,
+        "executor": {"kind": "local", "workers": 2},
+    }
+    cfg.update(over)
+    return cfg
+
+
+def rows(out: Path) -> list[dict]:
+    with open(out / "trials.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+# ---------------------------------------------------------------- config
+
+@pytest.mark.parametrize("edit, key", [
+    (lambda c: c.update(scene="chute"), "scene"),
+    (lambda c: c.update(budgett=3), "budgett"),
+    (lambda c: c["parameters"].update(mu_x={"min": 0, "max": 1, "resolution": 0.1}), "parameters.mu_x"),
+    (lambda c: c["parameters"]["mu_r"].update(max=-1.0), "parameters.mu_r.max"),
+    (lambda c: c["parameters"]["mu_s"].update(resolution=0.0), "parameters.mu_s.resolution"),
+    (lambda c: c["targets"]["beta_dd_deg"].update(std=-1.0), "targets.beta_dd_deg.std"),
+    (lambda c: c["targets"].update(angle_deg={"mean": 30, "std": 1}), "targets.angle_deg"),
+    (lambda c: c.update(executor={"kind": "slurm"}), "executor.kind"),
+    (lambda c: c.update(budget=0), "budget"),
+    (lambda c: c["scene_options"].update(scael=0.4), "scene_options.scael"),
+    (lambda c: c["targets"]["m_dd_kg"].pop("mean"), "targets.m_dd_kg.mean"),
+])
+def test_invalid_configs_are_refused_naming_the_key(edit, key):
+    cfg = toy_config(scene="drawdown", scene_options={"quick": True})
+    edit(cfg)
+    with pytest.raises(ParameterError) as e:
+        load_config(cfg)
+    assert e.value.parameter == key, str(e.value)
+
+
+def test_the_issue_example_config_is_valid(tmp_path):
+    text = """
+scene: drawdown            # or heap
+scene_options: {quick: true}   # any keyword of the scene
+parameters:
+  mu_r: {min: 0.0, max: 0.002, resolution: 0.0001}
+  mu_s: {min: 0.3, max: 1.0, resolution: 0.05}
+targets:                   # keys are the criteria.json names
+  beta_dd_deg: {mean: 28.5, std: 1.0}
+  phi_dd_deg: {mean: 35.5, std: 1.1}
+  m_dd_kg: {mean: 57.1, std: 0.4, weight: 1.0}
+  mdot_dd_kg_s: {mean: 3.5, std: 0.5}
+budget: 24                 # DEM runs at most
+seed: 3
+executor: {kind: local, workers: 2}   # or {kind: dask, address: "tcp://host:8786"}
+"""
+    (tmp_path / "c.yaml").write_text(text)
+    cfg = load_config(tmp_path / "c.yaml")
+    assert cfg.names == ["mu_r", "mu_s"] and cfg.budget == 24 and cfg.seed == 3 and cfg.scene_options == {"quick": True}
+    assert [t.name for t in cfg.targets] == ["beta_dd_deg", "phi_dd_deg", "m_dd_kg", "mdot_dd_kg_s"]
+
+
+def test_misfit_and_within():
+    cfg = load_config(toy_config())
+    at = {t.name: t.mean + 0.9 * t.std for t in cfg.targets}
+    assert within(at, cfg.targets) and misfit(at, cfg.targets) == pytest.approx(0.81)
+    at["m_dd_kg"] += 0.2 * cfg.targets[2].std
+    assert not within(at, cfg.targets)
+
+
+# ---------------------------------------------------------------- search
+
+def test_gp_search_recovers_a_known_answer_in_at_most_15_runs(tmp_path):
+    with ThreadPoolExecutor(2) as ex:
+        res = calibrate(toy_config(), tmp_path, executor=ex, progress=False)
+    assert res.within_scatter, res.table()
+    assert res.runs_to_within is not None and res.runs_to_within <= 15
+    # The truth lies in the acceptable region the surrogate reports.
+    ext = res.acceptable_region["extent"]
+    for k, v in TRUTH.items():
+        assert ext[k][0] - 1e-12 <= v <= ext[k][1] + 1e-12, (k, v, ext)
+    assert abs(res.best_params["mu_r"] - TRUTH["mu_r"]) <= 0.0004
+    assert abs(res.best_params["mu_s"] - TRUTH["mu_s"]) <= 0.15
+    for f in ("trials.csv", "best.json", "acceptable_region.csv", "criteria_vs_parameters.png", "misfit_map.png", "convergence.png"):
+        assert (tmp_path / f).exists(), f
+    best = json.loads((tmp_path / "best.json").read_text())
+    assert best["best_params"] == res.best_params
+
+
+def test_grid_strategy_walks_the_seed_steps(tmp_path):
+    cfg = toy_config(strategy="grid", start={"mu_r": 0.0005, "mu_s": 0.8}, budget=40)
+    with ThreadPoolExecutor(2) as ex:
+        res = calibrate(cfg, tmp_path, executor=ex, progress=False)
+    r = rows(tmp_path)
+    # Every step is one resolution from the centre it was taken from: 0.0001 in mu_r, 0.05 in mu_s.
+    pts = {(float(x["mu_r"]), float(x["mu_s"])) for x in r}
+    assert (0.0005, 0.8) in pts
+    for a, b in pts:
+        assert abs(round(a / 0.0001) * 0.0001 - a) < 1e-12 and abs(round(b / 0.05) * 0.05 - b) < 1e-9
+    assert res.best_misfit < misfit(calib_toy.drawdown_like(mu_r=0.0005, mu_s=0.8), load_config(cfg).targets)
+
+
+def test_failed_runs_are_recorded_and_the_search_goes_on(tmp_path):
+    cfg = toy_config(scene_options={"fail_above": 0.0016}, budget=10)
+    with ThreadPoolExecutor(2) as ex:
+        res = calibrate(cfg, tmp_path, executor=ex, progress=False)
+    r = rows(tmp_path)
+    failed = [x for x in r if x["status"] == "failed"]
+    assert all("toy failure" in x["error"] for x in failed)
+    assert all(float(x["mu_r"]) > 0.0016 for x in failed)
+    assert res.runs == len(r) and any(x["status"] == "ok" for x in r)
+
+
+def test_interrupted_calibration_resumes_without_repeating_a_run(tmp_path):
+    cfg = toy_config(budget=10, replicates=2)
+    seen = []
+
+    def stop_after_four(t):
+        seen.append(t)
+        if len(seen) == 4:
+            raise KeyboardInterrupt
+
+    with ThreadPoolExecutor(1) as ex, pytest.raises(KeyboardInterrupt):
+        calibrate(cfg, tmp_path, executor=ex, progress=False, on_trial=stop_after_four)
+    assert len(rows(tmp_path)) == 4
+    with ThreadPoolExecutor(2) as ex:
+        res = calibrate(cfg, tmp_path, executor=ex, progress=False)
+    r = rows(tmp_path)
+    keys = [(x["mu_r"], x["mu_s"], x["seed"]) for x in r]
+    assert len(keys) == len(set(keys)), "a finished run was repeated"
+    assert [x["trial"] for x in r[:4]] == [str(t.trial) for t in seen]
+    assert len(r) <= 10 and res.runs == len(r)
+    reps = [x for x in r if x["kind"] == "replicate"]
+    assert len(reps) == 2 and {x["seed"] for x in reps} == {"4", "5"}
+
+
+def test_replicates_give_a_noise_estimate(tmp_path):
+    cfg = toy_config(scene_options={"noise": 0.5}, budget=12, replicates=3)
+    with ThreadPoolExecutor(2) as ex:
+        res = calibrate(cfg, tmp_path, executor=ex, progress=False)
+    assert set(res.noise) == set(STD)
+    assert 0.05 < res.noise["beta_dd_deg"] < 2.0
+
+
+def test_a_trial_table_of_another_calibration_is_refused(tmp_path):
+    with ThreadPoolExecutor(1) as ex:
+        calibrate(toy_config(budget=2, replicates=0), tmp_path, executor=ex, progress=False)
+        other = toy_config(budget=2, replicates=0)
+        other["parameters"].pop("mu_s")
+        with pytest.raises(ParameterError, match="another calibration"):
+            calibrate(other, tmp_path, executor=ex, progress=False)
+
+
+# ---------------------------------------------------------------- real DEM, executors, CLI
+
+TINY = {"scale": 0.3, "n_particles": 300, "t_max": 4.0, "settle_time": 0.4}
+
+
+def tiny_dem_config(executor):
+    return {
+        "scene": "drawdown",
+        "scene_options": TINY,
+        "parameters": {"mu_r": {"min": 0.0, "max": 0.002, "resolution": 0.0005}, "mu_s": {"min": 0.4, "max": 0.9, "resolution": 0.1}},
+        "targets": {"m_dd_kg": {"mean": 3.0, "std": 0.5}, "mdot_dd_kg_s": {"mean": 20.0, "std": 5.0}},
+        "budget": 4,
+        "replicates": 0,
+        "seed": 1,
+        "executor": executor,
+    }
+
+
+def test_tiny_dem_calibration_on_a_dask_local_cluster(tmp_path):
+    pytest.importorskip("distributed")
+    res = calibrate(tiny_dem_config({"kind": "dask", "workers": 2}), tmp_path, progress=False)
+    r = rows(tmp_path)
+    assert len(r) == 4 and all(x["status"] == "ok" for x in r), [x["error"] for x in r]
+    for x in r:
+        assert 0.0 < float(x["m_dd_kg"]) and float(x["mdot_dd_kg_s"]) > 0.0
+    assert res.runs == 4 and (tmp_path / "best.json").exists()
+
+
+def test_cli_calibrate_runs_and_resumes(tmp_path):
+    cfg = tiny_dem_config({"kind": "local", "workers": 2})
+    cfg["budget"] = 2
+    import yaml
+
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg))
+    cmd = [sys.executable, "-m", "demcal.cli", "calibrate", "--config", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o")]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert "best parameters" in p.stdout
+    assert len(rows(tmp_path / "o")) == 2
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)  # nothing left to run
+    assert p.returncode == 0, p.stderr
+    assert len(rows(tmp_path / "o")) == 2
+
+
+def test_cli_refuses_a_bad_config_before_running(tmp_path):
+    (tmp_path / "c.yaml").write_text("scene: drawdown\nparameters: {mu_q: {min: 0, max: 1, resolution: 0.1}}\ntargets: {m_dd_kg: {mean: 1, std: 1}}\n")
+    p = subprocess.run([sys.executable, "-m", "demcal.cli", "calibrate", "--config", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "parameters.mu_q" in p.stderr
+    assert not (tmp_path / "o").exists()
+    assert demcal  # the package imports
