@@ -374,19 +374,7 @@ impl Simulation {
     /// contacts and histories are read only.
     fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
         let time = self.time + spring_dt;
-        let Simulation {
-            list,
-            particles,
-            compiled,
-            pair_contacts,
-            next_pair_contacts,
-            wall_blocks,
-            next_wall_blocks,
-            walls,
-            rolling_kind,
-            gravity,
-            ..
-        } = self;
+        let Simulation { list, particles, compiled, pair_contacts, next_pair_contacts, wall_blocks, next_wall_blocks, walls, rolling_kind, gravity, .. } = self;
         {
             if list.is_stale(&state.position, walls) {
                 list.rebuild(particles, &state.position, walls, pair_contacts);
@@ -456,9 +444,9 @@ impl Simulation {
     /// default pool with a thread per core.
     fn pool(&self) -> Arc<rayon::ThreadPool> {
         static DEFAULT: OnceLock<Arc<rayon::ThreadPool>> = OnceLock::new();
-        self.pool.clone().unwrap_or_else(|| {
-            DEFAULT.get_or_init(|| Arc::new(rayon::ThreadPoolBuilder::new().build().expect("rayon's default thread pool"))).clone()
-        })
+        self.pool
+            .clone()
+            .unwrap_or_else(|| DEFAULT.get_or_init(|| Arc::new(rayon::ThreadPoolBuilder::new().build().expect("rayon's default thread pool"))).clone())
     }
 
     /// One step; runs on a worker of the pool (see [`Simulation::step_n`]).

@@ -80,9 +80,15 @@ impl Wall {
             WallShape::Plane(p) => out.extend(p.contact(&local, r).map(|c| (0, c))),
             WallShape::Box(b) => b.contacts(&local, r, out),
             WallShape::Mesh(m) => {
-                let mut tmp = Vec::new();
-                m.contacts(&local, r, &mut tmp);
-                out.extend(tmp.into_iter().take(MAX_MESH_CONTACTS).enumerate().map(|(k, c)| (k as u8, c)));
+                thread_local! {
+                    static FOUND: std::cell::RefCell<Vec<WallContact>> = const { std::cell::RefCell::new(Vec::new()) };
+                }
+                FOUND.with(|f| {
+                    let mut f = f.borrow_mut();
+                    f.clear();
+                    m.contacts(&local, r, &mut f);
+                    out.extend(f.iter().take(MAX_MESH_CONTACTS).enumerate().map(|(k, c)| (k as u8, *c)));
+                });
             }
         }
         if !self.motion.is_static() {

@@ -19,6 +19,7 @@ use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::Point;
 use parry3d_f64::query::PointQueryWithLocation;
 use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+use std::cell::RefCell;
 use std::collections::HashMap;
 
 /// What the mesh builder changed in the input.
@@ -119,11 +120,21 @@ impl MeshShape {
         if (0..3).any(|k| x[k] < self.lo[k] - r || x[k] > self.hi[k] + r) {
             return;
         }
+        // Scratch buffers kept per thread: no allocation per query in steady state.
+        thread_local! {
+            static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+        }
+        SCRATCH.with(|s| self.contacts_with(x, r, out, &mut s.borrow_mut()));
+    }
+
+    fn contacts_with(&self, x: &Vec3, r: f64, out: &mut Vec<WallContact>, scratch: &mut Scratch) {
         let p = Point::from(*x);
         let aabb = Aabb::new(Point::from(x - Vec3::repeat(r)), Point::from(x + Vec3::repeat(r)));
         let idx = self.mesh.indices();
-        // (feature, closest point, distance, triangle)
-        let mut found: Vec<(Feature, Vec3, f64, u32)> = Vec::new();
+        let Scratch { found, faces, kept } = scratch;
+        found.clear();
+        faces.clear();
+        kept.clear();
         for t in self.mesh.bvh().intersect_aabb(&aabb) {
             let tri = self.mesh.triangle(t);
             let (proj, loc) = tri.project_local_point_and_get_location(&p, false);
@@ -135,12 +146,19 @@ impl MeshShape {
             let v = idx[t as usize];
             let bc = loc.barycentric_coordinates().unwrap_or([1.0 / 3.0; 3]);
             let eps = 1e-12;
-            let on: Vec<usize> = (0..3).filter(|&k| bc[k] > eps).collect();
-            let feature = match on.as_slice() {
-                [a] => Feature::Vertex(v[*a]),
-                [a, b] => {
-                    let (i, j) = (v[*a].min(v[*b]), v[*a].max(v[*b]));
-                    Feature::Edge(i, j)
+            let mut on = [0usize; 3];
+            let mut n_on = 0;
+            for (k, &b) in bc.iter().enumerate() {
+                if b > eps {
+                    on[n_on] = k;
+                    n_on += 1;
+                }
+            }
+            let feature = match n_on {
+                1 => Feature::Vertex(v[on[0]]),
+                2 => {
+                    let (a, b) = (v[on[0]], v[on[1]]);
+                    Feature::Edge(a.min(b), a.max(b))
                 }
                 _ => Feature::Face(t),
             };
@@ -149,11 +167,10 @@ impl MeshShape {
         // Closest first; a later candidate is dropped if it repeats a feature, belongs to a touched
         // face, or lies in the tangent plane of a contact already kept (a flat neighbourhood).
         found.sort_by(|a, b| a.2.total_cmp(&b.2).then(a.3.cmp(&b.3)));
-        let faces: Vec<u32> = found.iter().filter_map(|f| if let Feature::Face(t) = f.0 { Some(t) } else { None }).collect();
+        faces.extend(found.iter().filter_map(|f| if let Feature::Face(t) = f.0 { Some(t) } else { None }));
         let owns = |t: u32, vs: &[u32]| vs.iter().all(|v| idx[t as usize].contains(v));
         let tol = 1e-9 * r;
-        let mut kept: Vec<(Feature, Vec3, Vec3)> = Vec::new();
-        for (feature, q, dist, t) in &found {
+        for (feature, q, dist, t) in found.iter() {
             let normal = if *dist > 0.0 {
                 (x - q) / *dist
             } else {
@@ -174,6 +191,15 @@ impl MeshShape {
             out.push(WallContact { normal, overlap: r - dist });
         }
     }
+}
+
+/// Per-thread buffers of a mesh query: candidates (feature, closest point, distance, triangle),
+/// touched faces, kept contacts (feature, point, normal).
+#[derive(Default)]
+struct Scratch {
+    found: Vec<(Feature, Vec3, f64, u32)>,
+    faces: Vec<u32>,
+    kept: Vec<(Feature, Vec3, Vec3)>,
 }
 
 #[cfg(test)]
