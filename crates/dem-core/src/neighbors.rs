@@ -62,6 +62,15 @@ impl PairContacts {
         self.pair.len()
     }
 
+    /// Room for `m` contacts in `forces` and `history`, with 10 % headroom when they must grow.
+    pub(crate) fn reserve(&mut self, m: usize) {
+        if self.forces.capacity() < m {
+            let want = m + m / 10;
+            self.forces.reserve_exact(want - self.forces.len());
+            self.history.reserve_exact(want - self.history.len());
+        }
+    }
+
     pub(crate) fn bytes(&self) -> usize {
         self.pair.capacity() * 4 + self.forces.capacity() * size_of::<PairForces>() + self.history.capacity() * size_of::<ContactHistory>()
     }
@@ -175,6 +184,9 @@ impl NeighborList {
         let carry = &self.carry;
         self.prev_slot.clear();
         self.prev_slot.extend(self.pairs.iter().map(|&(a, b)| carry.get(&(id[a as usize].0, id[b as usize].0)).copied().unwrap_or(NONE)));
+        // The map and the old list are needed only here: give their memory back until the next build.
+        self.carry = FxHashMap::default();
+        self.old_pairs = Vec::new();
         self.slot.clear();
         self.slot.resize(self.pairs.len(), NONE);
         // CSR of each particle's pairs, ascending.
@@ -197,6 +209,11 @@ impl NeighborList {
             self.adj[fill[b as usize] as usize] = (p << 1) | 1;
             fill[b as usize] += 1;
         }
+        // Little slack: these live until the next build.
+        for v in [&mut self.prev_slot, &mut self.slot, &mut self.adj] {
+            v.shrink_to(v.len() + v.len() / 10);
+        }
+        self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 10);
         // Wall candidates: within the skin now.
         let skin = self.skin;
         self.wall_mask.clear();

@@ -548,6 +548,8 @@ impl ForceContext<'_> {
             }
         }
         let m = next.pair.len();
+        // Grow with 10 % headroom, not by doubling: contact buffers are most of the memory.
+        next.reserve(m);
         next.forces.resize(m, PairForces::default());
         next.history.resize(m, ContactHistory::default());
         let prev = &list.prev_slot;
