@@ -580,7 +580,7 @@ impl ForceContext<'_> {
     }
 
     /// Contact of the touching particles at indices i, j (id i < id j), updating `history`.
-    #[inline]
+    #[inline(always)]
     fn pair<R: RollingModel>(&self, i: usize, j: usize, history: &mut ContactHistory) -> PairForces {
         let (p, s) = (self.parts, self.state);
         let (ri, rj) = (p.radius[i], p.radius[j]);

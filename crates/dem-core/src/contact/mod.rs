@@ -90,7 +90,7 @@ impl ContactForces {
 /// model `R` (the world picks `R` once per step; see [`rolling`]).
 ///
 /// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
-#[inline]
+#[inline(always)]
 pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
     let n = c.normal;
     let vn = c.velocity.dot(&n);

@@ -14,7 +14,7 @@ use super::{NormalInput, NormalOutput};
 const SQRT_5_6: f64 = 0.912_870_929_175_276_9;
 
 /// Evaluates the Hertz law for one contact.
-#[inline]
+#[inline(always)]
 pub fn evaluate(inp: &NormalInput) -> NormalOutput {
     let sqrt_rd = (inp.radius * inp.overlap).sqrt();
     let s_n = 2.0 * inp.youngs * sqrt_rd;

@@ -56,7 +56,7 @@ pub struct NormalInput {
 
 impl NormalModel {
     /// Evaluates the model. `no_tension` clips the total force at zero.
-    #[inline]
+    #[inline(always)]
     pub fn evaluate(&self, inp: &NormalInput, no_tension: bool) -> NormalOutput {
         let mut out = match self {
             NormalModel::Hertz => hertz::evaluate(inp),

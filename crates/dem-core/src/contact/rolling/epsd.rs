@@ -55,7 +55,7 @@ pub struct EpsdHistory {
 }
 
 /// One EPSD update: returns the torque and updates the spring.
-#[inline]
+#[inline(always)]
 pub fn update(h: &mut EpsdHistory, n: &Vec3, omega_r: &Vec3, k_r: f64, m_max: f64, c_r: f64, dt: f64) -> Vec3 {
     let mut mk = in_plane(&h.spring, n) - omega_r * (k_r * dt);
     let len = mk.norm();

@@ -22,8 +22,13 @@ impl RollingModel for TypeC {
     #[inline]
     fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory) -> RollingTorque {
         let k_r = p.stiffness.k_r(p, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
-        let inv_i = 1.0 / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + 1.0 / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
-        let c_r = 2.0 * p.eta_r * (k_r / inv_i).sqrt();
+        // The dashpot (skipped when η_r = 0, as in LIGGGHTS' epsd2).
+        let c_r = if p.eta_r == 0.0 {
+            0.0
+        } else {
+            let inv_i = 1.0 / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + 1.0 / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
+            2.0 * p.eta_r * (k_r / inv_i).sqrt()
+        };
         let m_max = p.mu_r * c.radius * c.normal_load;
         RollingTorque::pair(epsd::update(h, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt))
     }

@@ -32,7 +32,7 @@ pub struct EpsdPairHistory {
 fn own(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory, omega: &Vec3, r: f64, m: f64) -> Vec3 {
     let k_r = p.stiffness.k_r(p, r, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
     let inertia = 0.4 * m * r * r;
-    let c_r = 2.0 * p.eta_r * (inertia * k_r).sqrt();
+    let c_r = if p.eta_r == 0.0 { 0.0 } else { 2.0 * p.eta_r * (inertia * k_r).sqrt() };
     epsd::update(h, &c.normal, &rolling_part(omega, &c.normal), k_r, p.mu_r * r * c.normal_load, c_r, c.dt)
 }
 

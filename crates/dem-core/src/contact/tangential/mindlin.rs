@@ -38,7 +38,7 @@ pub struct TangentialInput {
 }
 
 /// Updates `hist` and returns the tangential force on particle i, N.
-#[inline]
+#[inline(always)]
 pub fn evaluate(hist: &mut TangentialHistory, inp: &TangentialInput) -> Vec3 {
     let mut xi = rotate_into_plane(&hist.spring, &inp.normal);
     xi += inp.velocity * inp.dt;
