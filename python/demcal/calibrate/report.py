@@ -48,21 +48,26 @@ class CalibrationResult:
         reg = self.acceptable_region
         if reg.get("points"):
             ext = ", ".join(f"{k} in [{a:.6g}, {b:.6g}]" for k, (a, b) in reg["extent"].items())
-            lines.append(f"acceptable region (GP-predicted, within the lab scatter): {reg['points']} grid points, {ext}")
+            lines.append(f"acceptable region (within the lab scatter, predicted or run): {reg['points']} grid points, {ext}")
         else:
             lines.append("acceptable region: empty on the grid (no parameter set is predicted within the scatter)")
         return "\n".join(lines)
 
 
-def _region(cfg: CalibrationConfig, model: Surrogate | None) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
+def _region(cfg: CalibrationConfig, model: Surrogate | None, runs_within: list[Trial]) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
+    """Grid points predicted within the lab scatter, together with the runs measured within it
+    (the surrogate smooths over packing noise, so it may miss a run that lies just inside)."""
     if model is None:
         return {"points": 0, "extent": {}, "fraction": 0.0}, np.zeros((0, len(cfg.parameters))), np.zeros(0, bool)
     cand = candidates(cfg, limit=40000)
     ok = model.acceptable(cand)
+    for t in runs_within:
+        ok |= np.all(np.abs(cand - np.array([t.params[n] for n in cfg.names])) < 1e-12, axis=1)
     pts = cand[ok]
     extent = {p.name: (float(pts[:, k].min()), float(pts[:, k].max())) for k, p in enumerate(cfg.parameters)} if len(pts) else {}
     return {"points": int(ok.sum()), "fraction": float(ok.mean()), "extent": extent,
-            "note": "parameter sets whose GP-predicted criteria all lie within the lab standard deviations"}, cand, ok
+            "runs_within": len(runs_within),
+            "note": "grid points whose GP-predicted criteria all lie within the lab standard deviations, and the runs measured within them"}, cand, ok
 
 
 def write_report(cfg: CalibrationConfig, table: TrialTable, out: Path, progress: bool = True) -> CalibrationResult:
@@ -88,7 +93,7 @@ def write_report(cfg: CalibrationConfig, table: TrialTable, out: Path, progress:
         x = np.array([[t.params[n] for n in cfg.names] for t in ok])
         y = np.array([[t.criteria[tg.name] for tg in targets] for t in ok])
         model = Surrogate(cfg, x, y)
-    region, cand, acc = _region(cfg, model)
+    region, cand, acc = _region(cfg, model, [t for t in ok if within(t.criteria, targets)])
     with open(out / "acceptable_region.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(cfg.names + [f"predicted_{t.name}" for t in targets])
