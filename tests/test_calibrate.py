@@ -234,3 +234,9 @@ def test_cli_refuses_a_bad_config_before_running(tmp_path):
     assert p.returncode == 2 and "parameters.mu_q" in p.stderr
     assert not (tmp_path / "o").exists()
     assert demcal  # the package imports
+
+
+@pytest.mark.parametrize("name", ["seed_table3.yaml", "quick_drawdown.yaml"])
+def test_the_documented_example_configs_are_valid(name):
+    cfg = load_config(Path(__file__).parent.parent / "docs" / "examples" / name)
+    assert cfg.scene == "drawdown" and cfg.names == ["mu_r", "mu_s"] and len(cfg.targets) == 4

@@ -8,10 +8,10 @@ parameters:
   mu_r: {min: 0.0, max: 0.002, resolution: 0.0001}
   mu_s: {min: 0.3, max: 1.0, resolution: 0.05}
 targets:
-  beta_dd_deg: {mean: 9.0, std: 1.0}
-  phi_dd_deg: {mean: 18.0, std: 1.1}
-  m_dd_kg: {mean: 19.3, std: 0.14}
-  mdot_dd_kg_s: {mean: 36.4, std: 5.2}
+  beta_dd_deg: {mean: 10.51, std: 1.0}
+  phi_dd_deg: {mean: 22.0, std: 1.1}
+  m_dd_kg: {mean: 19.37, std: 0.136}
+  mdot_dd_kg_s: {mean: 37.76, std: 5.39}
 budget: 15
 replicates: 2
 seed: 11
