@@ -25,7 +25,6 @@ from demcal.errors import parameter_error
 
 __all__ = ["TrialSpec", "run_trial", "TrialTable", "Trial"]
 
-STATUS = ("ok", "failed", "diverged")
 
 
 @dataclass(frozen=True)
