@@ -22,6 +22,7 @@
 
 pub mod broad_phase;
 pub mod contact;
+pub mod energy;
 pub mod error;
 pub mod integrator;
 pub mod interaction;

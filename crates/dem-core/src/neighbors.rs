@@ -98,6 +98,8 @@ pub(crate) struct WallRecord {
 pub(crate) struct WallBlock {
     pub records: Vec<WallRecord>,
     pub scratch: Vec<(u8, WallContact)>,
+    /// Energy terms aligned with `records` (filled only while energy is tracked).
+    pub energy: Vec<crate::energy::ContactEnergy>,
 }
 
 /// Particles per block of wall contacts.

@@ -2,6 +2,7 @@
 
 use crate::contact::rolling::{self, AnyRolling, Bodies, NoRolling, RollingKind, RollingModel};
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
+use crate::energy::{ContactEnergy, Energy, EnergyLedger};
 use crate::error::{positive, DemError, Result};
 use crate::integrator;
 use crate::interaction::{CompiledInteractions, InteractionParams, InteractionTable};
@@ -84,6 +85,12 @@ pub struct Simulation {
     pool: Option<Arc<rayon::ThreadPool>>,
     /// Wall poses at the start of the step in progress (restored if it fails).
     saved_poses: Vec<nalgebra::Isometry3<f64>>,
+    /// Whether the energy ledger is kept (see [`crate::energy`]).
+    track_energy: bool,
+    ledger: EnergyLedger,
+    /// Energy terms of each pair contact of the evaluation in progress, and their sum.
+    pair_energy: Vec<ContactEnergy>,
+    pending_energy: Option<ContactEnergy>,
 }
 
 fn finite3(name: &str, v: &Vec3) -> Result<()> {
@@ -297,6 +304,38 @@ impl Simulation {
             + walls(&self.wall_blocks)
             + walls(&self.next_wall_blocks)
     }
+    /// Starts (or stops) the energy ledger of [`crate::energy`]: from now on every evaluation
+    /// also books stored energy, wall work and dissipation (a few per cent more time per step).
+    /// Starting resets the totals; the forces are re-evaluated before the next step, so the
+    /// stored energies are those of the current state.
+    pub fn set_energy_tracking(&mut self, on: bool) {
+        self.track_energy = on;
+        self.ledger = EnergyLedger::default();
+        self.pending_energy = None;
+        if on {
+            self.ready = false;
+        }
+    }
+
+    /// Whether the energy ledger is kept.
+    pub fn energy_tracking(&self) -> bool {
+        self.track_energy
+    }
+
+    /// Every term of the energy balance now (see [`crate::energy`]). Needs energy tracking on;
+    /// evaluates the forces first if something changed since the last step.
+    pub fn energy(&mut self) -> Result<Energy> {
+        if !self.track_energy {
+            return Err(DemError::param("track_energy", false, "energy tracking is off: call set_energy_tracking(true) before the run"));
+        }
+        self.prepare()?;
+        let (kt, kr) = self.particles.kinetic_energy();
+        let p = &self.particles;
+        let g = self.gravity;
+        let potential = p.state.position.iter().zip(&p.mass).map(|(x, m)| -m * g.dot(x)).sum();
+        Ok(Energy { kinetic_translational: kt, kinetic_rotational: kr, potential_gravity: potential, ledger: self.ledger })
+    }
+
     /// Warnings raised since the last call (e.g. an unsafe time step); drains them.
     pub fn take_warnings(&mut self) -> Vec<String> {
         std::mem::take(&mut self.warnings)
@@ -357,6 +396,9 @@ impl Simulation {
         std::mem::swap(&mut self.pair_contacts, &mut self.next_pair_contacts);
         std::mem::swap(&mut self.wall_blocks, &mut self.next_wall_blocks);
         std::mem::swap(&mut self.list.prev_slot, &mut self.list.slot);
+        if let Some(e) = self.pending_energy.take() {
+            self.ledger.commit(&e);
+        }
         for w in &mut self.walls {
             w.force = Vec3::zeros();
             w.torque = Vec3::zeros();
@@ -374,7 +416,22 @@ impl Simulation {
     /// contacts and histories are read only.
     fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
         let time = self.time + spring_dt;
-        let Simulation { list, particles, compiled, pair_contacts, next_pair_contacts, wall_blocks, next_wall_blocks, walls, rolling_kind, gravity, .. } = self;
+        let Simulation {
+            list,
+            particles,
+            compiled,
+            pair_contacts,
+            next_pair_contacts,
+            wall_blocks,
+            next_wall_blocks,
+            walls,
+            rolling_kind,
+            gravity,
+            track_energy,
+            pair_energy,
+            pending_energy,
+            ..
+        } = self;
         {
             if list.is_stale(&state.position, walls) {
                 list.rebuild(particles, &state.position, walls, pair_contacts);
@@ -388,20 +445,28 @@ impl Simulation {
                 dt: spring_dt,
                 time,
                 masked: list.masked_walls(walls),
+                track_energy: *track_energy,
             };
             // The rolling model is picked here, once; the loops below are generic over it.
             let (cur, next, blocks) = (&*pair_contacts, &mut *next_pair_contacts, &mut *next_wall_blocks);
+            let energy = track_energy.then_some(&mut *pair_energy);
             match rolling_kind.unwrap_or(RollingKind::None) {
-                RollingKind::None => ctx.evaluate::<NoRolling>(list, cur, next, blocks),
-                RollingKind::A => ctx.evaluate::<rolling::type_a::TypeA>(list, cur, next, blocks),
-                RollingKind::B => ctx.evaluate::<rolling::type_b::TypeB>(list, cur, next, blocks),
-                RollingKind::C => ctx.evaluate::<rolling::type_c::TypeC>(list, cur, next, blocks),
-                RollingKind::CModified => ctx.evaluate::<rolling::type_c_modified::TypeCModified>(list, cur, next, blocks),
-                RollingKind::D => ctx.evaluate::<rolling::type_d::TypeD>(list, cur, next, blocks),
-                RollingKind::E => ctx.evaluate::<rolling::type_e::TypeE>(list, cur, next, blocks),
-                RollingKind::F => ctx.evaluate::<rolling::type_f::TypeF>(list, cur, next, blocks),
-                RollingKind::Mixed => ctx.evaluate::<AnyRolling>(list, cur, next, blocks),
+                RollingKind::None => ctx.evaluate::<NoRolling>(list, cur, next, blocks, energy),
+                RollingKind::A => ctx.evaluate::<rolling::type_a::TypeA>(list, cur, next, blocks, energy),
+                RollingKind::B => ctx.evaluate::<rolling::type_b::TypeB>(list, cur, next, blocks, energy),
+                RollingKind::C => ctx.evaluate::<rolling::type_c::TypeC>(list, cur, next, blocks, energy),
+                RollingKind::CModified => ctx.evaluate::<rolling::type_c_modified::TypeCModified>(list, cur, next, blocks, energy),
+                RollingKind::D => ctx.evaluate::<rolling::type_d::TypeD>(list, cur, next, blocks, energy),
+                RollingKind::E => ctx.evaluate::<rolling::type_e::TypeE>(list, cur, next, blocks, energy),
+                RollingKind::F => ctx.evaluate::<rolling::type_f::TypeF>(list, cur, next, blocks, energy),
+                RollingKind::Mixed => ctx.evaluate::<AnyRolling>(list, cur, next, blocks, energy),
             }
+            // Energy sums in a fixed order: pairs in list order, then wall contacts by block.
+            *pending_energy = track_energy.then(|| {
+                let mut sum = ContactEnergy::default();
+                pair_energy.iter().chain(next_wall_blocks.iter().flat_map(|b| &b.energy)).for_each(|e| sum.add(e));
+                sum
+            });
             // Per-particle sums in a fixed order: gravity, pairs in list order, then walls.
             let (g, mass) = (*gravity, &particles.mass);
             let (adj_start, adj, slot, forces) = (&list.adj_start, &list.adj, &list.slot, &next.forces);
@@ -524,13 +589,22 @@ struct ForceContext<'a> {
     time: f64,
     /// Walls tested only against their candidates (see [`NeighborList::masked_walls`]).
     masked: u64,
+    /// Whether to write the energy terms of each contact.
+    track_energy: bool,
 }
 
 impl ForceContext<'_> {
     /// All contacts of the current state with rolling model `R`: the touching pairs of the list,
     /// compacted into `next` in list order (their slots into `list.slot`), and the wall contacts
     /// into `blocks` by particle and wall.
-    fn evaluate<R: RollingModel>(&self, list: &mut NeighborList, cur: &PairContacts, next: &mut PairContacts, blocks: &mut Vec<WallBlock>) {
+    fn evaluate<R: RollingModel>(
+        &self,
+        list: &mut NeighborList,
+        cur: &PairContacts,
+        next: &mut PairContacts,
+        blocks: &mut Vec<WallBlock>,
+        energy: Option<&mut Vec<ContactEnergy>>,
+    ) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
         // Which pairs touch (a distance test), then their slots in list order.
@@ -553,21 +627,39 @@ impl ForceContext<'_> {
         next.forces.resize(m, PairForces::default());
         next.history.resize(m, ContactHistory::default());
         let prev = &list.prev_slot;
-        next.pair.par_iter().zip(next.forces.par_iter_mut()).zip(next.history.par_iter_mut()).with_min_len(128).for_each(|((&k, f), h)| {
-            let (i, j) = pairs[k as usize];
+        let contacts = next.pair.par_iter().zip(next.forces.par_iter_mut()).zip(next.history.par_iter_mut()).with_min_len(128);
+        let load = |k: u32, h: &mut ContactHistory| {
             let slot = prev[k as usize];
             *h = if slot == NONE { ContactHistory::default() } else { cur.history[slot as usize] };
-            *f = self.pair::<R>(i as usize, j as usize, h);
-        });
+            pairs[k as usize]
+        };
+        match energy {
+            None => contacts.for_each(|((&k, f), h)| {
+                let (i, j) = load(k, h);
+                *f = self.pair::<R>(i as usize, j as usize, h).0;
+            }),
+            Some(e) => {
+                e.clear();
+                e.resize(m, ContactEnergy::default());
+                contacts.zip(e.par_iter_mut()).for_each(|(((&k, f), h), e)| {
+                    let (i, j) = load(k, h);
+                    (*f, *e) = self.pair::<R>(i as usize, j as usize, h);
+                });
+            }
+        }
         let n = p.len();
         blocks.resize_with(n.div_ceil(WALL_BLOCK), WallBlock::default);
         if self.walls.is_empty() {
-            blocks.iter_mut().for_each(|b| b.records.clear());
+            blocks.iter_mut().for_each(|b| {
+                b.records.clear();
+                b.energy.clear();
+            });
             return;
         }
         let mask = &list.wall_mask;
         blocks.par_iter_mut().enumerate().for_each(|(b, block)| {
             block.records.clear();
+            block.energy.clear();
             for a in b * WALL_BLOCK..((b + 1) * WALL_BLOCK).min(n) {
                 self.walls_of::<R>(a, mask[a], block);
             }
@@ -579,14 +671,15 @@ impl ForceContext<'_> {
         self.params.get(a, b).expect("interaction checked in prepare")
     }
 
-    /// Contact of the touching particles at indices i, j (id i < id j), updating `history`.
+    /// Contact of the touching particles at indices i, j (id i < id j), updating `history`;
+    /// also its energy terms (dropped by the compiler where unused).
     #[inline(always)]
-    fn pair<R: RollingModel>(&self, i: usize, j: usize, history: &mut ContactHistory) -> PairForces {
+    fn pair<R: RollingModel>(&self, i: usize, j: usize, history: &mut ContactHistory) -> (PairForces, ContactEnergy) {
         let (p, s) = (self.parts, self.state);
         let (ri, rj) = (p.radius[i], p.radius[j]);
         let Some((overlap, n, point)) = pair_geometry(&s.position[i], &s.position[j], ri, rj) else {
             *history = ContactHistory::default();
-            return PairForces::default();
+            return Default::default();
         };
         let lever_i = point - s.position[i];
         let lever_j = point - s.position[j];
@@ -612,7 +705,9 @@ impl ForceContext<'_> {
                 wall: false,
             },
         };
-        PairForces::from_forces(&contact::resolve::<R>(self.params(p.material[i], p.material[j]), &input, history, self.dt))
+        let (forces, detail) = contact::resolve_detailed::<R>(self.params(p.material[i], p.material[j]), &input, history, self.dt);
+        let energy = ContactEnergy::of(&detail, &forces, &s.angular_velocity[i], &s.angular_velocity[j], None, self.dt);
+        (PairForces::from_forces(&forces), energy)
     }
 
     /// The accepted wall contacts of particle `a` with wall `w`: found in its block by binary
@@ -673,7 +768,9 @@ impl ForceContext<'_> {
                 let n = wc.normal;
                 let point = x - n * (r - 0.5 * wc.overlap);
                 let lever_i = point - x;
-                let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i) - wall.velocity_at(&point, self.time);
+                let wall_velocity = wall.velocity_at(&point, self.time);
+                let wall_omega = wall.angular_velocity(self.time);
+                let velocity = s.velocity[a] + s.angular_velocity[a].cross(&lever_i) - wall_velocity;
                 let input = ContactInput {
                     normal: n,
                     overlap: wc.overlap,
@@ -684,7 +781,7 @@ impl ForceContext<'_> {
                     mass: p.mass[a],
                     bodies: Bodies {
                         omega_i: s.angular_velocity[a],
-                        omega_j: wall.angular_velocity(self.time),
+                        omega_j: wall_omega,
                         radius_i: r,
                         radius_j: f64::INFINITY,
                         mass_i: p.mass[a],
@@ -695,7 +792,10 @@ impl ForceContext<'_> {
                     },
                 };
                 let (sub, mut history) = self.wall_history(a, w as u32, sub, &n, wall.is_mesh(), &mut taken);
-                let forces = contact::resolve::<R>(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
+                let (forces, detail) = contact::resolve_detailed::<R>(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
+                if self.track_energy {
+                    block.energy.push(ContactEnergy::of(&detail, &forces, &s.angular_velocity[a], &wall_omega, Some(&wall_velocity), self.dt));
+                }
                 block.records.push(WallRecord { a: a as u32, w: w as u32, sub, overlap: wc.overlap, normal: n, point, forces, history });
             }
         }

@@ -544,6 +544,46 @@ impl Simulation {
         Array1::from_iter(self.inner.particles().material.iter().map(|m| m.0 as i64)).into_pyarray(py).into_any()
     }
 
+    /// Whether the energy ledger is kept (set True before the run: it resets the ledger).
+    #[getter]
+    fn track_energy(&self) -> bool {
+        self.inner.energy_tracking()
+    }
+
+    #[setter]
+    fn set_track_energy(&mut self, on: bool) {
+        self.inner.set_energy_tracking(on);
+    }
+
+    /// Every term of the energy balance, J: kinetic (translational, rotational), gravitational
+    /// potential, elastic energy in the contacts (normal, tangential, rolling), work done by
+    /// moving walls, energy dissipated since tracking began (normal damping, tangential damping,
+    /// sliding friction, rolling resistance), and `total` = K + V + U + D − W, constant in a
+    /// closed system. Needs `track_energy = True`.
+    fn energy<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let e = self.inner.energy().map_err(|e| to_py_err(py, e))?;
+        let l = &e.ledger;
+        let d = PyDict::new(py);
+        for (k, v) in [
+            ("kinetic_translational", e.kinetic_translational),
+            ("kinetic_rotational", e.kinetic_rotational),
+            ("potential_gravity", e.potential_gravity),
+            ("elastic_normal", l.elastic_normal),
+            ("elastic_tangential", l.elastic_tangential),
+            ("elastic_rolling", l.elastic_rolling),
+            ("wall_work", l.wall_work),
+            ("dissipated_normal_damping", l.normal_damping),
+            ("dissipated_tangential_damping", l.tangential_damping),
+            ("dissipated_friction", l.friction),
+            ("dissipated_rolling", l.rolling),
+            ("dissipated", e.dissipated()),
+            ("total", e.total()),
+        ] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
     /// (translational, rotational) kinetic energy, J.
     fn kinetic_energy(&self) -> (f64, f64) {
         self.inner.particles().kinetic_energy()

@@ -86,12 +86,46 @@ impl ContactForces {
     }
 }
 
+/// The internals of one evaluation that the energy ledger needs (see [`crate::energy`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactDetail {
+    /// Normal velocity v·n (positive = separating), m/s.
+    pub normal_velocity: f64,
+    /// Elastic normal force along n, N.
+    pub normal_elastic: f64,
+    /// Total normal force along n (after the no-tension clip), N.
+    pub normal_total: f64,
+    /// Elastic normal energy at this overlap, J.
+    pub normal_energy: f64,
+    /// Tangential relative velocity, m/s.
+    pub tangential_velocity: Vec3,
+    /// Tangential dashpot γ_t, N·s/m.
+    pub tangential_damping: f64,
+    /// S_t, N/m.
+    pub tangential_stiffness: f64,
+    /// |ξ|² carried in and after the update, m².
+    pub spring_loaded_sq: f64,
+    /// See `spring_loaded_sq`.
+    pub spring_final_sq: f64,
+    /// Whether the contact slid in this update.
+    pub slipped: bool,
+    /// Elastic energy of the rolling springs after the update, J.
+    pub rolling_energy: f64,
+}
+
 /// Evaluates one contact: normal, then tangential (with history update), then rolling with
 /// model `R` (the world picks `R` once per step; see [`rolling`]).
 ///
 /// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
 #[inline(always)]
 pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
+    resolve_detailed::<R>(p, c, hist, dt).0
+}
+
+/// [`resolve`], also returning what the energy ledger needs (the compiler drops that work
+/// where the detail is not used).
+#[inline(always)]
+pub fn resolve_detailed<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> (ContactForces, ContactDetail) {
     let n = c.normal;
     let vn = c.velocity.dot(&n);
     let vt = c.velocity - n * vn;
@@ -108,7 +142,7 @@ pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut Con
         p.no_tension,
     );
     let normal_load = nout.force.max(0.0);
-    let ft = mindlin::evaluate(
+    let tout = mindlin::evaluate_detailed(
         &mut hist.tangential,
         &mindlin::TangentialInput {
             normal: n,
@@ -120,6 +154,8 @@ pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut Con
             dt,
         },
     );
+    let ft = tout.force;
+    let mut rolling_energy = 0.0;
     let roll = match R::params(&p.rolling) {
         Some(rp) => {
             let input = rolling::RollingInput {
@@ -134,17 +170,32 @@ pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut Con
             };
             let mut h = R::load(&hist.rolling);
             let t = R::torque(rp, &input, &mut h);
+            rolling_energy = R::stored_energy(rp, &input, &h);
             hist.rolling = R::store(h);
             t
         }
         None => rolling::RollingTorque::default(),
     };
-    ContactForces {
+    let forces = ContactForces {
         normal_force: n * nout.force,
         tangential_force: ft,
         torque_i: c.lever_i.cross(&ft) + roll.on_i,
         torque_j: c.lever_j.cross(&(-ft)) + roll.on_j,
         rolling_torque_i: roll.on_i,
         rolling_torque_j: roll.on_j,
-    }
+    };
+    let detail = ContactDetail {
+        normal_velocity: vn,
+        normal_elastic: nout.elastic,
+        normal_total: nout.force,
+        normal_energy: p.normal.potential(nout.elastic, c.overlap),
+        tangential_velocity: vt,
+        tangential_damping: nout.tangential_damping,
+        tangential_stiffness: nout.tangential_stiffness,
+        spring_loaded_sq: tout.loaded_sq,
+        spring_final_sq: hist.tangential.spring.norm_squared(),
+        slipped: tout.slipped,
+        rolling_energy,
+    };
+    (forces, detail)
 }

@@ -55,6 +55,16 @@ pub struct NormalInput {
 }
 
 impl NormalModel {
+    /// Elastic energy stored at an overlap with elastic force `elastic`, J: (2/5) F_el δ for
+    /// Hertz (F_el ∝ δ^{3/2}), (1/2) F_el δ for the linear law.
+    #[inline(always)]
+    pub fn potential(&self, elastic: f64, overlap: f64) -> f64 {
+        match self {
+            NormalModel::Hertz => 0.4 * elastic * overlap,
+            NormalModel::Hooke(_) => 0.5 * elastic * overlap,
+        }
+    }
+
     /// Evaluates the model. `no_tension` clips the total force at zero.
     #[inline(always)]
     pub fn evaluate(&self, inp: &NormalInput, no_tension: bool) -> NormalOutput {

@@ -68,3 +68,13 @@ pub fn update(h: &mut EpsdHistory, n: &Vec3, omega_r: &Vec3, k_r: f64, m_max: f6
     h.spring = mk;
     torque
 }
+
+/// Elastic energy of a spring torque M_k of stiffness k_r: |M_k|²/(2 k_r), J (0 when k_r = 0).
+#[inline(always)]
+pub fn spring_energy(h: &EpsdHistory, k_r: f64) -> f64 {
+    if k_r > 0.0 {
+        0.5 * h.spring.norm_squared() / k_r
+    } else {
+        0.0
+    }
+}

@@ -197,6 +197,12 @@ pub trait RollingModel: Send + Sync {
     fn store(h: Self::History) -> RollingHistory;
     /// Evaluates the torque and updates the history.
     fn torque(p: &Self::Params, c: &RollingInput, h: &mut Self::History) -> RollingTorque;
+    /// Elastic energy held by the history's springs after an update, J (0 for models without
+    /// springs). Used by the energy ledger only.
+    #[inline(always)]
+    fn stored_energy(_p: &Self::Params, _c: &RollingInput, _h: &Self::History) -> f64 {
+        0.0
+    }
 }
 
 /// Parameters of model A, B or D: one coefficient μ_r.
@@ -322,6 +328,10 @@ impl RollingModel for NoRolling {
 #[derive(Debug, Clone, Copy)]
 pub struct AnyRolling;
 
+fn energy_of<M: RollingModel>(p: &M::Params, c: &RollingInput, h: &RollingHistory) -> f64 {
+    M::stored_energy(p, c, &M::load(h))
+}
+
 fn eval<M: RollingModel>(p: &M::Params, c: &RollingInput, h: &mut RollingHistory) -> RollingTorque {
     let mut typed = M::load(h);
     let t = M::torque(p, c, &mut typed);
@@ -357,6 +367,15 @@ impl RollingModel for AnyRolling {
             RollingSpec::D(p) => eval::<type_d::TypeD>(p, c, h),
             RollingSpec::E(p) => eval::<type_e::TypeE>(p, c, h),
             RollingSpec::F(p) => eval::<type_f::TypeF>(p, c, h),
+        }
+    }
+    fn stored_energy(spec: &RollingSpec, c: &RollingInput, h: &RollingHistory) -> f64 {
+        match spec {
+            RollingSpec::None | RollingSpec::A(_) | RollingSpec::B(_) | RollingSpec::D(_) => 0.0,
+            RollingSpec::C(p) => energy_of::<type_c::TypeC>(p, c, h),
+            RollingSpec::CModified(p) => energy_of::<type_c_modified::TypeCModified>(p, c, h),
+            RollingSpec::E(p) => energy_of::<type_e::TypeE>(p, c, h),
+            RollingSpec::F(p) => energy_of::<type_f::TypeF>(p, c, h),
         }
     }
 }

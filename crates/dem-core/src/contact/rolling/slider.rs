@@ -46,3 +46,9 @@ pub fn update(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory, gamma: 
     h.spring = xi;
     RollingTorque::pair(n.cross(&f) * c.radius)
 }
+
+/// Elastic energy of the rolling displacement: ½ k_roll |ξ_r|², J.
+#[inline(always)]
+pub fn spring_energy(p: &SliderParams, c: &RollingInput, h: &SliderHistory) -> f64 {
+    0.5 * p.k_roll.unwrap_or(c.tangential_stiffness) * h.spring.norm_squared()
+}

@@ -32,6 +32,10 @@ impl RollingModel for TypeC {
         let m_max = p.mu_r * c.radius * c.normal_load;
         RollingTorque::pair(epsd::update(h, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt))
     }
+    #[inline(always)]
+    fn stored_energy(p: &EpsdParams, c: &RollingInput, h: &EpsdHistory) -> f64 {
+        epsd::spring_energy(h, p.stiffness.k_r(p, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness))
+    }
 }
 
 #[cfg(test)]

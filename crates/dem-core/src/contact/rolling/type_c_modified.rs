@@ -46,6 +46,16 @@ impl RollingModel for TypeCModified {
         }
         RollingTorque { on_i: own(p, c, &mut h.i, &c.omega_i, c.radius_i, c.mass_i), on_j: own(p, c, &mut h.j, &c.omega_j, c.radius_j, c.mass_j) }
     }
+    #[inline(always)]
+    fn stored_energy(p: &EpsdParams, c: &RollingInput, h: &EpsdPairHistory) -> f64 {
+        let k = |r: f64| p.stiffness.k_r(p, r, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
+        let on_i = epsd::spring_energy(&h.i, k(c.radius_i));
+        if c.wall {
+            on_i
+        } else {
+            on_i + epsd::spring_energy(&h.j, k(c.radius_j))
+        }
+    }
 }
 
 #[cfg(test)]

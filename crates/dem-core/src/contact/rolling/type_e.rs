@@ -20,6 +20,10 @@ impl RollingModel for TypeE {
     fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
         slider::update(p, c, h, |_| 0.0)
     }
+    #[inline(always)]
+    fn stored_energy(p: &SliderParams, c: &RollingInput, h: &SliderHistory) -> f64 {
+        slider::spring_energy(p, c, h)
+    }
 }
 
 #[cfg(test)]

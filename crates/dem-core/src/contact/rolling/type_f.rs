@@ -20,6 +20,10 @@ impl RollingModel for TypeF {
     fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
         slider::update(p, c, h, |k| p.gamma_roll.unwrap_or_else(|| 2.0 * p.eta_r * (c.mass * k).sqrt()))
     }
+    #[inline(always)]
+    fn stored_energy(p: &SliderParams, c: &RollingInput, h: &SliderHistory) -> f64 {
+        slider::spring_energy(p, c, h)
+    }
 }
 
 #[cfg(test)]

@@ -40,17 +40,36 @@ pub struct TangentialInput {
 /// Updates `hist` and returns the tangential force on particle i, N.
 #[inline(always)]
 pub fn evaluate(hist: &mut TangentialHistory, inp: &TangentialInput) -> Vec3 {
-    let mut xi = rotate_into_plane(&hist.spring, &inp.normal);
-    xi += inp.velocity * inp.dt;
+    evaluate_detailed(hist, inp).force
+}
+
+/// What one tangential update did, for energy accounting.
+#[derive(Debug, Clone, Copy)]
+pub struct TangentialOutput {
+    /// Force on particle i, N.
+    pub force: Vec3,
+    /// |ξ|² of the history carried in (rotated into the plane, length kept), m².
+    pub loaded_sq: f64,
+    /// Whether the Coulomb slider acted.
+    pub slipped: bool,
+}
+
+/// [`evaluate`], also returning the spring lengths the energy ledger needs. The spring force
+/// is always −S_t ξ (after the update) and the dashpot −γ_t v_t; the slider shortens ξ.
+#[inline(always)]
+pub fn evaluate_detailed(hist: &mut TangentialHistory, inp: &TangentialInput) -> TangentialOutput {
+    let loaded = rotate_into_plane(&hist.spring, &inp.normal);
+    let mut xi = loaded + inp.velocity * inp.dt;
     let mut f = -xi * inp.stiffness - inp.velocity * inp.damping;
     let cap = inp.friction * inp.normal_load;
     let f2 = f.norm_squared();
-    if f2 > cap * cap {
+    let slipped = f2 > cap * cap;
+    if slipped {
         f *= if f2 > 0.0 { cap / f2.sqrt() } else { 0.0 };
         xi = if inp.stiffness > 0.0 { -(f + inp.velocity * inp.damping) / inp.stiffness } else { Vec3::zeros() };
     }
     hist.spring = xi;
-    f
+    TangentialOutput { force: f, loaded_sq: loaded.norm_squared(), slipped }
 }
 
 #[cfg(test)]
