@@ -8,13 +8,14 @@ from __future__ import annotations
 
 from demcal import motion, rolling, vtk
 from demcal._core import Simulation, __version__
-from demcal.errors import DemError, GeometryError, GeometryWarning, ParameterError, SimulationDiverged, TimeStepWarning
+from demcal.errors import CheckpointError, DemError, GeometryError, GeometryWarning, ParameterError, SimulationDiverged, TimeStepWarning
 
 __all__ = [
     "Simulation",
     "rolling",
     "motion",
     "vtk",
+    "CheckpointError",
     "GeometryError",
     "GeometryWarning",
     "DemError",

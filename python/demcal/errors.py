@@ -8,7 +8,7 @@ particle, and the simulation keeps the state it had before the failing step.
 
 from __future__ import annotations
 
-__all__ = ["DemError", "ParameterError", "GeometryError", "SimulationDiverged", "TimeStepWarning", "GeometryWarning", "parameter_error"]
+__all__ = ["DemError", "ParameterError", "GeometryError", "SimulationDiverged", "CheckpointError", "TimeStepWarning", "GeometryWarning", "parameter_error"]
 
 
 class DemError(Exception):
@@ -46,6 +46,14 @@ class SimulationDiverged(DemError):
     time: float
     particle: int
     quantity: str
+
+
+class CheckpointError(DemError, OSError):
+    """A checkpoint could not be written or read (missing, not a checkpoint, another format
+    version, truncated). Attribute: ``path``.
+    """
+
+    path: str
 
 
 class TimeStepWarning(UserWarning):

@@ -100,7 +100,7 @@ impl ContactEnergy {
 }
 
 /// The running ledger: energy stored in the contacts now, and totals since tracking began, J.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnergyLedger {
     /// Stored in normal springs (last accepted evaluation).
     pub elastic_normal: f64,

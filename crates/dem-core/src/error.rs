@@ -40,6 +40,14 @@ pub enum DemError {
         /// Which quantity went bad (`position`, `velocity`, `angular velocity`).
         quantity: String,
     },
+    /// A checkpoint could not be written or read.
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        reason: String,
+    },
 }
 
 impl DemError {

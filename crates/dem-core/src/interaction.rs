@@ -7,7 +7,7 @@ use crate::material::{EffectiveModuli, MaterialId, MaterialSet};
 use std::collections::BTreeMap;
 
 /// Coefficients of the contact between two materials, as the user gives them.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InteractionParams {
     /// Normal restitution e ∈ (0, 1].
     pub restitution: f64,
@@ -42,7 +42,7 @@ impl InteractionParams {
 }
 
 /// Interactions keyed by unordered material pair.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct InteractionTable {
     table: BTreeMap<(MaterialId, MaterialId), InteractionParams>,
 }

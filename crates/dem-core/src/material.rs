@@ -3,11 +3,11 @@
 use crate::error::{positive, DemError, Result};
 
 /// Index of a material in a [`MaterialSet`]; stable for the life of a simulation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub struct MaterialId(pub u32);
 
 /// Bulk properties of a material.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Material {
     /// Density ρ, kg/m³.
     pub density: f64,
@@ -73,7 +73,7 @@ impl EffectiveModuli {
 }
 
 /// All materials of a simulation, indexed by [`MaterialId`].
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct MaterialSet {
     materials: Vec<Material>,
 }

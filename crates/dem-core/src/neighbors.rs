@@ -34,7 +34,7 @@ pub(crate) const NONE: u32 = u32::MAX;
 const MASK_WALLS: usize = 64;
 
 /// Forces of one particle pair, as the contact law returned them (on i; j gets −force).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct PairForces {
     pub normal_force: Vec3,
     pub tangential_force: Vec3,
@@ -49,7 +49,7 @@ impl PairForces {
 }
 
 /// The touching pairs of one evaluation, compacted in list order.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct PairContacts {
     /// Index into [`NeighborList::pairs`].
     pub pair: Vec<u32>,
@@ -77,7 +77,7 @@ impl PairContacts {
 }
 
 /// One particle–wall contact of an evaluation.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub(crate) struct WallRecord {
     /// Particle index.
     pub a: u32,
@@ -94,11 +94,13 @@ pub(crate) struct WallRecord {
 
 /// Wall contacts of a block of particles, with a scratch buffer for the wall queries; kept
 /// between steps so nothing is allocated in steady state.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct WallBlock {
     pub records: Vec<WallRecord>,
+    #[serde(skip)]
     pub scratch: Vec<(u8, WallContact)>,
     /// Energy terms aligned with `records` (filled only while energy is tracked).
+    #[serde(skip)]
     pub energy: Vec<crate::energy::ContactEnergy>,
 }
 
@@ -106,7 +108,7 @@ pub(crate) struct WallBlock {
 pub(crate) const WALL_BLOCK: usize = 256;
 
 /// The Verlet list and what hangs off it. See the module documentation.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct NeighborList {
     /// (i, j) particle indices; i has the smaller id.
     pub pairs: Vec<(u32, u32)>,
@@ -125,8 +127,11 @@ pub(crate) struct NeighborList {
     /// Wall poses at the build.
     wall_pose: Vec<Isometry3<f64>>,
     skin: f64,
+    #[serde(skip)]
     cells: CellList,
+    #[serde(skip)]
     old_pairs: Vec<(u32, u32)>,
+    #[serde(skip)]
     carry: FxHashMap<(u64, u64), u32>,
     /// Builds so far.
     pub builds: u64,

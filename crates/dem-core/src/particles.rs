@@ -4,11 +4,11 @@ use crate::material::MaterialId;
 use crate::math::Vec3;
 
 /// Stable id of a particle, unchanged for the life of a simulation (array indices may change).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub struct ParticleId(pub u64);
 
 /// The dynamic state of all particles: what the integrator advances.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct ParticleState {
     /// Centre positions, m.
     pub position: Vec<Vec3>,
@@ -43,7 +43,7 @@ impl ParticleState {
 }
 
 /// Constant properties of the particles, indexed like [`ParticleState`].
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct ParticleSet {
     /// Stable ids.
     pub id: Vec<ParticleId>,

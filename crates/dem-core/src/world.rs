@@ -15,6 +15,8 @@ use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, 
 use rayon::prelude::*;
 use std::sync::{Arc, OnceLock};
 
+mod checkpoint;
+
 /// The other side of a contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Partner {
@@ -59,7 +61,9 @@ fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, V
 }
 
 /// A discrete element simulation of spheres.
-#[derive(Debug, Default)]
+///
+/// Serialised whole (less scratch buffers and the thread pool) by [`Simulation::save`].
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Simulation {
     dt: f64,
     gravity: Vec3,
@@ -67,29 +71,38 @@ pub struct Simulation {
     steps: u64,
     materials: MaterialSet,
     interactions: InteractionTable,
+    #[serde(skip)]
     compiled: CompiledInteractions,
     particles: ParticleSet,
+    #[serde(skip)]
     next: ParticleState,
     walls: Vec<Wall>,
     /// Verlet list, pair slots and wall candidates.
     list: NeighborList,
     /// Particle-pair contacts of the last accepted evaluation, and of the one in progress.
     pair_contacts: PairContacts,
+    #[serde(skip)]
     next_pair_contacts: PairContacts,
     /// Wall contacts, in blocks of particles, likewise.
     wall_blocks: Vec<WallBlock>,
+    #[serde(skip)]
     next_wall_blocks: Vec<WallBlock>,
     ready: bool,
     rolling_kind: Option<RollingKind>,
+    #[serde(skip)]
     warnings: Vec<String>,
+    #[serde(skip)]
     pool: Option<Arc<rayon::ThreadPool>>,
     /// Wall poses at the start of the step in progress (restored if it fails).
+    #[serde(skip)]
     saved_poses: Vec<nalgebra::Isometry3<f64>>,
     /// Whether the energy ledger is kept (see [`crate::energy`]).
     track_energy: bool,
     ledger: EnergyLedger,
     /// Energy terms of each pair contact of the evaluation in progress, and their sum.
+    #[serde(skip)]
     pair_energy: Vec<ContactEnergy>,
+    #[serde(skip)]
     pending_energy: Option<ContactEnergy>,
 }
 

@@ -39,6 +39,11 @@ fn to_py_err(py: Python<'_>, e: DemError) -> PyErr {
                 exc.setattr("quantity", quantity)?;
                 exc
             }
+            DemError::Checkpoint { path, .. } => {
+                let exc = errors.getattr("CheckpointError")?.call1((msg,))?;
+                exc.setattr("path", path)?;
+                exc
+            }
         };
         Ok(PyErr::from_value(exc))
     };
@@ -196,6 +201,17 @@ impl Simulation {
         Ok(id.0 as i64)
     }
 
+    /// Wraps an engine simulation, on `threads` threads (None: $DEMCAL_NUM_THREADS, else all cores).
+    fn with_threads(py: Python<'_>, mut inner: dem_core::Simulation, threads: Option<i64>) -> PyResult<Self> {
+        let threads = match threads {
+            Some(t) if t < 1 => return Err(param_err(py, "threads", t, "must be >= 1 (or None for all cores)")),
+            Some(t) => Some(t as usize),
+            None => std::env::var("DEMCAL_NUM_THREADS").ok().and_then(|s| s.trim().parse::<usize>().ok()).filter(|&t| t >= 1),
+        };
+        inner.set_threads(threads).map_err(|e| to_py_err(py, e))?;
+        Ok(Simulation { inner })
+    }
+
     fn emit_warnings(&mut self, py: Python<'_>) -> PyResult<()> {
         let msgs = self.inner.take_warnings();
         if msgs.is_empty() {
@@ -220,14 +236,24 @@ impl Simulation {
             Some(g) => vec3(py, g, "gravity")?,
             None => Vec3::new(0.0, 0.0, -9.81),
         };
-        let mut inner = dem_core::Simulation::new(dt, g).map_err(|e| to_py_err(py, e))?;
-        let threads = match threads {
-            Some(t) if t < 1 => return Err(param_err(py, "threads", t, "must be >= 1 (or None for all cores)")),
-            Some(t) => Some(t as usize),
-            None => std::env::var("DEMCAL_NUM_THREADS").ok().and_then(|s| s.trim().parse::<usize>().ok()).filter(|&t| t >= 1),
-        };
-        inner.set_threads(threads).map_err(|e| to_py_err(py, e))?;
-        Ok(Simulation { inner })
+        let inner = dem_core::Simulation::new(dt, g).map_err(|e| to_py_err(py, e))?;
+        Self::with_threads(py, inner, threads)
+    }
+
+    /// Writes a checkpoint of the whole state (particles, walls and their motion, materials,
+    /// interactions, contact histories, time, energy ledger) to `path`, atomically.
+    fn save(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
+        let inner = &self.inner;
+        py.allow_threads(|| inner.save(&path)).map_err(|e| to_py_err(py, e))
+    }
+
+    /// A simulation from a checkpoint written by `save`; continuing it gives the same bits as
+    /// the run that wrote it. `threads` as in the constructor.
+    #[staticmethod]
+    #[pyo3(signature = (path, threads = None))]
+    fn load(py: Python<'_>, path: std::path::PathBuf, threads: Option<i64>) -> PyResult<Self> {
+        let inner = py.allow_threads(|| dem_core::Simulation::load(&path)).map_err(|e| to_py_err(py, e))?;
+        Self::with_threads(py, inner, threads)
     }
 
     /// Adds a material; returns its id.

@@ -32,7 +32,7 @@ pub struct PairParams {
 }
 
 /// Everything a contact remembers between steps.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ContactHistory {
     /// Tangential spring (Mindlin).
     pub tangential: TangentialHistory,
@@ -62,7 +62,7 @@ pub struct ContactInput {
 }
 
 /// What one contact exerts.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ContactForces {
     /// Normal force on i, N.
     pub normal_force: Vec3,

@@ -10,7 +10,7 @@ use crate::math::Vec3;
 use crate::walls::WallContact;
 
 /// An axis-aligned box.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AabbBox {
     /// Lower corner, m.
     pub lo: Vec3,

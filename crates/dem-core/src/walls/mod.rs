@@ -20,11 +20,11 @@ pub use parry_glue::{MeshReport, MeshShape};
 pub use plane::Plane;
 
 /// Stable id of a wall.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub struct WallId(pub u32);
 
 /// The geometry of a wall, in its own frame.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallShape {
     /// An infinite plane (half-space).
     Plane(Plane),
@@ -44,7 +44,7 @@ pub struct WallContact {
 }
 
 /// A wall with its material, motion, pose and the load it carried in the last force evaluation.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     /// Geometry (wall frame).
     pub shape: WallShape,

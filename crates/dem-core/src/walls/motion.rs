@@ -8,7 +8,7 @@ use crate::math::Vec3;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion};
 
 /// Translation at constant velocity during [start, stop).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Translate {
     /// Velocity, m/s.
     pub velocity: Vec3,
@@ -19,7 +19,7 @@ pub struct Translate {
 }
 
 /// Rotation at constant angular speed about a lab-fixed axis during [start, stop).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rotate {
     /// A point on the axis, m.
     pub point: Vec3,
@@ -78,7 +78,7 @@ impl Rotate {
 }
 
 /// A composition of translations and rotations.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Motion {
     /// Translations.
     pub translations: Vec<Translate>,

@@ -32,12 +32,38 @@ pub struct MeshReport {
 }
 
 /// A triangle mesh in its own frame, with topology for de-duplicating contacts.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(into = "MeshData", try_from = "MeshData")]
 pub struct MeshShape {
     mesh: TriMesh,
     /// Bounding box of the vertices (mesh frame): spheres clear of it skip the BVH query.
     lo: Vec3,
     hi: Vec3,
+}
+
+/// What a checkpoint keeps of a mesh: the welded vertices and triangles and the bounds; the
+/// BVH is rebuilt from them on load (the same build, so the same queries).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct MeshData {
+    vertices: Vec<[f64; 3]>,
+    triangles: Vec<[u32; 3]>,
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl From<MeshShape> for MeshData {
+    fn from(m: MeshShape) -> Self {
+        MeshData { vertices: m.mesh.vertices().iter().map(|p| [p.x, p.y, p.z]).collect(), triangles: m.mesh.indices().to_vec(), lo: m.lo, hi: m.hi }
+    }
+}
+
+impl TryFrom<MeshData> for MeshShape {
+    type Error = String;
+    fn try_from(d: MeshData) -> std::result::Result<Self, String> {
+        let v = d.vertices.iter().map(|p| Point::new(p[0], p[1], p[2])).collect();
+        let mesh = TriMesh::with_flags(v, d.triangles, TriMeshFlags::empty()).map_err(|e| e.to_string())?;
+        Ok(MeshShape { mesh, lo: d.lo, hi: d.hi })
+    }
 }
 
 impl PartialEq for MeshShape {

@@ -10,7 +10,7 @@ use crate::math::Vec3;
 use crate::walls::WallContact;
 
 /// A plane through a point with a unit normal.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Plane {
     /// A point on the plane, m.
     pub point: Vec3,

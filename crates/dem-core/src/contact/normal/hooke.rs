@@ -15,7 +15,7 @@
 use super::{NormalInput, NormalOutput};
 
 /// How the Hooke stiffness is set.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum HookeStiffness {
     /// A given k_n, N/m.
     Given(f64),

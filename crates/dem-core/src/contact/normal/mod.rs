@@ -8,7 +8,7 @@ pub mod hertz;
 pub mod hooke;
 
 /// Which normal force law a material pair uses.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum NormalModel {
     /// Hertz with Tsuji-type damping (the default), see [`hertz`].
     Hertz,

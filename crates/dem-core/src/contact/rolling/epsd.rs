@@ -8,7 +8,7 @@ use super::in_plane;
 use crate::math::Vec3;
 
 /// How the rolling stiffness k_r is computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum RollingStiffness {
     /// The seed paper's: k_r = 2 J_n R_r F_N (N·m/rad).
     #[default]
@@ -35,7 +35,7 @@ impl RollingStiffness {
 }
 
 /// Coefficients of models C and C-modified.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpsdParams {
     /// μ_r, dimensionless.
     pub mu_r: f64,
@@ -48,7 +48,7 @@ pub struct EpsdParams {
 }
 
 /// Spring torque of one EPSD spring, N·m (global frame, tangent plane).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct EpsdHistory {
     /// M_k, N·m.
     pub spring: Vec3,

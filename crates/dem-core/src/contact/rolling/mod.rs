@@ -169,7 +169,7 @@ impl RollingTorque {
 }
 
 /// Per-contact rolling state, one typed variant per family of models.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub enum RollingHistory {
     /// No state.
     #[default]
@@ -206,14 +206,14 @@ pub trait RollingModel: Send + Sync {
 }
 
 /// Parameters of model A, B or D: one coefficient μ_r.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FrictionParams {
     /// μ_r (dimensionless for A and D; s/m for B).
     pub mu_r: f64,
 }
 
 /// The rolling-resistance model of a material pair, with its coefficients.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub enum RollingSpec {
     /// No rolling resistance: no torque, no history, no work in the force loop.
     #[default]
@@ -235,7 +235,7 @@ pub enum RollingSpec {
 }
 
 /// Which model family a spec is, for picking the force loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RollingKind {
     /// `none`.
     None,

@@ -9,7 +9,7 @@ use super::{in_plane, RollingInput, RollingTorque};
 use crate::math::Vec3;
 
 /// Coefficients of models E and F.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SliderParams {
     /// μ_r, dimensionless.
     pub mu_r: f64,
@@ -22,7 +22,7 @@ pub struct SliderParams {
 }
 
 /// Rolling displacement of a contact, m (global frame, tangent plane).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SliderHistory {
     /// ξ_r, m.
     pub spring: Vec3,

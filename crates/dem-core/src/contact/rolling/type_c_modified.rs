@@ -20,7 +20,7 @@ use crate::math::Vec3;
 pub struct TypeCModified;
 
 /// The two springs of a C-modified contact.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct EpsdPairHistory {
     /// Spring of particle i.
     pub i: EpsdHistory,

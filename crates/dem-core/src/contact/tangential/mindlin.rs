@@ -12,7 +12,7 @@
 use crate::math::{rotate_into_plane, Vec3};
 
 /// Per-contact tangential spring: elongation ξ in metres (global frame, tangent plane).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct TangentialHistory {
     /// ξ, m.
     pub spring: Vec3,
