@@ -92,7 +92,7 @@ def test_large_dt_warns_in_plain_words(glass_sim):
     a = big.add_material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.25)
     big.set_interaction(a, a, restitution=0.5, sliding_friction=0.5)
     big.add_particles([[0, 0, 0]], [0.001], material=a)
-    with pytest.warns(demcal.TimeStepWarning, match="exceeds the recommended"):
+    with pytest.warns(demcal.TimeStepWarning, match="is too large"):
         big.step()
     sim.add_particles([[0, 0, 0]], [0.01], material=m)
     import warnings
@@ -110,7 +110,7 @@ def test_threads_give_identical_bits(glass_sim):
         sim.add_plane((0, 0, -0.01), (0, 0, 1), material=m)
         x = jittered_lattice(8, 0.0098, seed=4)
         rng = np.random.default_rng(5)
-        sim.add_particles(x, rng.uniform(0.0045, 0.0052, len(x)), material=m, velocities=rng.uniform(-0.5, 0.5, (len(x), 3)))
+        sim.add_particles(x, rng.uniform(0.0040, 0.0046, len(x)), material=m, velocities=rng.uniform(-0.5, 0.5, (len(x), 3)))
         seen = 0
         for _ in range(15):
             sim.step(100)

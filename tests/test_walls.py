@@ -94,7 +94,8 @@ def test_rolling_without_resistance_keeps_zero_slip(kind):
 def bed(sim, m, n_side=6, spacing=0.0105, z0=0.01, seed=0):
     x = jittered_lattice(n_side, spacing, seed) + np.array([-0.5 * spacing * (n_side - 1), -0.5 * spacing * (n_side - 1), z0])
     rng = np.random.default_rng(seed)
-    return sim.add_particles(x, rng.uniform(0.0045, 0.005, len(x)), material=m)
+    # A dense lattice: neighbours may start overlapping by up to ~6 % of a radius, on purpose.
+    return sim.add_particles(x, rng.uniform(0.0045, 0.005, len(x)), material=m, max_overlap=0.1)
 
 
 def test_settled_bed_weighs_m_g_on_its_floor():

@@ -6,22 +6,30 @@
 
 use crate::particles::{ParticleSet, ParticleState};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// v_{n+½} = v_n + F_n Δt/(2m), ω likewise, x_{n+1} = x_n + v_{n+½} Δt, into `next`.
-pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) {
+/// v_{n+½} = v_n + F_n Δt/(2m), ω likewise, x_{n+1} = x_n + v_{n+½} Δt, into `next`. Returns
+/// whether some particle moved more than half its radius.
+pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) -> bool {
     let cur = &p.state;
     let n = p.len();
     for buf in [&mut next.position, &mut next.velocity, &mut next.angular_velocity, &mut next.force, &mut next.torque] {
         buf.resize(n, Default::default());
     }
     let h = 0.5 * dt;
+    let fast = AtomicBool::new(false);
     (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut(), next.position.par_iter_mut()).into_par_iter().enumerate().with_min_len(4096).for_each(
         |(k, (v, w, x))| {
             *v = cur.velocity[k] + cur.force[k] * (h / p.mass[k]);
             *w = cur.angular_velocity[k] + cur.torque[k] * (h / p.inertia[k]);
-            *x = cur.position[k] + *v * dt;
+            let dx = *v * dt;
+            *x = cur.position[k] + dx;
+            if dx.norm_squared() > 0.25 * p.radius[k] * p.radius[k] {
+                fast.store(true, Ordering::Relaxed);
+            }
         },
     );
+    fast.into_inner()
 }
 
 /// v_{n+1} = v_{n+½} + F_{n+1} Δt/(2m), ω likewise, in place.

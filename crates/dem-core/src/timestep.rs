@@ -43,22 +43,52 @@ pub struct DtSuggestion {
     pub limited_by: &'static str,
 }
 
+/// Steps per period below which explicit integration of a spring is unstable (ω Δt > 2).
+pub const STABILITY_STEPS: f64 = std::f64::consts::PI;
+
 impl DtSuggestion {
-    /// A plain-words warning if `dt` exceeds the recommendation.
+    /// A plain-words warning if `dt` exceeds the recommendation: which criteria it breaks, what
+    /// that does to the results, whether the run will blow up, and the step to use instead.
     pub fn warning(&self, dt: f64) -> Option<String> {
-        (dt > self.recommended).then(|| {
-            format!(
-                "dt = {dt:.3e} s exceeds the recommended {:.3e} s ({} limited: Rayleigh time {:.3e} s, contact time {:.3e} s at {:.3} m/s{}); \
-                 contacts are resolved with {:.1} steps, results may be inaccurate or unstable",
-                self.recommended,
-                self.limited_by,
+        if dt <= self.recommended {
+            return None;
+        }
+        let mut why = Vec::new();
+        let mut unstable = false;
+        if dt > RAYLEIGH_FRACTION * self.rayleigh_time {
+            why.push(format!(
+                "it is {:.0} % of the Rayleigh time of the smallest particle ({:.3e} s; at most {:.0} % is safe)",
+                100.0 * dt / self.rayleigh_time,
                 self.rayleigh_time,
-                self.hertz_time,
-                self.impact_velocity,
-                self.rolling_time.map_or(String::new(), |t| format!(", rolling spring period {t:.3e} s")),
-                self.hertz_time / dt
-            )
-        })
+                100.0 * RAYLEIGH_FRACTION
+            ));
+        }
+        let steps = self.hertz_time / dt;
+        if steps < STEPS_PER_CONTACT {
+            unstable |= steps < STABILITY_STEPS;
+            why.push(format!(
+                "a collision of the smallest particles at {:.3} m/s lasts {:.3e} s, which this step resolves in only {:.1} steps \
+                 (at least {STEPS_PER_CONTACT:.0} are needed for the restitution and peak force to be right)",
+                self.impact_velocity, self.hertz_time, steps
+            ));
+        }
+        if let Some(t) = self.rolling_time {
+            let steps = t / dt;
+            if steps < STEPS_PER_CONTACT {
+                unstable |= steps < STABILITY_STEPS;
+                why.push(format!(
+                    "the rolling spring (model C or C-modified) oscillates with a period of {t:.3e} s, only {steps:.1} steps: \
+                     the rolling torque will {}",
+                    if steps < STABILITY_STEPS { "grow without bound" } else { "ring and over- or undershoot" }
+                ));
+            }
+        }
+        let verdict = if unstable {
+            "This step is beyond the stability limit of the integrator: the run will blow up."
+        } else {
+            "The run may stay stable, but its results will be inaccurate."
+        };
+        Some(format!("dt = {dt:.3e} s is too large: {}. {verdict} Use dt <= {:.3e} s ({}-limited).", why.join("; "), self.recommended, self.limited_by))
     }
 }
 

@@ -104,7 +104,15 @@ pub struct Simulation {
     pair_energy: Vec<ContactEnergy>,
     #[serde(skip)]
     pending_energy: Option<ContactEnergy>,
+    /// Largest overlap a new particle may have, as a fraction of the smaller radius.
+    max_insert_overlap: Option<f64>,
+    /// Whether a particle has been reported moving more than half its radius in one step.
+    #[serde(skip)]
+    fast_reported: bool,
 }
+
+/// Default of [`Simulation::set_max_insert_overlap`].
+pub const MAX_INSERT_OVERLAP: f64 = 0.05;
 
 fn finite3(name: &str, v: &Vec3) -> Result<()> {
     if v.iter().all(|c| c.is_finite()) {
@@ -153,9 +161,86 @@ impl Simulation {
         Ok(())
     }
 
-    /// Adds spheres of one material; all are checked before any is added.
+    /// The largest overlap a new particle may have with another particle or a wall, as a
+    /// fraction of the smaller radius (default [`MAX_INSERT_OVERLAP`]; ∞ disables the check).
+    /// A larger overlap would launch the particles apart when the run starts.
+    pub fn set_max_insert_overlap(&mut self, fraction: f64) -> Result<()> {
+        if fraction.is_nan() || fraction < 0.0 {
+            return Err(DemError::param("max_overlap", fraction, "must be >= 0 (inf disables the check)"));
+        }
+        self.max_insert_overlap = Some(fraction);
+        Ok(())
+    }
+
+    /// See [`Simulation::set_max_insert_overlap`].
+    pub fn max_insert_overlap(&self) -> f64 {
+        self.max_insert_overlap.unwrap_or(MAX_INSERT_OVERLAP)
+    }
+
+    /// Refuses new particles that overlap a wall, an existing particle or each other by more
+    /// than the insertion limit: the first offender is named with its overlap.
+    fn check_insertion(&self, new: &[NewParticle]) -> Result<()> {
+        let limit = self.max_insert_overlap();
+        if !limit.is_finite() || new.is_empty() {
+            return Ok(());
+        }
+        let refuse = |k: usize, what: String, overlap: f64, r: f64| {
+            DemError::param(
+                "positions",
+                format!("row {k}"),
+                format!(
+                    "the new particle overlaps {what} by {overlap:.3e} m = {:.1} % of the smaller radius (max_overlap = {:.1} %); \
+                     it would be launched when the run starts. Move it, or raise max_overlap if the overlap is intended",
+                    100.0 * overlap / r,
+                    100.0 * limit
+                ),
+            )
+        };
+        let mut scratch = Vec::new();
+        for (k, p) in new.iter().enumerate() {
+            for (w, wall) in self.walls.iter().enumerate() {
+                scratch.clear();
+                wall.contacts(&p.position, p.radius, &mut scratch);
+                if let Some((_, c)) = scratch.iter().find(|(_, c)| c.overlap > limit * p.radius) {
+                    return Err(refuse(k, format!("wall {w}"), c.overlap, p.radius));
+                }
+            }
+        }
+        // A hash grid of cell 2 R_max over the existing particles and the new ones inserted so far.
+        let old = &self.particles;
+        let rmax = old.radius.iter().copied().chain(new.iter().map(|p| p.radius)).fold(0.0, f64::max);
+        let h = 2.0 * rmax;
+        let cell = |x: &Vec3| [(x.x / h).floor() as i64, (x.y / h).floor() as i64, (x.z / h).floor() as i64];
+        let mut grid: rustc_hash::FxHashMap<[i64; 3], Vec<usize>> = Default::default();
+        let n_old = old.len();
+        let pos = |k: usize| if k < n_old { (old.state.position[k], old.radius[k]) } else { (new[k - n_old].position, new[k - n_old].radius) };
+        for k in 0..n_old {
+            grid.entry(cell(&old.state.position[k])).or_default().push(k);
+        }
+        for (k, p) in new.iter().enumerate() {
+            let c = cell(&p.position);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        for &o in grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]).map_or(&[][..], |v| v.as_slice()) {
+                            let (xo, ro) = pos(o);
+                            let overlap = p.radius + ro - (p.position - xo).norm();
+                            if overlap > limit * p.radius.min(ro) {
+                                let what = if o < n_old { format!("particle {}", old.id[o].0) } else { format!("new row {}", o - n_old) };
+                                return Err(refuse(k, what, overlap, p.radius.min(ro)));
+                            }
+                        }
+                    }
+                }
+            }
+            grid.entry(c).or_default().push(n_old + k);
+        }
+        Ok(())
+    }
+
+    /// Adds spheres of one material; all are checked before any is added (values, and overlaps
+    /// against [`Simulation::set_max_insert_overlap`]).
     pub fn add_particles(&mut self, new: &[NewParticle], material: MaterialId) -> Result<Vec<ParticleId>> {
-        self.list.invalidate();
         let mat = *self.materials.get(material, "material")?;
         if mat.is_rigid() {
             return Err(DemError::param("material", material.0, "is rigid (youngs_modulus = inf); rigid materials are for walls only"));
@@ -166,6 +251,8 @@ impl Simulation {
             finite3("velocities", &p.velocity)?;
             finite3("angular_velocities", &p.angular_velocity)?;
         }
+        self.check_insertion(new)?;
+        self.list.invalidate();
         self.ready = false;
         Ok(new.iter().map(|p| self.particles.push(p, mat.density, material)).collect())
     }
@@ -532,7 +619,10 @@ impl Simulation {
         self.prepare()?;
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
-        integrator::first_half(&self.particles, &mut next, dt);
+        let fast = integrator::first_half(&self.particles, &mut next, dt);
+        if fast && !self.fast_reported {
+            self.report_fast_particle(&next);
+        }
         // Walls move to their poses at t + dt; kept to restore if the step fails.
         self.saved_poses.clear();
         self.saved_poses.extend(self.walls.iter().map(|w| w.pose));
@@ -559,6 +649,28 @@ impl Simulation {
         self.steps += 1;
         self.time += dt;
         Ok(())
+    }
+
+    /// Warns (once per simulation) about the first particle that moves more than half its
+    /// radius in one step: contacts with thin walls can then be missed and overlaps explode.
+    fn report_fast_particle(&mut self, next: &ParticleState) {
+        let (p, dt) = (&self.particles, self.dt);
+        let Some(k) = (0..p.len()).find(|&k| (next.position[k] - p.state.position[k]).norm() > 0.5 * p.radius[k]) else {
+            return;
+        };
+        self.fast_reported = true;
+        let (v, r) = (next.velocity[k].norm(), p.radius[k]);
+        self.warnings.push(format!(
+            "particle {} moves {:.3e} m in one step at t = {:.6} s, {:.2} of its radius (speed {:.3} m/s): more than half a radius per step \
+             can carry it through a thin wall and makes overlaps explode. Something launched it, or dt is too large for this speed: \
+             dt <= {:.3e} s keeps it under half a radius. (Reported once per simulation.)",
+            p.id[k].0,
+            v * dt,
+            self.time,
+            v * dt / r,
+            v,
+            0.5 * r / v
+        ));
     }
 
     /// Runs `n` steps, stopping at the first error. The whole loop runs on one worker of the

@@ -31,7 +31,7 @@ fn scene() -> Simulation {
     let ps: Vec<_> = (0..300)
         .map(|k| {
             let (ix, iy, iz) = (k % 6, (k / 6) % 6, k / 36);
-            let x = Vec3::new(-0.05 + 0.018 * ix as f64, -0.05 + 0.018 * iy as f64, 0.01 + 0.018 * iz as f64) + Vec3::new(rnd(), rnd(), rnd()) * 0.002;
+            let x = Vec3::new(-0.05 + 0.018 * ix as f64, -0.05 + 0.018 * iy as f64, 0.04 + 0.018 * iz as f64) + Vec3::new(rnd(), rnd(), rnd()) * 0.002;
             particle(x, 0.004 + 0.003 * rnd(), Vec3::zeros(), Vec3::zeros())
         })
         .collect();
@@ -67,12 +67,12 @@ fn restart_is_bit_identical() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("state.demcal");
     let mut straight = scene();
-    straight.step_n(4_000).unwrap();
+    straight.step_n(8_000).unwrap();
     straight.save(&path).unwrap();
     let builds_before = straight.neighbor_builds();
     straight.step_n(4_000).unwrap();
     assert!(straight.neighbor_builds() > builds_before, "the list is rebuilt after the checkpoint, so carrying it over is tested");
-    assert!(straight.n_contacts() > 200, "a dense scene: {} contacts", straight.n_contacts());
+    assert!(straight.n_contacts() > 150, "a dense scene: {} contacts", straight.n_contacts());
     let mut resumed = Simulation::load(&path).unwrap();
     resumed.set_threads(Some(1)).unwrap();
     resumed.step_n(4_000).unwrap();

@@ -31,13 +31,13 @@ fn settle(threads: usize) -> Vec<Vec3> {
     let mut ps = Vec::new();
     for k in 0..1000 {
         let (ix, iy, iz) = (k % 10, (k / 10) % 10, k / 100);
-        let x = Vec3::new(-0.09 + 0.02 * ix as f64, -0.09 + 0.02 * iy as f64, 0.01 + 0.02 * iz as f64) + Vec3::new(rnd(), rnd(), rnd()) * 0.002;
-        ps.push(particle(x, 0.005 + 0.004 * rnd(), Vec3::zeros(), Vec3::zeros()));
+        let x = Vec3::new(-0.09 + 0.02 * ix as f64, -0.09 + 0.02 * iy as f64, 0.01 + 0.02 * iz as f64) + Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd()) * 0.002;
+        ps.push(particle(x, 0.005 + 0.0035 * rnd(), Vec3::zeros(), Vec3::zeros()));
     }
     sim.add_particles(&ps, m).unwrap();
     sim.step_n(6_000).unwrap();
     println!("{} contacts after {} steps", sim.contacts().len(), sim.steps());
-    assert!(sim.contacts().len() > 500, "the bed is dense: {} contacts", sim.contacts().len());
+    assert!(sim.contacts().len() > 400, "the bed is dense: {} contacts", sim.contacts().len());
     sim.particles().state.position.clone()
 }
 

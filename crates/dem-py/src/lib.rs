@@ -307,8 +307,10 @@ impl Simulation {
         self.inner.set_interaction(a, b, p).map_err(|e| to_py_err(py, e))
     }
 
-    /// Adds spheres; returns their ids.
-    #[pyo3(signature = (positions, radii, material, velocities = None, angular_velocities = None))]
+    /// Adds spheres; returns their ids. Refuses (ParameterError naming the row) a sphere that
+    /// overlaps a wall or another sphere by more than `max_overlap` of the smaller radius
+    /// (default: the `max_insert_overlap` property, 5 %; `inf` disables the check).
+    #[pyo3(signature = (positions, radii, material, velocities = None, angular_velocities = None, max_overlap = None))]
     fn add_particles<'py>(
         &mut self,
         py: Python<'py>,
@@ -317,8 +319,13 @@ impl Simulation {
         material: i64,
         velocities: Option<&Bound<'py, PyAny>>,
         angular_velocities: Option<&Bound<'py, PyAny>>,
+        max_overlap: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mat = material_id(py, material, "material", self.inner.materials().len())?;
+        let saved = self.inner.max_insert_overlap();
+        if let Some(f) = max_overlap {
+            self.inner.set_max_insert_overlap(f).map_err(|e| to_py_err(py, e))?;
+        }
         let x = float_array(py, positions, "positions", &[None, Some(3)])?;
         let n = x.shape()[0];
         let r = float_array(py, radii, "radii", &[Some(n)])?;
@@ -327,7 +334,9 @@ impl Simulation {
         let new: Vec<NewParticle> = (0..n)
             .map(|k| NewParticle { position: Vec3::new(x[[k, 0]], x[[k, 1]], x[[k, 2]]), radius: r[k], velocity: v[k], angular_velocity: w[k] })
             .collect();
-        let ids = self.inner.add_particles(&new, mat).map_err(|e| to_py_err(py, e))?;
+        let ids = self.inner.add_particles(&new, mat);
+        self.inner.set_max_insert_overlap(saved).expect("a valid limit");
+        let ids = ids.map_err(|e| to_py_err(py, e))?;
         Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any())
     }
 
@@ -568,6 +577,18 @@ impl Simulation {
     #[getter]
     fn materials<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
         Array1::from_iter(self.inner.particles().material.iter().map(|m| m.0 as i64)).into_pyarray(py).into_any()
+    }
+
+    /// Largest overlap a new sphere may have with a wall or another sphere, as a fraction of the
+    /// smaller radius (default 0.05; `inf` disables the check).
+    #[getter]
+    fn max_insert_overlap(&self) -> f64 {
+        self.inner.max_insert_overlap()
+    }
+
+    #[setter]
+    fn set_max_insert_overlap(&mut self, py: Python<'_>, fraction: f64) -> PyResult<()> {
+        self.inner.set_max_insert_overlap(fraction).map_err(|e| to_py_err(py, e))
     }
 
     /// Whether the energy ledger is kept (set True before the run: it resets the ledger).
