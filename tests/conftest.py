@@ -28,3 +28,15 @@ def jittered_lattice(n_side: int, spacing: float, seed: int) -> np.ndarray:
     x, y, z = np.meshgrid(g, g, g, indexing="ij")
     pts = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
     return pts + rng.uniform(-0.05, 0.05, pts.shape) * spacing
+
+
+def square_mesh(n: int = 4, size: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
+    """The square [−size/2, size/2]² at z = 0 as 2n² triangles (vertices (i, j) on an n×n grid)."""
+    g = np.linspace(-size / 2, size / 2, n + 1)
+    v = np.array([[x, y, 0.0] for y in g for x in g])
+    t = []
+    for j in range(n):
+        for i in range(n):
+            a, b, c, d = j * (n + 1) + i, j * (n + 1) + i + 1, (j + 1) * (n + 1) + i + 1, (j + 1) * (n + 1) + i
+            t += [[a, b, c], [a, c, d]]
+    return v, np.array(t)

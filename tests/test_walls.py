@@ -10,21 +10,9 @@ import numpy as np
 import pytest
 
 import demcal
-from conftest import jittered_lattice
+from conftest import jittered_lattice, square_mesh
 
 R = 0.005
-
-
-def square_mesh(n: int = 4, size: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
-    """The square [−size/2, size/2]² at z = 0 as 2n² triangles (vertices (i, j) on an n×n grid)."""
-    g = np.linspace(-size / 2, size / 2, n + 1)
-    v = np.array([[x, y, 0.0] for y in g for x in g])
-    t = []
-    for j in range(n):
-        for i in range(n):
-            a, b, c, d = j * (n + 1) + i, j * (n + 1) + i + 1, (j + 1) * (n + 1) + i + 1, (j + 1) * (n + 1) + i
-            t += [[a, b, c], [a, c, d]]
-    return v, np.array(t)
 
 
 def impact(add_wall, x0, v0=(0.3, 0.1, -1.0), w0=(0.0, 20.0, 0.0), dt=2e-6):

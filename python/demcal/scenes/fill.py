@@ -81,9 +81,11 @@ def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[f
 
 def settle(sim: Simulation, max_time: float, tolerance: float = 1e-5, check_every: float = 0.05,
            on_check: Callable[[], None] | None = None) -> bool:
-    """Runs until the kinetic energy per unit mass falls below `tolerance` (J/kg; 1e-5 means a
-    typical speed of about 4.5 mm/s) at two checks in a row, or `max_time` passes. Returns
-    whether the bed settled."""
+    """Runs until the translational kinetic energy per unit mass falls below `tolerance` (J/kg;
+    1e-5 means a typical speed of about 4.5 mm/s) at two checks in a row, or `max_time` passes.
+    Returns whether the bed settled. Rotation is left out: a sphere spinning about its contact
+    normal (on the floor, say) is resisted by none of the rolling models and spins on for ever
+    without moving anything."""
     mass = float(sim.masses.sum()) if sim.n_particles else 1.0
     calm = 0
     t_end = sim.time + max_time
@@ -91,7 +93,7 @@ def settle(sim: Simulation, max_time: float, tolerance: float = 1e-5, check_ever
         sim.run(min(check_every, t_end - sim.time))
         if on_check is not None:
             on_check()
-        calm = calm + 1 if sum(sim.kinetic_energy()) / mass < tolerance else 0
+        calm = calm + 1 if sim.kinetic_energy()[0] / mass < tolerance else 0
         if calm >= 2:
             return True
     return False

@@ -90,6 +90,31 @@ class LiftingCylinder:
         self.threads = threads
         self.sim: Simulation | None = None
 
+    def heap_angles(self) -> tuple[list[float], list[float], list[str]]:
+        """The heap's angle in each sector (degrees), the fits' R², and notes on poor fits, for
+        the current state of the scene's simulation (after `run`)."""
+        if self.sim is None:
+            raise RuntimeError("heap_angles() needs a run() first")
+        sim, k = self.sim, self.kw
+        pos, rad = sim.positions, sim.radii
+        dmax = 2.0 * float(rad.max())
+        ang = np.arctan2(pos[:, 1], pos[:, 0])
+        r = np.hypot(pos[:, 0], pos[:, 1])
+        dmed = self.psd.quantile(0.5, by="number")
+        angles, r2s, notes = [], [], []
+        for s in range(k["sectors"]):
+            lo = -np.pi + 2 * np.pi * s / k["sectors"]
+            sel = (ang >= lo) & (ang < lo + 2 * np.pi / k["sectors"])
+            prof = measure.surface_profile(np.column_stack([r, np.zeros_like(r), pos[:, 2]]), rad, dmed, (0.0, float(r.max()) + dmax), sel)
+            # A heap seen along r: a single falling flank from the axis outwards.
+            mirrored = measure.Profile(np.concatenate([-prof.x[::-1], prof.x]), np.concatenate([prof.z[::-1], prof.z]))
+            _, right = measure.flank_angles(mirrored, kind="heap", base=0.0)
+            angles.append(right.angle_deg)
+            r2s.append(right.r2)
+            if not right.ok:
+                notes.append(f"sector {s}: poor fit ({right.n_points} points, R² = {right.r2:.2f})")
+        return angles, r2s, notes
+
     def run(self, progress: bool = True) -> HeapTestResult:
         k = self.kw
         sim = Simulation(k["dt"], threads=self.threads)
@@ -115,22 +140,9 @@ class LiftingCylinder:
         settled = settle(sim, max(0.0, k["t_max"] - sim.time))
         wall = time.perf_counter() - t0
         notes = [] if settled else ["the heap had not come to rest by t_max"]
+        angles, r2s, fit_notes = self.heap_angles()
+        notes += fit_notes
         pos, rad = sim.positions, sim.radii
-        ang = np.arctan2(pos[:, 1], pos[:, 0])
-        r = np.hypot(pos[:, 0], pos[:, 1])
-        dmed = self.psd.quantile(0.5, by="number")
-        angles, r2s = [], []
-        for s in range(k["sectors"]):
-            lo = -np.pi + 2 * np.pi * s / k["sectors"]
-            sel = (ang >= lo) & (ang < lo + 2 * np.pi / k["sectors"])
-            prof = measure.surface_profile(np.column_stack([r, np.zeros_like(r), pos[:, 2]]), rad, dmed, (0.0, float(r.max()) + dmax), sel)
-            # A heap seen along r: a single falling flank from the axis outwards.
-            mirrored = measure.Profile(np.concatenate([-prof.x[::-1], prof.x]), np.concatenate([prof.z[::-1], prof.z]))
-            _, right = measure.flank_angles(mirrored, kind="heap", base=0.0)
-            angles.append(right.angle_deg)
-            r2s.append(right.r2)
-            if not right.ok:
-                notes.append(f"sector {s}: poor fit ({right.n_points} points, R² = {right.r2:.2f})")
         c = sim.contacts()
         ov = float((c["overlap"] / sim.radii[np.searchsorted(sim.ids, c["i"])]).max()) if len(c["overlap"]) else 0.0
         if ov > 0.05:
