@@ -23,8 +23,9 @@ import math
 import time
 from pathlib import Path
 
+from demcal.scenes.drawdown import LAB_SCATTER as SEED_STD
+
 POINTS = [(0.0004, 0.5), (0.0010, 0.7), (0.0016, 0.9)]
-SEED_STD = {"beta_dd_deg": ("abs", 1.0), "phi_dd_deg": ("abs", 1.1), "m_dd_kg": ("rel", 0.4 / 57.1), "mdot_dd_kg_s": ("rel", 0.5 / 3.5)}
 
 
 def main() -> None:

@@ -32,9 +32,14 @@ from demcal.errors import parameter_error as _error
 from demcal.psd import PSD, SEED_PELLETS
 from demcal.scenes.fill import rain_fill, settle
 
-__all__ = ["DrawDown", "DrawDownResult"]
+__all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER"]
 
 SEED_PARTICLES = 32370
+
+#: The seed's lab scatter (one standard deviation of its repeated draw-down tests) for each
+#: criterion: ("abs", value) in the criterion's unit, or ("rel", fraction of the value). The
+#: masses are relative (0.4/57.1 of m_DD, 0.5/3.5 of mdot_DD) so they carry over to scaled scenes.
+LAB_SCATTER = {"beta_dd_deg": ("abs", 1.0), "phi_dd_deg": ("abs", 1.1), "m_dd_kg": ("rel", 0.4 / 57.1), "mdot_dd_kg_s": ("rel", 0.5 / 3.5)}
 
 
 @dataclass
