@@ -188,3 +188,41 @@ pub fn suggest_dt(sim: &Simulation, v_impact: f64) -> Result<DtSuggestion> {
         );
     Ok(DtSuggestion { rayleigh_time: t_r, hertz_time: t_h, rolling_time: t_roll, impact_velocity: v_impact, recommended, limited_by })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn suggestion(rolling_time: Option<f64>) -> DtSuggestion {
+        let (t_r, t_h) = (1e-3, 3e-3);
+        let by_roll = rolling_time.map_or(f64::INFINITY, |t| t / STEPS_PER_CONTACT);
+        let (recommended, limited_by) = if by_roll < t_h / STEPS_PER_CONTACT { (by_roll, "rolling") } else { (t_h / STEPS_PER_CONTACT, "hertz") };
+        DtSuggestion { rayleigh_time: t_r, hertz_time: t_h, rolling_time, impact_velocity: 1.0, recommended, limited_by }
+    }
+
+    #[test]
+    fn no_warning_at_the_recommended_step() {
+        let s = suggestion(None);
+        assert_eq!(s.warning(s.recommended), None);
+    }
+
+    #[test]
+    fn an_unresolved_rolling_spring_is_named() {
+        // Contact resolved (30 steps), rolling spring period only 10 steps: inaccurate, stable.
+        let s = suggestion(Some(1e-3));
+        let w = s.warning(1e-4).expect("dt above the rolling limit");
+        assert!(w.contains("rolling spring") && w.contains("10.0 steps") && w.contains("ring"), "{w}");
+        assert!(w.contains("may stay stable") && w.contains(&format!("{:.3e}", s.recommended)), "{w}");
+        // Period of 2 steps: beyond the stability limit of explicit integration.
+        let w = s.warning(5e-4).unwrap();
+        assert!(w.contains("grow without bound") && w.contains("will blow up"), "{w}");
+    }
+
+    #[test]
+    fn a_short_contact_is_named_with_its_step_count() {
+        let s = suggestion(None);
+        let w = s.warning(3e-4).unwrap();
+        assert!(w.contains("only 10.0 steps") && w.contains("30 % of the Rayleigh time"), "{w}");
+        assert!(s.warning(1.5e-3).unwrap().contains("will blow up"));
+    }
+}
