@@ -761,14 +761,14 @@ impl ForceContext<'_> {
         match energy {
             None => contacts.for_each(|((&k, f), h)| {
                 let (i, j) = load(k, h);
-                *f = self.pair::<R>(i as usize, j as usize, h).0;
+                *f = self.pair::<R, false>(i as usize, j as usize, h).0;
             }),
             Some(e) => {
                 e.clear();
                 e.resize(m, ContactEnergy::default());
                 contacts.zip(e.par_iter_mut()).for_each(|(((&k, f), h), e)| {
                     let (i, j) = load(k, h);
-                    (*f, *e) = self.pair::<R>(i as usize, j as usize, h);
+                    (*f, *e) = self.pair::<R, true>(i as usize, j as usize, h);
                 });
             }
         }
@@ -797,9 +797,9 @@ impl ForceContext<'_> {
     }
 
     /// Contact of the touching particles at indices i, j (id i < id j), updating `history`;
-    /// also its energy terms (dropped by the compiler where unused).
+    /// and its energy terms when `E` (else zeros, computing nothing extra).
     #[inline(always)]
-    fn pair<R: RollingModel>(&self, i: usize, j: usize, history: &mut ContactHistory) -> (PairForces, ContactEnergy) {
+    fn pair<R: RollingModel, const E: bool>(&self, i: usize, j: usize, history: &mut ContactHistory) -> (PairForces, ContactEnergy) {
         let (p, s) = (self.parts, self.state);
         let (ri, rj) = (p.radius[i], p.radius[j]);
         let Some((overlap, n, point)) = pair_geometry(&s.position[i], &s.position[j], ri, rj) else {
@@ -830,8 +830,9 @@ impl ForceContext<'_> {
                 wall: false,
             },
         };
-        let (forces, detail) = contact::resolve_detailed::<R>(self.params(p.material[i], p.material[j]), &input, history, self.dt);
-        let energy = ContactEnergy::of(&detail, &forces, &s.angular_velocity[i], &s.angular_velocity[j], None, self.dt);
+        let (forces, detail) = contact::resolve_detailed::<R, E>(self.params(p.material[i], p.material[j]), &input, history, self.dt);
+        let energy =
+            if E { ContactEnergy::of(&detail, &forces, &s.angular_velocity[i], &s.angular_velocity[j], None, self.dt) } else { ContactEnergy::default() };
         (PairForces::from_forces(&forces), energy)
     }
 
@@ -917,10 +918,14 @@ impl ForceContext<'_> {
                     },
                 };
                 let (sub, mut history) = self.wall_history(a, w as u32, sub, &n, wall.is_mesh(), &mut taken);
-                let (forces, detail) = contact::resolve_detailed::<R>(self.params(p.material[a], wall.material), &input, &mut history, self.dt);
-                if self.track_energy {
+                let params = self.params(p.material[a], wall.material);
+                let forces = if self.track_energy {
+                    let (forces, detail) = contact::resolve_detailed::<R, true>(params, &input, &mut history, self.dt);
                     block.energy.push(ContactEnergy::of(&detail, &forces, &s.angular_velocity[a], &wall_omega, Some(&wall_velocity), self.dt));
-                }
+                    forces
+                } else {
+                    contact::resolve::<R>(params, &input, &mut history, self.dt)
+                };
                 block.records.push(WallRecord { a: a as u32, w: w as u32, sub, overlap: wc.overlap, normal: n, point, forces, history });
             }
         }

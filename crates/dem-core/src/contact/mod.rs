@@ -119,13 +119,18 @@ pub struct ContactDetail {
 /// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
 #[inline(always)]
 pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
-    resolve_detailed::<R>(p, c, hist, dt).0
+    resolve_detailed::<R, false>(p, c, hist, dt).0
 }
 
-/// [`resolve`], also returning what the energy ledger needs (the compiler drops that work
-/// where the detail is not used).
+/// [`resolve`], also returning what the energy ledger needs when `E` is true (when false the
+/// detail is left at its default and nothing extra is computed).
 #[inline(always)]
-pub fn resolve_detailed<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> (ContactForces, ContactDetail) {
+pub fn resolve_detailed<R: RollingModel, const E: bool>(
+    p: &PairParams,
+    c: &ContactInput,
+    hist: &mut ContactHistory,
+    dt: f64,
+) -> (ContactForces, ContactDetail) {
     let n = c.normal;
     let vn = c.velocity.dot(&n);
     let vt = c.velocity - n * vn;
@@ -170,7 +175,9 @@ pub fn resolve_detailed<R: RollingModel>(p: &PairParams, c: &ContactInput, hist:
             };
             let mut h = R::load(&hist.rolling);
             let t = R::torque(rp, &input, &mut h);
-            rolling_energy = R::stored_energy(rp, &input, &h);
+            if E {
+                rolling_energy = R::stored_energy(rp, &input, &h);
+            }
             hist.rolling = R::store(h);
             t
         }
@@ -184,6 +191,9 @@ pub fn resolve_detailed<R: RollingModel>(p: &PairParams, c: &ContactInput, hist:
         rolling_torque_i: roll.on_i,
         rolling_torque_j: roll.on_j,
     };
+    if !E {
+        return (forces, ContactDetail::default());
+    }
     let detail = ContactDetail {
         normal_velocity: vn,
         normal_elastic: nout.elastic,

@@ -24,7 +24,7 @@ impl RollingStiffness {
     pub const KEYS: &'static [&'static str] = &["seed", "ai2011", "iwashita"];
 
     /// k_r for radius `r` (R_r, or R_p for C-modified), N·m/rad.
-    #[inline]
+    #[inline(always)]
     pub fn k_r(&self, p: &EpsdParams, r: f64, normal_load: f64, k_n: f64, s_t: f64) -> f64 {
         match self {
             RollingStiffness::Seed => 2.0 * p.j_n * r * normal_load,

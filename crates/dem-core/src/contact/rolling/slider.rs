@@ -29,7 +29,7 @@ pub struct SliderHistory {
 }
 
 /// One spring-slider update with dashpot coefficient `gamma` (0 for E).
-#[inline]
+#[inline(always)]
 pub fn update(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory, gamma: impl Fn(f64) -> f64) -> RollingTorque {
     let n = c.normal;
     let v_roll = c.relative_rolling().cross(&n) * c.radius;

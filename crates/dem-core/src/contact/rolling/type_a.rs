@@ -14,7 +14,7 @@ pub struct TypeA;
 
 impl RollingModel for TypeA {
     rolling_boilerplate!(A, FrictionParams, none);
-    #[inline]
+    #[inline(always)]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         let dir = unit_or_zero(&c.relative_rolling());
         RollingTorque::pair(-dir * (p.mu_r * c.radius * c.normal_load))

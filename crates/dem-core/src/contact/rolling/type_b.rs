@@ -13,7 +13,7 @@ pub struct TypeB;
 
 impl RollingModel for TypeB {
     rolling_boilerplate!(B, FrictionParams, none);
-    #[inline]
+    #[inline(always)]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         RollingTorque::pair(-c.relative_rolling() * (p.mu_r * c.radius * c.radius * c.normal_load))
     }

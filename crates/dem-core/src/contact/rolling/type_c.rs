@@ -19,7 +19,7 @@ pub struct TypeC;
 
 impl RollingModel for TypeC {
     rolling_boilerplate!(C, EpsdParams, Epsd(EpsdHistory));
-    #[inline]
+    #[inline(always)]
     fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory) -> RollingTorque {
         let k_r = p.stiffness.k_r(p, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
         // The dashpot (skipped when η_r = 0, as in LIGGGHTS' epsd2).

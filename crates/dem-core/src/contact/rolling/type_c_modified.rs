@@ -28,7 +28,7 @@ pub struct EpsdPairHistory {
     pub j: EpsdHistory,
 }
 
-#[inline]
+#[inline(always)]
 fn own(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory, omega: &Vec3, r: f64, m: f64) -> Vec3 {
     let k_r = p.stiffness.k_r(p, r, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
     let inertia = 0.4 * m * r * r;
@@ -38,7 +38,7 @@ fn own(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory, omega: &Vec3, r: f
 
 impl RollingModel for TypeCModified {
     rolling_boilerplate!(CModified, EpsdParams, EpsdPair(EpsdPairHistory));
-    #[inline]
+    #[inline(always)]
     fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdPairHistory) -> RollingTorque {
         if c.wall {
             let w = c.omega_i - c.omega_j;

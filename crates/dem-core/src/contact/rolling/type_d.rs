@@ -16,7 +16,7 @@ pub struct TypeD;
 
 impl RollingModel for TypeD {
     rolling_boilerplate!(D, FrictionParams, none);
-    #[inline]
+    #[inline(always)]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         let n = &c.normal;
         let own = |w: &Vec3, r: f64| -unit_or_zero(&rolling_part(w, n)) * (p.mu_r * r * c.normal_load);

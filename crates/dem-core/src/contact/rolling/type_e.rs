@@ -16,7 +16,7 @@ pub struct TypeE;
 
 impl RollingModel for TypeE {
     rolling_boilerplate!(E, SliderParams, Slider(SliderHistory));
-    #[inline]
+    #[inline(always)]
     fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
         slider::update(p, c, h, |_| 0.0)
     }

@@ -16,7 +16,7 @@ pub struct TypeF;
 
 impl RollingModel for TypeF {
     rolling_boilerplate!(F, SliderParams, Slider(SliderHistory));
-    #[inline]
+    #[inline(always)]
     fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
         slider::update(p, c, h, |k| p.gamma_roll.unwrap_or_else(|| 2.0 * p.eta_r * (c.mass * k).sqrt()))
     }
