@@ -19,6 +19,7 @@
 //! wall is tested against every particle.
 
 use crate::broad_phase::CellList;
+use crate::contact::rolling::PairHistories;
 use crate::contact::{ContactForces, ContactHistory};
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
@@ -54,7 +55,8 @@ pub(crate) struct PairContacts {
     /// Index into [`NeighborList::pairs`].
     pub pair: Vec<u32>,
     pub forces: Vec<PairForces>,
-    pub history: Vec<ContactHistory>,
+    /// Histories, typed by the rolling model in use (see [`PairHistories`]).
+    pub history: PairHistories,
 }
 
 impl PairContacts {
@@ -62,17 +64,17 @@ impl PairContacts {
         self.pair.len()
     }
 
-    /// Room for `m` contacts in `forces` and `history`, with 10 % headroom when they must grow.
-    pub(crate) fn reserve(&mut self, m: usize) {
-        if self.forces.capacity() < m {
-            let want = m + m / 10;
-            self.forces.reserve_exact(want - self.forces.len());
-            self.history.reserve_exact(want - self.history.len());
-        }
-    }
-
     pub(crate) fn bytes(&self) -> usize {
-        self.pair.capacity() * 4 + self.forces.capacity() * size_of::<PairForces>() + self.history.capacity() * size_of::<ContactHistory>()
+        self.pair.capacity() * 4 + self.forces.capacity() * size_of::<PairForces>() + self.history.bytes()
+    }
+}
+
+/// Room for `m` elements in `v`, with 10 % headroom when it must grow (not doubling: contact
+/// buffers are most of the memory).
+pub(crate) fn reserve_headroom<T>(v: &mut Vec<T>, m: usize) {
+    if v.capacity() < m {
+        let want = m + m / 10;
+        v.reserve_exact(want - v.len());
     }
 }
 

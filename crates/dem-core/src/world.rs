@@ -1,6 +1,7 @@
 //! The simulation: data sets, the force pipeline and the integrator loop.
 
-use crate::contact::rolling::{self, AnyRolling, Bodies, NoRolling, RollingKind, RollingModel};
+use crate::contact::rolling::{self, AnyRolling, Bodies, NoRolling, RollingKind, RollingModel, Stored};
+use crate::contact::tangential::mindlin::TangentialHistory;
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
 use crate::energy::{ContactEnergy, Energy, EnergyLedger};
 use crate::error::{positive, DemError, Result};
@@ -8,7 +9,7 @@ use crate::integrator;
 use crate::interaction::{CompiledInteractions, InteractionParams, InteractionTable};
 use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
-use crate::neighbors::{NeighborList, PairContacts, PairForces, WallBlock, WallRecord, NONE, WALL_BLOCK};
+use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, WallBlock, WallRecord, NONE, WALL_BLOCK};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
@@ -16,6 +17,69 @@ use rayon::prelude::*;
 use std::sync::{Arc, OnceLock};
 
 mod checkpoint;
+
+/// Runs `$body` with `$R` the marker type of rolling kind `$kind` (the one place that maps
+/// the runtime kind to the generic force loop).
+macro_rules! with_model {
+    ($kind:expr, $R:ident => $body:expr) => {
+        match $kind {
+            RollingKind::None => {
+                type $R = NoRolling;
+                $body
+            }
+            RollingKind::A => {
+                type $R = rolling::type_a::TypeA;
+                $body
+            }
+            RollingKind::B => {
+                type $R = rolling::type_b::TypeB;
+                $body
+            }
+            RollingKind::C => {
+                type $R = rolling::type_c::TypeC;
+                $body
+            }
+            RollingKind::CModified => {
+                type $R = rolling::type_c_modified::TypeCModified;
+                $body
+            }
+            RollingKind::D => {
+                type $R = rolling::type_d::TypeD;
+                $body
+            }
+            RollingKind::E => {
+                type $R = rolling::type_e::TypeE;
+                $body
+            }
+            RollingKind::F => {
+                type $R = rolling::type_f::TypeF;
+                $body
+            }
+            RollingKind::Mixed => {
+                type $R = AnyRolling;
+                $body
+            }
+        }
+    };
+}
+
+/// Converts the accepted pair histories to the type of rolling kind `kind` (after the
+/// interactions changed; a rolling state of another model starts afresh).
+fn relayout(c: &mut PairContacts, kind: RollingKind) {
+    with_model!(kind, R => relayout_to::<R>(c))
+}
+
+fn relayout_to<R: RollingModel>(c: &mut PairContacts) {
+    if <R::History as Stored>::get(&c.history).is_none() {
+        let v: Vec<(TangentialHistory, R::History)> = (0..c.history.len())
+            .map(|k| {
+                let (t, r) = c.history.get(k);
+                (t, R::load(&r))
+            })
+            .collect();
+        *<R::History as Stored>::get_mut(&mut c.history) = v;
+    }
+}
 
 /// The other side of a contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -359,7 +423,9 @@ impl Simulation {
                 rolling_torque_i: f.torque_i - (point - s.position[i]).cross(&ft),
                 rolling_torque_j: f.torque_j - (point - s.position[j]).cross(&(-ft)),
             };
-            out.push(ContactRecord { i: p.id[i], j: Partner::Particle(p.id[j]), overlap, normal, point, forces, history: c.history[k] });
+            let (tangential, rolling) = c.history.get(k);
+            let history = ContactHistory { tangential, rolling };
+            out.push(ContactRecord { i: p.id[i], j: Partner::Particle(p.id[j]), overlap, normal, point, forces, history });
         }
         for r in self.wall_blocks.iter().flat_map(|b| &b.records) {
             out.push(ContactRecord {
@@ -548,19 +614,12 @@ impl Simulation {
                 track_energy: *track_energy,
             };
             // The rolling model is picked here, once; the loops below are generic over it.
-            let (cur, next, blocks) = (&*pair_contacts, &mut *next_pair_contacts, &mut *next_wall_blocks);
+            let (next, blocks) = (&mut *next_pair_contacts, &mut *next_wall_blocks);
             let energy = track_energy.then_some(&mut *pair_energy);
-            match rolling_kind.unwrap_or(RollingKind::None) {
-                RollingKind::None => ctx.evaluate::<NoRolling>(list, cur, next, blocks, energy),
-                RollingKind::A => ctx.evaluate::<rolling::type_a::TypeA>(list, cur, next, blocks, energy),
-                RollingKind::B => ctx.evaluate::<rolling::type_b::TypeB>(list, cur, next, blocks, energy),
-                RollingKind::C => ctx.evaluate::<rolling::type_c::TypeC>(list, cur, next, blocks, energy),
-                RollingKind::CModified => ctx.evaluate::<rolling::type_c_modified::TypeCModified>(list, cur, next, blocks, energy),
-                RollingKind::D => ctx.evaluate::<rolling::type_d::TypeD>(list, cur, next, blocks, energy),
-                RollingKind::E => ctx.evaluate::<rolling::type_e::TypeE>(list, cur, next, blocks, energy),
-                RollingKind::F => ctx.evaluate::<rolling::type_f::TypeF>(list, cur, next, blocks, energy),
-                RollingKind::Mixed => ctx.evaluate::<AnyRolling>(list, cur, next, blocks, energy),
-            }
+            let kind = rolling_kind.unwrap_or(RollingKind::None);
+            relayout(pair_contacts, kind);
+            let cur = &*pair_contacts;
+            with_model!(kind, R => ctx.evaluate::<R>(list, cur, next, blocks, energy));
             // Energy sums in a fixed order: pairs in list order, then wall contacts by block.
             *pending_energy = track_energy.then(|| {
                 let mut sum = ContactEnergy::default();
@@ -747,28 +806,31 @@ impl ForceContext<'_> {
             }
         }
         let m = next.pair.len();
-        // Grow with 10 % headroom, not by doubling: contact buffers are most of the memory.
-        next.reserve(m);
+        reserve_headroom(&mut next.forces, m);
         next.forces.resize(m, PairForces::default());
-        next.history.resize(m, ContactHistory::default());
+        let hist = <R::History as Stored>::get_mut(&mut next.history);
+        reserve_headroom(hist, m);
+        hist.resize(m, Default::default());
+        let prev_hist = <R::History as Stored>::get(&cur.history).map_or(&[][..], |v| v.as_slice());
         let prev = &list.prev_slot;
-        let contacts = next.pair.par_iter().zip(next.forces.par_iter_mut()).zip(next.history.par_iter_mut()).with_min_len(128);
-        let load = |k: u32, h: &mut ContactHistory| {
+        let contacts = next.pair.par_iter().zip(next.forces.par_iter_mut()).zip(hist.par_iter_mut()).with_min_len(128);
+        // A contact's histories from the accepted evaluation (fresh for a new contact).
+        let load = |k: u32, h: &mut (TangentialHistory, R::History)| {
             let slot = prev[k as usize];
-            *h = if slot == NONE { ContactHistory::default() } else { cur.history[slot as usize] };
+            *h = if slot == NONE { Default::default() } else { prev_hist[slot as usize] };
             pairs[k as usize]
         };
         match energy {
             None => contacts.for_each(|((&k, f), h)| {
                 let (i, j) = load(k, h);
-                *f = self.pair::<R, false>(i as usize, j as usize, h).0;
+                *f = self.pair::<R, false>(i as usize, j as usize, &mut h.0, &mut h.1).0;
             }),
             Some(e) => {
                 e.clear();
                 e.resize(m, ContactEnergy::default());
                 contacts.zip(e.par_iter_mut()).for_each(|(((&k, f), h), e)| {
                     let (i, j) = load(k, h);
-                    (*f, *e) = self.pair::<R, true>(i as usize, j as usize, h);
+                    (*f, *e) = self.pair::<R, true>(i as usize, j as usize, &mut h.0, &mut h.1);
                 });
             }
         }
@@ -799,11 +861,18 @@ impl ForceContext<'_> {
     /// Contact of the touching particles at indices i, j (id i < id j), updating `history`;
     /// and its energy terms when `E` (else zeros, computing nothing extra).
     #[inline(always)]
-    fn pair<R: RollingModel, const E: bool>(&self, i: usize, j: usize, history: &mut ContactHistory) -> (PairForces, ContactEnergy) {
+    fn pair<R: RollingModel, const E: bool>(
+        &self,
+        i: usize,
+        j: usize,
+        tangential: &mut TangentialHistory,
+        rolling: &mut R::History,
+    ) -> (PairForces, ContactEnergy) {
         let (p, s) = (self.parts, self.state);
         let (ri, rj) = (p.radius[i], p.radius[j]);
         let Some((overlap, n, point)) = pair_geometry(&s.position[i], &s.position[j], ri, rj) else {
-            *history = ContactHistory::default();
+            *tangential = TangentialHistory::default();
+            *rolling = R::History::default();
             return Default::default();
         };
         let lever_i = point - s.position[i];
@@ -830,7 +899,7 @@ impl ForceContext<'_> {
                 wall: false,
             },
         };
-        let (forces, detail) = contact::resolve_detailed::<R, E>(self.params(p.material[i], p.material[j]), &input, history, self.dt);
+        let (forces, detail) = contact::resolve_detailed::<R, E>(self.params(p.material[i], p.material[j]), &input, tangential, rolling, self.dt);
         let energy =
             if E { ContactEnergy::of(&detail, &forces, &s.angular_velocity[i], &s.angular_velocity[j], None, self.dt) } else { ContactEnergy::default() };
         (PairForces::from_forces(&forces), energy)
@@ -920,7 +989,11 @@ impl ForceContext<'_> {
                 let (sub, mut history) = self.wall_history(a, w as u32, sub, &n, wall.is_mesh(), &mut taken);
                 let params = self.params(p.material[a], wall.material);
                 let forces = if self.track_energy {
-                    let (forces, detail) = contact::resolve_detailed::<R, true>(params, &input, &mut history, self.dt);
+                    let mut rolling = R::load(&history.rolling);
+                    let (forces, detail) = contact::resolve_detailed::<R, true>(params, &input, &mut history.tangential, &mut rolling, self.dt);
+                    if R::params(&params.rolling).is_some() {
+                        history.rolling = R::store(rolling);
+                    }
                     block.energy.push(ContactEnergy::of(&detail, &forces, &s.angular_velocity[a], &wall_omega, Some(&wall_velocity), self.dt));
                     forces
                 } else {

@@ -48,3 +48,21 @@ fn a_far_particle_forcing_rebuilds_does_not_change_the_pair() {
     assert!(c.forces.rolling_torque_i.norm() > 0.0);
     assert_eq!(a, b, "the pair's motion changed when the list was rebuilt around it");
 }
+
+/// Switching the rolling model mid-run changes how the histories are stored (each model keeps
+/// only what it needs); the tangential springs carry over, the rolling state of the old model
+/// is dropped and the new model's starts afresh.
+#[test]
+fn changing_the_rolling_model_keeps_tangential_springs() {
+    let (mut sim, _) = run(false, 100);
+    let before = sim.contacts()[0].history;
+    assert!(before.tangential.spring.norm() > 0.0 && matches!(before.rolling, dem_core::contact::RollingHistory::Epsd(_)));
+    let m = sim.particles().material[0];
+    let c_modified = RollingSpec::CModified(EpsdParams { mu_r: 0.5, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed });
+    sim.set_interaction(m, m, InteractionParams::new(0.5, 0.8, NormalModel::Hertz, false, c_modified).unwrap()).unwrap();
+    sim.step().unwrap();
+    let after = sim.contacts()[0].history;
+    let (a, b) = (before.tangential.spring.norm(), after.tangential.spring.norm());
+    assert!((b / a - 1.0).abs() < 0.01, "tangential spring kept: {a:.3e} m before, {b:.3e} m after");
+    assert!(matches!(after.rolling, dem_core::contact::RollingHistory::EpsdPair(_)), "{:?}", after.rolling);
+}

@@ -119,16 +119,23 @@ pub struct ContactDetail {
 /// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
 #[inline(always)]
 pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
-    resolve_detailed::<R, false>(p, c, hist, dt).0
+    let mut rolling = R::load(&hist.rolling);
+    let f = resolve_detailed::<R, false>(p, c, &mut hist.tangential, &mut rolling, dt).0;
+    if R::params(&p.rolling).is_some() {
+        hist.rolling = R::store(rolling);
+    }
+    f
 }
 
-/// [`resolve`], also returning what the energy ledger needs when `E` is true (when false the
-/// detail is left at its default and nothing extra is computed).
+/// [`resolve`] on the typed histories (the force loop's flat buffers), also returning what the
+/// energy ledger needs when `E` is true (when false the detail is left at its default and
+/// nothing extra is computed).
 #[inline(always)]
 pub fn resolve_detailed<R: RollingModel, const E: bool>(
     p: &PairParams,
     c: &ContactInput,
-    hist: &mut ContactHistory,
+    tangential: &mut TangentialHistory,
+    rolling: &mut R::History,
     dt: f64,
 ) -> (ContactForces, ContactDetail) {
     let n = c.normal;
@@ -148,7 +155,7 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
     );
     let normal_load = nout.force.max(0.0);
     let tout = mindlin::evaluate_detailed(
-        &mut hist.tangential,
+        tangential,
         &mindlin::TangentialInput {
             normal: n,
             velocity: vt,
@@ -173,12 +180,10 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
                 tangential_stiffness: nout.tangential_stiffness,
                 dt,
             };
-            let mut h = R::load(&hist.rolling);
-            let t = R::torque(rp, &input, &mut h);
+            let t = R::torque(rp, &input, rolling);
             if E {
-                rolling_energy = R::stored_energy(rp, &input, &h);
+                rolling_energy = R::stored_energy(rp, &input, rolling);
             }
-            hist.rolling = R::store(h);
             t
         }
         None => rolling::RollingTorque::default(),
@@ -203,7 +208,7 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
         tangential_damping: nout.tangential_damping,
         tangential_stiffness: nout.tangential_stiffness,
         spring_loaded_sq: tout.loaded_sq,
-        spring_final_sq: hist.tangential.spring.norm_squared(),
+        spring_final_sq: tangential.spring.norm_squared(),
         slipped: tout.slipped,
         rolling_energy,
     };

@@ -81,6 +81,7 @@ pub mod type_d;
 pub mod type_e;
 pub mod type_f;
 
+use crate::contact::tangential::mindlin::TangentialHistory;
 use crate::math::{rotate_into_plane, Vec3};
 pub use epsd::{EpsdHistory, EpsdParams, RollingStiffness};
 pub use registry::{ModelInfo, ParamInfo, ParamValue, REGISTRY};
@@ -182,13 +183,117 @@ pub enum RollingHistory {
     Slider(SliderHistory),
 }
 
+/// The force loop's buffer of particle-pair histories, one typed vector per family of rolling
+/// models: a contact carries the tangential spring and only what its model needs (24 B with
+/// models none, A, B, D; 48 B with C, E, F; 72 B with C-modified; 80 B for mixed models).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum PairHistories {
+    /// Models without rolling history.
+    Plain(Vec<(TangentialHistory, ())>),
+    /// Model C.
+    Epsd(Vec<(TangentialHistory, EpsdHistory)>),
+    /// Model C-modified.
+    EpsdPair(Vec<(TangentialHistory, type_c_modified::EpsdPairHistory)>),
+    /// Models E and F.
+    Slider(Vec<(TangentialHistory, SliderHistory)>),
+    /// Mixed models.
+    Any(Vec<(TangentialHistory, RollingHistory)>),
+}
+
+impl Default for PairHistories {
+    fn default() -> Self {
+        PairHistories::Plain(Vec::new())
+    }
+}
+
+impl PairHistories {
+    /// Number of contacts held.
+    pub fn len(&self) -> usize {
+        match self {
+            PairHistories::Plain(v) => v.len(),
+            PairHistories::Epsd(v) => v.len(),
+            PairHistories::EpsdPair(v) => v.len(),
+            PairHistories::Slider(v) => v.len(),
+            PairHistories::Any(v) => v.len(),
+        }
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Tangential spring and rolling state of contact `k`.
+    pub fn get(&self, k: usize) -> (TangentialHistory, RollingHistory) {
+        match self {
+            PairHistories::Plain(v) => (v[k].0, RollingHistory::None),
+            PairHistories::Epsd(v) => (v[k].0, RollingHistory::Epsd(v[k].1)),
+            PairHistories::EpsdPair(v) => (v[k].0, RollingHistory::EpsdPair(v[k].1)),
+            PairHistories::Slider(v) => (v[k].0, RollingHistory::Slider(v[k].1)),
+            PairHistories::Any(v) => v[k],
+        }
+    }
+
+    /// Bytes of the buffer's capacity.
+    pub fn bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * size_of::<T>()
+        }
+        match self {
+            PairHistories::Plain(v) => b(v),
+            PairHistories::Epsd(v) => b(v),
+            PairHistories::EpsdPair(v) => b(v),
+            PairHistories::Slider(v) => b(v),
+            PairHistories::Any(v) => b(v),
+        }
+    }
+}
+
+/// A rolling history that has its own vector in [`PairHistories`].
+pub trait Stored: Copy + Default + Send + Sync {
+    /// The vector, if `b` holds this type.
+    fn get(b: &PairHistories) -> Option<&Vec<(TangentialHistory, Self)>>;
+    /// The vector, replacing `b` by an empty one of this type if it holds another.
+    fn get_mut(b: &mut PairHistories) -> &mut Vec<(TangentialHistory, Self)>;
+}
+
+macro_rules! stored {
+    ($t:ty, $variant:ident) => {
+        impl Stored for $t {
+            #[inline(always)]
+            fn get(b: &PairHistories) -> Option<&Vec<(TangentialHistory, Self)>> {
+                match b {
+                    PairHistories::$variant(v) => Some(v),
+                    _ => None,
+                }
+            }
+            #[inline(always)]
+            fn get_mut(b: &mut PairHistories) -> &mut Vec<(TangentialHistory, Self)> {
+                if !matches!(b, PairHistories::$variant(_)) {
+                    *b = PairHistories::$variant(Vec::new());
+                }
+                match b {
+                    PairHistories::$variant(v) => v,
+                    _ => unreachable!("just set"),
+                }
+            }
+        }
+    };
+}
+
+stored!((), Plain);
+stored!(EpsdHistory, Epsd);
+stored!(type_c_modified::EpsdPairHistory, EpsdPair);
+stored!(SliderHistory, Slider);
+stored!(RollingHistory, Any);
+
 /// A rolling-resistance model: parameters and per-contact input in, typed history updated,
 /// torque out. Implementations are zero-sized markers used as generic parameters.
 pub trait RollingModel: Send + Sync {
     /// Coefficients.
     type Params: Copy + std::fmt::Debug;
     /// Per-contact state.
-    type History: Copy + Default;
+    type History: Stored;
     /// The parameters in `spec`, if it is this model.
     fn params(spec: &RollingSpec) -> Option<&Self::Params>;
     /// Reads the typed history (a history of another model starts afresh).
@@ -235,9 +340,10 @@ pub enum RollingSpec {
 }
 
 /// Which model family a spec is, for picking the force loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum RollingKind {
     /// `none`.
+    #[default]
     None,
     /// `A`.
     A,
