@@ -129,6 +129,11 @@ def drawdown_cases() -> list[dict[str, Any]]:
     for key, mu in ROLLING.items():
         cases.append({"sweep": "drawdown rolling", "setting": key, "dt": BASE["dt"], "youngs_modulus": BASE["youngs_modulus"], "rolling": key,
                       "mu_r": mu})
+    # The noise floor: the default run repeated with other packing seeds. A granular flow is
+    # chaotic, so any change (a step 2 % smaller, round-off) moves the criteria about this much.
+    for seed in (0, 1, 2):
+        cases.append({"sweep": "drawdown seed", "setting": f"seed {seed}", "dt": BASE["dt"], "youngs_modulus": BASE["youngs_modulus"],
+                      "rolling": "C-modified", "mu_r": 0.0007, "seed": seed})
     return cases
 
 
@@ -146,7 +151,7 @@ def scatter_of(criterion: str, value: float) -> float:
 def with_errors(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Errors of every criterion against the sweep's reference: the first setting (smallest
     step, stiffest particles, C-modified), in units of the lab scatter too."""
-    for sweep in ("drawdown dt", "drawdown E", "drawdown rolling"):
+    for sweep in ("drawdown dt", "drawdown E", "drawdown rolling", "drawdown seed"):
         group = [r for r in rows if r["sweep"] == sweep and r.get("ok")]
         if not group:
             continue
@@ -166,13 +171,23 @@ def with_errors(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def recommendations(rows: list[dict[str, Any]]) -> list[str]:
+    """The cheapest setting of each sweep whose every criterion is within the tolerance: the lab
+    scatter, or twice the replicate spread of the scene where that is larger (two single runs of
+    a chaotic flow differ by that much whatever the settings)."""
+    seeds = [r for r in rows if r["sweep"] == "drawdown seed" and r.get("ok")]
+    noise = {c: float(np.std([r[c] for r in seeds], ddof=1)) if len(seeds) > 1 else 0.0 for c in CRITERIA}
     out = []
-    for sweep in ("drawdown dt", "drawdown E"):
-        ok = [r for r in rows if r["sweep"] == sweep and r.get("within_scatter")]
-        if ok:
-            best = min(ok, key=lambda r: r["cpu_time_s"])
-            out.append(f"{sweep}: the cheapest setting within the lab scatter on every criterion is {best['setting']} "
-                       f"({best['cpu_time_s']:.0f} CPU s, {best['speedup']:.2f}x faster than the reference, worst error {best['worst_z']:.2f} scatter)")
+    for sweep in ("drawdown dt", "drawdown E", "drawdown rolling"):
+        group = [r for r in rows if r["sweep"] == sweep and r.get("ok")]
+        if not group:
+            continue
+        ref = group[0]
+        tol = {c: max(scatter_of(c, ref[c]), 2.0 * noise[c]) for c in CRITERIA}
+        ok = [r for r in group if all(abs(r[c] - ref[c]) <= tol[c] for c in CRITERIA)]
+        best = min(ok, key=lambda r: r["cpu_time_s"])
+        out.append(f"{sweep}: within max(lab scatter, 2 x replicate spread) on every criterion: "
+                   f"{', '.join(r['setting'] for r in ok)}; the cheapest is {best['setting']} ({best['cpu_time_s']:.0f} CPU s, "
+                   f"{best['speedup']:.2f}x faster than the reference)")
     return out
 
 
@@ -193,6 +208,10 @@ def table(rows: list[dict[str, Any]]) -> str:
         lines.append(f'| {r["sweep"]} | {r["setting"]} | {r["dt"]:.3g} | {r["cpu_time_s"]:.0f} | {r.get("speedup", 1.0):.2f} | '
                      f'{cell("beta_dd_deg", ".2f")} | {cell("phi_dd_deg", ".2f")} | {cell("m_dd_kg", ".3f")} | {cell("mdot_dd_kg_s", ".2f")} | '
                      f'{r.get("worst_z", 0.0):.2f} |')
+    seeds = [r for r in rows if r["sweep"] == "drawdown seed" and r.get("ok")]
+    if len(seeds) > 1:
+        lines += ["", "Replicate spread (packing seeds 0, 1, 2 at the default settings), one standard deviation: " +
+                  ", ".join(f"{c} {np.std([r[c] for r in seeds], ddof=1):.3f}" for c in CRITERIA) + "."]
     lines += ["", "| sweep | setting | dt (s) | restitution (error) | contact time (s) (relative error) |", "|---|---|---|---|---|"]
     for r in rows:
         if r["sweep"].startswith("contact"):
@@ -209,11 +228,11 @@ def plot(rows: list[dict[str, Any]], path: Path) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
     ax = axes[0]
-    for sweep, marker in (("drawdown dt", "o"), ("drawdown E", "s"), ("drawdown rolling", "^")):
+    for sweep, marker in (("drawdown dt", "o"), ("drawdown E", "s"), ("drawdown rolling", "^"), ("drawdown seed", "x")):
         g = [r for r in rows if r["sweep"] == sweep and r.get("ok")]
         if not g:
             continue
-        ax.plot([r["cpu_time_s"] for r in g], [max(r["worst_z"], 1e-3) for r in g], marker, ls="-" if sweep != "drawdown rolling" else "",
+        ax.plot([r["cpu_time_s"] for r in g], [max(r["worst_z"], 1e-3) for r in g], marker, ls="-" if sweep in ("drawdown dt", "drawdown E") else "",
                 label=sweep.replace("drawdown ", ""))
         for r in g:
             ax.annotate(r["setting"].replace(" x recommended", "×").replace("E = ", ""), (r["cpu_time_s"], max(r["worst_z"], 1e-3)), fontsize=7,
