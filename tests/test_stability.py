@@ -319,6 +319,7 @@ def test_fast_sphere_does_not_tunnel_through_thin_mesh(fraction):
     assert sim.velocities[0, 2] > 0.0, "it bounced back"
 
 
+@pytest.mark.filterwarnings("ignore:dt = :demcal.TimeStepWarning")
 def test_too_fast_sphere_is_reported():
     sim, R, dt = shot(0.8)
     with pytest.warns(demcal.TimeStepWarning, match="more than half a radius per step"):
@@ -332,6 +333,7 @@ def test_too_fast_sphere_is_reported():
 # and the simulation still answers queries.
 
 
+@pytest.mark.filterwarnings("ignore:particle 0 moves:demcal.TimeStepWarning")
 def test_diverging_run_names_the_particle_and_keeps_the_last_good_state():
     R, k = 0.005, 1e5
     mass = 2500.0 * 4 / 3 * math.pi * R**3
