@@ -178,6 +178,14 @@ pub struct Simulation {
 /// Default of [`Simulation::set_max_insert_overlap`].
 pub const MAX_INSERT_OVERLAP: f64 = 0.05;
 
+/// A valid insertion overlap limit (≥ 0; ∞ disables the check).
+fn overlap_limit(fraction: f64) -> Result<f64> {
+    if fraction.is_nan() || fraction < 0.0 {
+        return Err(DemError::param("max_overlap", fraction, "must be >= 0 (inf disables the check)"));
+    }
+    Ok(fraction)
+}
+
 fn finite3(name: &str, v: &Vec3) -> Result<()> {
     if v.iter().all(|c| c.is_finite()) {
         Ok(())
@@ -229,10 +237,7 @@ impl Simulation {
     /// fraction of the smaller radius (default [`MAX_INSERT_OVERLAP`]; ∞ disables the check).
     /// A larger overlap would launch the particles apart when the run starts.
     pub fn set_max_insert_overlap(&mut self, fraction: f64) -> Result<()> {
-        if fraction.is_nan() || fraction < 0.0 {
-            return Err(DemError::param("max_overlap", fraction, "must be >= 0 (inf disables the check)"));
-        }
-        self.max_insert_overlap = Some(fraction);
+        self.max_insert_overlap = Some(overlap_limit(fraction)?);
         Ok(())
     }
 
@@ -243,8 +248,7 @@ impl Simulation {
 
     /// Refuses new particles that overlap a wall, an existing particle or each other by more
     /// than the insertion limit: the first offender is named with its overlap.
-    fn check_insertion(&self, new: &[NewParticle]) -> Result<()> {
-        let limit = self.max_insert_overlap();
+    fn check_insertion(&self, new: &[NewParticle], limit: f64) -> Result<()> {
         if !limit.is_finite() || new.is_empty() {
             return Ok(());
         }
@@ -270,34 +274,22 @@ impl Simulation {
                 }
             }
         }
-        // A hash grid of cell 2 R_max over the existing particles and the new ones inserted so far.
+        // The overlapping pairs of old and new particles together (the broad phase's cell list),
+        // of which those with a new particle count; the lowest new row is named.
         let old = &self.particles;
-        let rmax = old.radius.iter().copied().chain(new.iter().map(|p| p.radius)).fold(0.0, f64::max);
-        let h = 2.0 * rmax;
-        let cell = |x: &Vec3| [(x.x / h).floor() as i64, (x.y / h).floor() as i64, (x.z / h).floor() as i64];
-        let mut grid: rustc_hash::FxHashMap<[i64; 3], Vec<usize>> = Default::default();
         let n_old = old.len();
-        let pos = |k: usize| if k < n_old { (old.state.position[k], old.radius[k]) } else { (new[k - n_old].position, new[k - n_old].radius) };
-        for k in 0..n_old {
-            grid.entry(cell(&old.state.position[k])).or_default().push(k);
-        }
-        for (k, p) in new.iter().enumerate() {
-            let c = cell(&p.position);
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        for &o in grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]).map_or(&[][..], |v| v.as_slice()) {
-                            let (xo, ro) = pos(o);
-                            let overlap = p.radius + ro - (p.position - xo).norm();
-                            if overlap > limit * p.radius.min(ro) {
-                                let what = if o < n_old { format!("particle {}", old.id[o].0) } else { format!("new row {}", o - n_old) };
-                                return Err(refuse(k, what, overlap, p.radius.min(ro)));
-                            }
-                        }
-                    }
-                }
-            }
-            grid.entry(c).or_default().push(n_old + k);
+        let pos: Vec<Vec3> = old.state.position.iter().copied().chain(new.iter().map(|p| p.position)).collect();
+        let rad: Vec<f64> = old.radius.iter().copied().chain(new.iter().map(|p| p.radius)).collect();
+        let mut pairs = Vec::new();
+        crate::broad_phase::CellList::default().overlapping_pairs(&pos, &rad, &mut pairs);
+        let worst = pairs
+            .iter()
+            .map(|&(a, b)| (a.max(b) as usize, a.min(b) as usize))
+            .filter(|&(k, o)| k >= n_old && rad[k] + rad[o] - (pos[k] - pos[o]).norm() > limit * rad[k].min(rad[o]))
+            .min();
+        if let Some((k, o)) = worst {
+            let what = if o < n_old { format!("particle {}", old.id[o].0) } else { format!("new row {}", o - n_old) };
+            return Err(refuse(k - n_old, what, rad[k] + rad[o] - (pos[k] - pos[o]).norm(), rad[k].min(rad[o])));
         }
         Ok(())
     }
@@ -305,6 +297,13 @@ impl Simulation {
     /// Adds spheres of one material; all are checked before any is added (values, and overlaps
     /// against [`Simulation::set_max_insert_overlap`]).
     pub fn add_particles(&mut self, new: &[NewParticle], material: MaterialId) -> Result<Vec<ParticleId>> {
+        self.add_particles_with_overlap(new, material, self.max_insert_overlap())
+    }
+
+    /// [`Simulation::add_particles`] with this call's own overlap limit (fraction of the smaller
+    /// radius; ∞ disables the check).
+    pub fn add_particles_with_overlap(&mut self, new: &[NewParticle], material: MaterialId, max_overlap: f64) -> Result<Vec<ParticleId>> {
+        overlap_limit(max_overlap)?;
         let mat = *self.materials.get(material, "material")?;
         if mat.is_rigid() {
             return Err(DemError::param("material", material.0, "is rigid (youngs_modulus = inf); rigid materials are for walls only"));
@@ -315,7 +314,7 @@ impl Simulation {
             finite3("velocities", &p.velocity)?;
             finite3("angular_velocities", &p.angular_velocity)?;
         }
-        self.check_insertion(new)?;
+        self.check_insertion(new, max_overlap)?;
         self.list.invalidate();
         self.ready = false;
         Ok(new.iter().map(|p| self.particles.push(p, mat.density, material)).collect())
@@ -989,11 +988,7 @@ impl ForceContext<'_> {
                 let (sub, mut history) = self.wall_history(a, w as u32, sub, &n, wall.is_mesh(), &mut taken);
                 let params = self.params(p.material[a], wall.material);
                 let forces = if self.track_energy {
-                    let mut rolling = R::load(&history.rolling);
-                    let (forces, detail) = contact::resolve_detailed::<R, true>(params, &input, &mut history.tangential, &mut rolling, self.dt);
-                    if R::params(&params.rolling).is_some() {
-                        history.rolling = R::store(rolling);
-                    }
+                    let (forces, detail) = contact::resolve_history::<R, true>(params, &input, &mut history, self.dt);
                     block.energy.push(ContactEnergy::of(&detail, &forces, &s.angular_velocity[a], &wall_omega, Some(&wall_velocity), self.dt));
                     forces
                 } else {

@@ -322,10 +322,7 @@ impl Simulation {
         max_overlap: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mat = material_id(py, material, "material", self.inner.materials().len())?;
-        let saved = self.inner.max_insert_overlap();
-        if let Some(f) = max_overlap {
-            self.inner.set_max_insert_overlap(f).map_err(|e| to_py_err(py, e))?;
-        }
+
         let x = float_array(py, positions, "positions", &[None, Some(3)])?;
         let n = x.shape()[0];
         let r = float_array(py, radii, "radii", &[Some(n)])?;
@@ -334,9 +331,8 @@ impl Simulation {
         let new: Vec<NewParticle> = (0..n)
             .map(|k| NewParticle { position: Vec3::new(x[[k, 0]], x[[k, 1]], x[[k, 2]]), radius: r[k], velocity: v[k], angular_velocity: w[k] })
             .collect();
-        let ids = self.inner.add_particles(&new, mat);
-        self.inner.set_max_insert_overlap(saved).expect("a valid limit");
-        let ids = ids.map_err(|e| to_py_err(py, e))?;
+        let limit = max_overlap.unwrap_or_else(|| self.inner.max_insert_overlap());
+        let ids = self.inner.add_particles_with_overlap(&new, mat, limit).map_err(|e| to_py_err(py, e))?;
         Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any())
     }
 

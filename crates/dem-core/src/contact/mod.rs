@@ -119,12 +119,19 @@ pub struct ContactDetail {
 /// `dt` is the time the springs advance by (the step, or 0 for an in-place re-evaluation).
 #[inline(always)]
 pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> ContactForces {
+    resolve_history::<R, false>(p, c, hist, dt).0
+}
+
+/// [`resolve_detailed`] on a [`ContactHistory`] (the form walls and callers keep): the rolling
+/// state is read as model `R`'s and written back only where `R` applies to this pair.
+#[inline(always)]
+pub fn resolve_history<R: RollingModel, const E: bool>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> (ContactForces, ContactDetail) {
     let mut rolling = R::load(&hist.rolling);
-    let f = resolve_detailed::<R, false>(p, c, &mut hist.tangential, &mut rolling, dt).0;
+    let out = resolve_detailed::<R, E>(p, c, &mut hist.tangential, &mut rolling, dt);
     if R::params(&p.rolling).is_some() {
         hist.rolling = R::store(rolling);
     }
-    f
+    out
 }
 
 /// [`resolve`] on the typed histories (the force loop's flat buffers), also returning what the

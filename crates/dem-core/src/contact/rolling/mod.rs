@@ -340,10 +340,9 @@ pub enum RollingSpec {
 }
 
 /// Which model family a spec is, for picking the force loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RollingKind {
     /// `none`.
-    #[default]
     None,
     /// `A`.
     A,
