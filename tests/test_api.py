@@ -135,3 +135,26 @@ def test_num_threads_environment_variable(monkeypatch):
 def test_repr_and_version():
     assert demcal.__version__
     assert "Simulation(dt=" in repr(demcal.Simulation(1e-4))
+
+
+def test_timings_account_for_the_run_by_phase(glass_sim):
+    # The phase clocks add up to the wall time of the steps (less the per-call overhead) and
+    # count every step; reset starts them again.
+    import time
+
+    sim, m, w = glass_sim
+    sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
+    sim.add_particles(jittered_lattice(6, 0.0225, seed=2) + [0.0, 0.0, 0.0112], np.full(216, 0.01), material=m)
+    sim.step(1)
+    sim.timings(reset=True)
+    t0 = time.perf_counter()
+    sim.step(400)
+    wall = time.perf_counter() - t0
+    t = sim.timings()
+    assert t["steps"] == 400
+    phases = ["neighbor", "pairs", "walls", "reduce", "integrate", "other"]
+    assert all(t[k] >= 0.0 for k in phases) and t["pairs"] > 0.0 and t["integrate"] > 0.0
+    assert t["total"] == pytest.approx(sum(t[k] for k in phases), rel=1e-12)
+    assert 0.5 * wall < t["total"] <= wall, f"phases {t['total']:.4f} s of {wall:.4f} s"
+    sim.timings(reset=True)
+    assert sim.timings()["steps"] == 0 and sim.timings()["total"] == 0.0

@@ -17,6 +17,10 @@ use rayon::prelude::*;
 use std::sync::{Arc, OnceLock};
 
 mod checkpoint;
+mod timings;
+
+use timings::Lap;
+pub use timings::Timings;
 
 /// Runs `$body` with `$R` the marker type of rolling kind `$kind` (the one place that maps
 /// the runtime kind to the generic force loop).
@@ -173,6 +177,9 @@ pub struct Simulation {
     /// Whether a particle has been reported moving more than half its radius in one step.
     #[serde(skip)]
     fast_reported: bool,
+    /// Time per phase of the step (see [`Timings`]).
+    #[serde(skip)]
+    timings: Timings,
 }
 
 /// Default of [`Simulation::set_max_insert_overlap`].
@@ -440,6 +447,16 @@ impl Simulation {
         out
     }
 
+    /// Wall-clock time spent in each phase of the step so far (see [`Timings`]).
+    pub fn timings(&self) -> Timings {
+        self.timings
+    }
+
+    /// Restarts the phase clocks at zero.
+    pub fn reset_timings(&mut self) {
+        self.timings = Timings::default();
+    }
+
     /// Number of active contacts (particle pairs and wall contacts) of the last evaluation.
     pub fn n_contacts(&self) -> usize {
         self.pair_contacts.len() + self.wall_blocks.iter().map(|b| b.records.len()).sum::<usize>()
@@ -595,12 +612,15 @@ impl Simulation {
             track_energy,
             pair_energy,
             pending_energy,
+            timings,
             ..
         } = self;
+        let mut lap = Lap::start();
         {
             if list.is_stale(&state.position, walls) {
                 list.rebuild(particles, &state.position, walls, pair_contacts);
             }
+            lap.mark(&mut timings.neighbor);
             let ctx = ForceContext {
                 parts: particles,
                 state,
@@ -618,7 +638,12 @@ impl Simulation {
             let kind = rolling_kind.unwrap_or(RollingKind::None);
             relayout(pair_contacts, kind);
             let cur = &*pair_contacts;
-            with_model!(kind, R => ctx.evaluate::<R>(list, cur, next, blocks, energy));
+            with_model!(kind, R => {
+                ctx.evaluate_pairs::<R>(list, cur, next, energy);
+                lap.mark(&mut timings.pairs);
+                ctx.evaluate_walls::<R>(list, blocks);
+                lap.mark(&mut timings.walls);
+            });
             // Energy sums in a fixed order: pairs in list order, then wall contacts by block.
             *pending_energy = track_energy.then(|| {
                 let mut sum = ContactEnergy::default();
@@ -654,6 +679,7 @@ impl Simulation {
             state.force[a] += r.forces.force();
             state.torque[a] += r.forces.torque_i;
         }
+        lap.mark(&mut timings.reduce);
         Ok(())
     }
 
@@ -675,6 +701,7 @@ impl Simulation {
     /// One step; runs on a worker of the pool (see [`Simulation::step_n`]).
     fn step_in_pool(&mut self) -> Result<()> {
         self.prepare()?;
+        let mut lap = Lap::start();
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
         let fast = integrator::first_half(&self.particles, &mut next, dt);
@@ -690,10 +717,13 @@ impl Simulation {
         // Positions are checked before the neighbour search sees them, velocities after the kick.
         let mut bad = integrator::first_non_finite(&next);
         if bad.is_none() {
+            lap.mark(&mut self.timings.integrate);
             self.evaluate_forces(&mut next, dt)?;
+            lap = Lap::start();
             integrator::second_half(&self.particles, &mut next, dt);
             bad = integrator::first_non_finite(&next);
         }
+        lap.mark(&mut self.timings.integrate);
         if let Some((k, quantity)) = bad {
             self.next = next;
             for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
@@ -706,6 +736,8 @@ impl Simulation {
         self.commit_contacts();
         self.steps += 1;
         self.time += dt;
+        self.timings.steps += 1;
+        lap.mark(&mut self.timings.other);
         Ok(())
     }
 
@@ -777,17 +809,9 @@ struct ForceContext<'a> {
 }
 
 impl ForceContext<'_> {
-    /// All contacts of the current state with rolling model `R`: the touching pairs of the list,
-    /// compacted into `next` in list order (their slots into `list.slot`), and the wall contacts
-    /// into `blocks` by particle and wall.
-    fn evaluate<R: RollingModel>(
-        &self,
-        list: &mut NeighborList,
-        cur: &PairContacts,
-        next: &mut PairContacts,
-        blocks: &mut Vec<WallBlock>,
-        energy: Option<&mut Vec<ContactEnergy>>,
-    ) {
+    /// The particle-pair contacts of the current state with rolling model `R`: the touching
+    /// pairs of the list, compacted into `next` in list order (their slots into `list.slot`).
+    fn evaluate_pairs<R: RollingModel>(&self, list: &mut NeighborList, cur: &PairContacts, next: &mut PairContacts, energy: Option<&mut Vec<ContactEnergy>>) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
         // Which pairs touch (a distance test), then their slots in list order.
@@ -833,7 +857,12 @@ impl ForceContext<'_> {
                 });
             }
         }
-        let n = p.len();
+    }
+
+    /// The wall contacts of the current state with rolling model `R`, into `blocks` by particle
+    /// and wall.
+    fn evaluate_walls<R: RollingModel>(&self, list: &NeighborList, blocks: &mut Vec<WallBlock>) {
+        let n = self.parts.len();
         blocks.resize_with(n.div_ceil(WALL_BLOCK), WallBlock::default);
         if self.walls.is_empty() {
             blocks.iter_mut().for_each(|b| {

@@ -534,6 +534,22 @@ impl Simulation {
     fn memory_bytes(&self) -> usize {
         self.inner.memory_bytes()
     }
+    /// Wall-clock seconds spent in each phase of the step so far, like LAMMPS' breakdown:
+    /// {"steps", "neighbor", "pairs", "walls", "reduce", "integrate", "other", "total"}.
+    /// `reset=True` restarts the clocks after reading them.
+    #[pyo3(signature = (reset = false))]
+    fn timings<'py>(&mut self, py: Python<'py>, reset: bool) -> PyResult<Bound<'py, PyDict>> {
+        let t = self.inner.timings();
+        if reset {
+            self.inner.reset_timings();
+        }
+        let d = PyDict::new(py);
+        d.set_item("steps", t.steps)?;
+        for (k, v) in [("neighbor", t.neighbor), ("pairs", t.pairs), ("walls", t.walls), ("reduce", t.reduce), ("integrate", t.integrate), ("other", t.other), ("total", t.total())] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
     /// Stable particle ids (copy).
     #[getter]
     fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
