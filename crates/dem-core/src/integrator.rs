@@ -6,40 +6,67 @@
 
 use crate::particles::{ParticleSet, ParticleState};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
 
-/// v_{n+½} = v_n + F_n Δt/(2m), ω likewise, x_{n+1} = x_n + v_{n+½} Δt, into `next`. Returns
-/// whether some particle moved more than half its radius.
-pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) -> bool {
+/// What a half step saw, for the checks that follow it (found in the same pass, so a step reads
+/// the state once per half).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct HalfStep {
+    /// Some particle moved more than half its radius.
+    pub fast: bool,
+    /// Some position, velocity or angular velocity is not finite (find it with [`first_non_finite`]).
+    pub non_finite: bool,
+}
+
+impl HalfStep {
+    fn or(self, o: HalfStep) -> HalfStep {
+        HalfStep { fast: self.fast || o.fast, non_finite: self.non_finite || o.non_finite }
+    }
+}
+
+#[inline(always)]
+fn finite(v: &crate::Vec3) -> bool {
+    v.x.is_finite() && v.y.is_finite() && v.z.is_finite()
+}
+
+/// v_{n+½} = v_n + F_n Δt/(2m), ω likewise, x_{n+1} = x_n + v_{n+½} Δt, into `next`.
+pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) -> HalfStep {
     let cur = &p.state;
     let n = p.len();
     for buf in [&mut next.position, &mut next.velocity, &mut next.angular_velocity, &mut next.force, &mut next.torque] {
         buf.resize(n, Default::default());
     }
     let h = 0.5 * dt;
-    let fast = AtomicBool::new(false);
-    (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut(), next.position.par_iter_mut()).into_par_iter().enumerate().with_min_len(4096).for_each(
-        |(k, (v, w, x))| {
+    (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut(), next.position.par_iter_mut())
+        .into_par_iter()
+        .enumerate()
+        .with_min_len(4096)
+        .fold(HalfStep::default, |acc, (k, (v, w, x))| {
             *v = cur.velocity[k] + cur.force[k] * (h / p.mass[k]);
             *w = cur.angular_velocity[k] + cur.torque[k] * (h / p.inertia[k]);
             let dx = *v * dt;
             *x = cur.position[k] + dx;
-            if dx.norm_squared() > 0.25 * p.radius[k] * p.radius[k] {
-                fast.store(true, Ordering::Relaxed);
-            }
-        },
-    );
-    fast.into_inner()
+            let r = p.radius[k];
+            // A NaN fails both comparisons, so it is caught by the finiteness test alone.
+            HalfStep { fast: acc.fast || dx.norm_squared() > 0.25 * r * r, non_finite: acc.non_finite || !(finite(x) && finite(v) && finite(w)) }
+        })
+        .reduce(HalfStep::default, HalfStep::or)
 }
 
-/// v_{n+1} = v_{n+½} + F_{n+1} Δt/(2m), ω likewise, in place.
-pub fn second_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) {
+/// v_{n+1} = v_{n+½} + F_{n+1} Δt/(2m), ω likewise, in place. Reports non-finite states (the
+/// positions are those checked after [`first_half`]).
+pub fn second_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) -> HalfStep {
     let h = 0.5 * dt;
     let (f, t) = (&next.force, &next.torque);
-    (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut()).into_par_iter().enumerate().with_min_len(4096).for_each(|(k, (v, w))| {
-        *v += f[k] * (h / p.mass[k]);
-        *w += t[k] * (h / p.inertia[k]);
-    });
+    (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut())
+        .into_par_iter()
+        .enumerate()
+        .with_min_len(4096)
+        .fold(HalfStep::default, |acc, (k, (v, w))| {
+            *v += f[k] * (h / p.mass[k]);
+            *w += t[k] * (h / p.inertia[k]);
+            HalfStep { fast: false, non_finite: acc.non_finite || !(finite(v) && finite(w)) }
+        })
+        .reduce(HalfStep::default, HalfStep::or)
 }
 
 /// The first particle (array index) whose state is not finite, and which quantity.

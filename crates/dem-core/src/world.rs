@@ -704,8 +704,8 @@ impl Simulation {
         let mut lap = Lap::start();
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
-        let fast = integrator::first_half(&self.particles, &mut next, dt);
-        if fast && !self.fast_reported {
+        let half = integrator::first_half(&self.particles, &mut next, dt);
+        if half.fast && !self.fast_reported {
             self.report_fast_particle(&next);
         }
         // Walls move to their poses at t + dt; kept to restore if the step fails.
@@ -714,17 +714,17 @@ impl Simulation {
         for w in self.walls.iter_mut().filter(|w| !w.motion.is_static()) {
             w.pose = w.motion.advance(&w.pose, self.time, dt);
         }
-        // Positions are checked before the neighbour search sees them, velocities after the kick.
-        let mut bad = integrator::first_non_finite(&next);
-        if bad.is_none() {
+        // Positions are checked before the neighbour search sees them, velocities after the kick
+        // (each half step reports; the culprit is looked up only then).
+        let mut bad = half.non_finite;
+        if !bad {
             lap.mark(&mut self.timings.integrate);
             self.evaluate_forces(&mut next, dt)?;
             lap = Lap::start();
-            integrator::second_half(&self.particles, &mut next, dt);
-            bad = integrator::first_non_finite(&next);
+            bad = integrator::second_half(&self.particles, &mut next, dt).non_finite;
         }
         lap.mark(&mut self.timings.integrate);
-        if let Some((k, quantity)) = bad {
+        if let Some((k, quantity)) = bad.then(|| integrator::first_non_finite(&next)).flatten() {
             self.next = next;
             for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
                 w.pose = *p;
