@@ -58,6 +58,9 @@ pub struct EffectiveModuli {
     pub youngs: f64,
     /// G* = [2(2−ν_i)(1+ν_i)/E_i + 2(2−ν_j)(1+ν_j)/E_j]⁻¹, Pa.
     pub shear: f64,
+    /// √(4G*/E*) = √(S_t/S_n): the ratio of the tangential to the normal dashpot of
+    /// Hertz–Mindlin, kept so the force loop does not take this root per contact.
+    pub damping_ratio_t: f64,
 }
 
 impl EffectiveModuli {
@@ -68,7 +71,8 @@ impl EffectiveModuli {
         if cn <= 0.0 || cs <= 0.0 {
             return Err(DemError::param("youngs_modulus", "inf", "two rigid materials cannot be in contact"));
         }
-        Ok(EffectiveModuli { youngs: 1.0 / cn, shear: 1.0 / cs })
+        let (youngs, shear) = (1.0 / cn, 1.0 / cs);
+        Ok(EffectiveModuli { youngs, shear, damping_ratio_t: (4.0 * shear / youngs).sqrt() })
     }
 }
 

@@ -124,7 +124,7 @@ fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, V
     if overlap <= 0.0 || dist == 0.0 {
         return None;
     }
-    let n = d / dist;
+    let n = d * (1.0 / dist);
     Some((overlap, n, xi - n * (ri - 0.5 * overlap)))
 }
 

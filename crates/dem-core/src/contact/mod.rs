@@ -156,6 +156,7 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
             mass: c.mass,
             youngs: p.moduli.youngs,
             shear: p.moduli.shear,
+            damping_ratio_t: p.moduli.damping_ratio_t,
             beta: p.beta,
         },
         p.no_tension,

@@ -21,7 +21,8 @@ pub fn evaluate(inp: &NormalInput) -> NormalOutput {
     let elastic = (2.0 / 3.0) * s_n * inp.overlap; // = 4/3 E* √R* δ^{3/2}
     let gamma_n = -2.0 * SQRT_5_6 * inp.beta * (s_n * inp.mass).sqrt();
     let s_t = 8.0 * inp.shear * sqrt_rd;
-    let gamma_t = -2.0 * SQRT_5_6 * inp.beta * (s_t * inp.mass).sqrt();
+    // = −2 √(5/6) β √(S_t m*), as S_t/S_n = 4G*/E*.
+    let gamma_t = gamma_n * inp.damping_ratio_t;
     NormalOutput { force: elastic - gamma_n * inp.normal_velocity, elastic, tangential_stiffness: s_t, tangential_damping: gamma_t }
 }
 
@@ -31,7 +32,7 @@ mod tests {
     use crate::contact::normal::damping_beta;
 
     fn input(overlap: f64, vn: f64, e: f64) -> NormalInput {
-        NormalInput { overlap, normal_velocity: vn, radius: 0.01, mass: 0.02, youngs: 1e8, shear: 4e7, beta: damping_beta(e) }
+        NormalInput { overlap, normal_velocity: vn, radius: 0.01, mass: 0.02, youngs: 1e8, shear: 4e7, damping_ratio_t: (4.0f64 * 4e7 / 1e8).sqrt(), beta: damping_beta(e) }
     }
 
     #[test]

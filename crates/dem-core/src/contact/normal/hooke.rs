@@ -44,7 +44,7 @@ pub fn evaluate(k: &HookeStiffness, inp: &NormalInput) -> NormalOutput {
     let elastic = k_n * inp.overlap;
     let gamma_n = -2.0 * inp.beta * (k_n * inp.mass).sqrt();
     let k_t = k_n * 4.0 * inp.shear / inp.youngs;
-    let gamma_t = -2.0 * inp.beta * (k_t * inp.mass).sqrt();
+    let gamma_t = gamma_n * inp.damping_ratio_t; // = −2 β √(k_t m*)
     NormalOutput { force: elastic - gamma_n * inp.normal_velocity, elastic, tangential_stiffness: k_t, tangential_damping: gamma_t }
 }
 

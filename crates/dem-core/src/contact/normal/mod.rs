@@ -50,6 +50,8 @@ pub struct NormalInput {
     pub youngs: f64,
     /// Effective shear modulus G*, Pa.
     pub shear: f64,
+    /// √(4G*/E*), see [`crate::material::EffectiveModuli::damping_ratio_t`].
+    pub damping_ratio_t: f64,
     /// Damping ratio β of the pair's restitution (≤ 0).
     pub beta: f64,
 }

@@ -58,8 +58,10 @@ pub struct EpsdHistory {
 #[inline(always)]
 pub fn update(h: &mut EpsdHistory, n: &Vec3, omega_r: &Vec3, k_r: f64, m_max: f64, c_r: f64, dt: f64) -> Vec3 {
     let mut mk = in_plane(&h.spring, n) - omega_r * (k_r * dt);
-    let len = mk.norm();
-    let torque = if len >= m_max {
+    let len2 = mk.norm_squared();
+    // The root only for a capped spring (m_max ≥ 0, so len ≥ m_max ⟺ len² ≥ m_max²).
+    let torque = if len2 >= m_max * m_max {
+        let len = len2.sqrt();
         mk *= if len > 0.0 { m_max / len } else { 0.0 };
         mk
     } else {
