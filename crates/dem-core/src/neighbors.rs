@@ -34,27 +34,29 @@ pub(crate) const NONE: u32 = u32::MAX;
 /// Walls beyond this index are tested against every particle.
 const MASK_WALLS: usize = 64;
 
-/// Forces of one particle pair, as the contact law returned them (on i; j gets −force).
+/// Forces of one particle pair, as the contact law returned them (on i; j gets −force). The
+/// normal and tangential parts are summed (what the per-particle sums need); the split is
+/// recovered along the normal for reports.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct PairForces {
-    pub normal_force: Vec3,
-    pub tangential_force: Vec3,
+    pub force: Vec3,
     pub torque_i: Vec3,
     pub torque_j: Vec3,
 }
 
 impl PairForces {
+    #[inline(always)]
     pub(crate) fn from_forces(f: &ContactForces) -> Self {
-        PairForces { normal_force: f.normal_force, tangential_force: f.tangential_force, torque_i: f.torque_i, torque_j: f.torque_j }
+        PairForces { force: f.normal_force + f.tangential_force, torque_i: f.torque_i, torque_j: f.torque_j }
     }
 }
 
-/// The touching pairs of one evaluation, compacted in list order.
+/// The touching pairs of one evaluation, compacted in list order, with their histories (their
+/// forces are kept once, by the world, for the latest evaluation only).
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct PairContacts {
-    /// Index into [`NeighborList::pairs`].
+    /// Index into [`NeighborList::pairs`] ([`NONE`]: the pair left the list at a rebuild).
     pub pair: Vec<u32>,
-    pub forces: Vec<PairForces>,
     /// Histories, typed by the rolling model in use (see [`PairHistories`]).
     pub history: PairHistories,
 }
@@ -65,7 +67,7 @@ impl PairContacts {
     }
 
     pub(crate) fn bytes(&self) -> usize {
-        self.pair.capacity() * 4 + self.forces.capacity() * size_of::<PairForces>() + self.history.bytes()
+        self.pair.capacity() * 4 + self.history.bytes()
     }
 }
 
@@ -169,9 +171,10 @@ impl NeighborList {
         m
     }
 
-    /// Rebuilds the list for `pos`, carrying the slots of the contacts in `cur` (which refer to
-    /// the old list) over to the new one.
-    pub(crate) fn rebuild(&mut self, parts: &ParticleSet, pos: &[Vec3], walls: &[Wall], cur: &PairContacts) {
+    /// Rebuilds the list for `pos`, carrying the slots of the contacts in `cur` over to the new
+    /// one; `cur.pair` is re-indexed into the new list (so it stays valid if the step that
+    /// rebuilt is not accepted).
+    pub(crate) fn rebuild(&mut self, parts: &ParticleSet, pos: &[Vec3], walls: &[Wall], cur: &mut PairContacts) {
         let n = pos.len();
         self.builds += 1;
         let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
@@ -186,13 +189,17 @@ impl NeighborList {
         }
         // Carry the accepted contacts' slots over by particle ids.
         self.carry.clear();
-        for (k, &p) in cur.pair.iter().enumerate() {
+        for (k, &p) in cur.pair.iter().enumerate().filter(|(_, &p)| p != NONE) {
             let (a, b) = self.old_pairs[p as usize];
             self.carry.insert((id[a as usize].0, id[b as usize].0), k as u32);
         }
         let carry = &self.carry;
         self.prev_slot.clear();
         self.prev_slot.extend(self.pairs.iter().map(|&(a, b)| carry.get(&(id[a as usize].0, id[b as usize].0)).copied().unwrap_or(NONE)));
+        cur.pair.fill(NONE);
+        for (k, &s) in self.prev_slot.iter().enumerate().filter(|(_, &s)| s != NONE) {
+            cur.pair[s as usize] = k as u32;
+        }
         // The map and the old list are needed only here: give their memory back until the next build.
         self.carry = FxHashMap::default();
         self.old_pairs = Vec::new();

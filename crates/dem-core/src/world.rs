@@ -151,6 +151,10 @@ pub struct Simulation {
     pair_contacts: PairContacts,
     #[serde(skip)]
     next_pair_contacts: PairContacts,
+    /// Forces of the pair contacts of the latest evaluation: one buffer, aligned with
+    /// `pair_contacts` once the evaluation is accepted (a failed step re-evaluates the accepted
+    /// state, see [`Simulation::recover`]).
+    pair_forces: Vec<PairForces>,
     /// Wall contacts, in blocks of particles, likewise.
     wall_blocks: Vec<WallBlock>,
     #[serde(skip)]
@@ -416,13 +420,15 @@ impl Simulation {
         for k in 0..c.len() {
             let (i, j) = self.list.pairs[c.pair[k] as usize];
             let (i, j) = (i as usize, j as usize);
-            let f = &c.forces[k];
+            let f = &self.pair_forces[k];
             // The positions are those the forces were evaluated at, so the geometry is the same.
             let (overlap, normal, point) =
                 pair_geometry(&s.position[i], &s.position[j], p.radius[i], p.radius[j]).unwrap_or((0.0, Vec3::zeros(), s.position[i]));
-            let ft = f.tangential_force;
+            // The tangential force lies in the contact plane: the split along n recovers both parts.
+            let fn_ = normal * f.force.dot(&normal);
+            let ft = f.force - fn_;
             let forces = ContactForces {
-                normal_force: f.normal_force,
+                normal_force: fn_,
                 tangential_force: ft,
                 torque_i: f.torque_i,
                 torque_j: f.torque_j,
@@ -483,6 +489,7 @@ impl Simulation {
             + self.list.bytes()
             + self.pair_contacts.bytes()
             + self.next_pair_contacts.bytes()
+            + self.pair_forces.capacity() * size_of::<PairForces>()
             + walls(&self.wall_blocks)
             + walls(&self.next_wall_blocks)
     }
@@ -604,6 +611,7 @@ impl Simulation {
             compiled,
             pair_contacts,
             next_pair_contacts,
+            pair_forces,
             wall_blocks,
             next_wall_blocks,
             walls,
@@ -639,7 +647,7 @@ impl Simulation {
             relayout(pair_contacts, kind);
             let cur = &*pair_contacts;
             with_model!(kind, R => {
-                ctx.evaluate_pairs::<R>(list, cur, next, energy);
+                ctx.evaluate_pairs::<R>(list, cur, next, pair_forces, energy);
                 lap.mark(&mut timings.pairs);
                 ctx.evaluate_walls::<R>(list, blocks);
                 lap.mark(&mut timings.walls);
@@ -652,7 +660,7 @@ impl Simulation {
             });
             // Per-particle sums in a fixed order: gravity, pairs in list order, then walls.
             let (g, mass) = (*gravity, &particles.mass);
-            let (adj_start, adj, slot, forces) = (&list.adj_start, &list.adj, &list.slot, &next.forces);
+            let (adj_start, adj, slot, forces) = (&list.adj_start, &list.adj, &list.slot, &*pair_forces);
             state.force.par_iter_mut().zip(state.torque.par_iter_mut()).enumerate().with_min_len(512).for_each(|(k, (fk, tk))| {
                 let mut f = g * mass[k];
                 let mut t = Vec3::zeros();
@@ -663,10 +671,10 @@ impl Simulation {
                     }
                     let c = &forces[s as usize];
                     if e & 1 == 0 {
-                        f += c.normal_force + c.tangential_force;
+                        f += c.force;
                         t += c.torque_i;
                     } else {
-                        f -= c.normal_force + c.tangential_force;
+                        f -= c.force;
                         t += c.torque_j;
                     }
                 }
@@ -729,6 +737,7 @@ impl Simulation {
             for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
                 w.pose = *p;
             }
+            self.recover();
             return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
         }
         std::mem::swap(&mut self.particles.state, &mut next);
@@ -739,6 +748,21 @@ impl Simulation {
         self.timings.steps += 1;
         lap.mark(&mut self.timings.other);
         Ok(())
+    }
+
+    /// After a failed step: evaluates the forces of the last good state again, with the springs
+    /// not advanced, and accepts that, so the contacts, their forces, the particles' forces and
+    /// the wall loads describe that state (positions and velocities are kept bit for bit; forces
+    /// and histories are re-derived from them, which differs from the step's own evaluation by
+    /// the half-step velocity the dashpots saw there). Nothing is booked in the energy ledger.
+    fn recover(&mut self) {
+        let mut state = std::mem::take(&mut self.particles.state);
+        let ok = self.evaluate_forces(&mut state, 0.0).is_ok();
+        self.particles.state = state;
+        self.pending_energy = None;
+        if ok {
+            self.commit_contacts();
+        }
     }
 
     /// Warns (once per simulation) about the first particle that moves more than half its
@@ -811,7 +835,14 @@ struct ForceContext<'a> {
 impl ForceContext<'_> {
     /// The particle-pair contacts of the current state with rolling model `R`: the touching
     /// pairs of the list, compacted into `next` in list order (their slots into `list.slot`).
-    fn evaluate_pairs<R: RollingModel>(&self, list: &mut NeighborList, cur: &PairContacts, next: &mut PairContacts, energy: Option<&mut Vec<ContactEnergy>>) {
+    fn evaluate_pairs<R: RollingModel>(
+        &self,
+        list: &mut NeighborList,
+        cur: &PairContacts,
+        next: &mut PairContacts,
+        forces: &mut Vec<PairForces>,
+        energy: Option<&mut Vec<ContactEnergy>>,
+    ) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
         // Which pairs touch (a distance test), then their slots in list order.
@@ -829,14 +860,14 @@ impl ForceContext<'_> {
             }
         }
         let m = next.pair.len();
-        reserve_headroom(&mut next.forces, m);
-        next.forces.resize(m, PairForces::default());
+        reserve_headroom(forces, m);
+        forces.resize(m, PairForces::default());
         let hist = <R::History as Stored>::get_mut(&mut next.history);
         reserve_headroom(hist, m);
         hist.resize(m, Default::default());
         let prev_hist = <R::History as Stored>::get(&cur.history).map_or(&[][..], |v| v.as_slice());
         let prev = &list.prev_slot;
-        let contacts = next.pair.par_iter().zip(next.forces.par_iter_mut()).zip(hist.par_iter_mut()).with_min_len(128);
+        let contacts = next.pair.par_iter().zip(forces.par_iter_mut()).zip(hist.par_iter_mut()).with_min_len(128);
         // A contact's histories from the accepted evaluation (fresh for a new contact).
         let load = |k: u32, h: &mut (TangentialHistory, R::History)| {
             let slot = prev[k as usize];
