@@ -28,11 +28,12 @@ fn finite(v: &crate::Vec3) -> bool {
     v.x.is_finite() && v.y.is_finite() && v.z.is_finite()
 }
 
-/// v_{n+½} = v_n + F_n Δt/(2m), ω likewise, x_{n+1} = x_n + v_{n+½} Δt, into `next`.
+/// v_{n+½} = v_n + F_n Δt/(2m), ω likewise, x_{n+1} = x_n + v_{n+½} Δt, into `next` (its
+/// forces and torques are left alone: the world hands the current ones over to be overwritten).
 pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) -> HalfStep {
     let cur = &p.state;
     let n = p.len();
-    for buf in [&mut next.position, &mut next.velocity, &mut next.angular_velocity, &mut next.force, &mut next.torque] {
+    for buf in [&mut next.position, &mut next.velocity, &mut next.angular_velocity] {
         buf.resize(n, Default::default());
     }
     let h = 0.5 * dt;

@@ -71,11 +71,11 @@ impl PairContacts {
     }
 }
 
-/// Room for `m` elements in `v`, with 10 % headroom when it must grow (not doubling: contact
-/// buffers are most of the memory).
+/// Room for `m` elements in `v`, with 5 % headroom when it must grow (not doubling: contact
+/// buffers are most of the memory; 5 % absorbs the step-to-step change of a settled bed's contacts).
 pub(crate) fn reserve_headroom<T>(v: &mut Vec<T>, m: usize) {
     if v.capacity() < m {
-        let want = m + m / 10;
+        let want = m + m / 20;
         v.reserve_exact(want - v.len());
     }
 }
@@ -227,9 +227,9 @@ impl NeighborList {
         }
         // Little slack: these live until the next build.
         for v in [&mut self.prev_slot, &mut self.slot, &mut self.adj] {
-            v.shrink_to(v.len() + v.len() / 10);
+            v.shrink_to(v.len() + v.len() / 20);
         }
-        self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 10);
+        self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 20);
         // Wall candidates: within the skin now.
         let skin = self.skin;
         self.wall_mask.clear();
@@ -247,6 +247,16 @@ impl NeighborList {
         self.wall_pose.extend(walls.iter().map(|w| w.pose));
         self.built_at.clear();
         self.built_at.extend_from_slice(pos);
+    }
+
+    /// Gives back unused capacity (after a checkpoint is read: serde grows vectors by doubling).
+    pub(crate) fn shrink_to_fit(&mut self) {
+        self.pairs.shrink_to_fit();
+        for v in [&mut self.adj_start, &mut self.adj, &mut self.prev_slot, &mut self.slot] {
+            v.shrink_to_fit();
+        }
+        self.wall_mask.shrink_to_fit();
+        self.built_at.shrink_to_fit();
     }
 
     /// Bytes held by the list (capacities), for the memory report.

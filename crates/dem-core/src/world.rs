@@ -476,6 +476,13 @@ impl Simulation {
     /// Bytes the engine holds for particles, the neighbour list and contacts (buffer
     /// capacities; walls' meshes excluded).
     pub fn memory_bytes(&self) -> usize {
+        self.memory_report().iter().map(|(_, b)| b).sum()
+    }
+
+    /// [`Simulation::memory_bytes`] by part: particle state (current and the step's next),
+    /// particle properties, neighbour list (pairs, slots, per-particle tables, cell grid),
+    /// pair contacts (indices and histories, accepted and next), pair forces, wall contacts.
+    pub fn memory_report(&self) -> Vec<(&'static str, usize)> {
         let v3 = size_of::<Vec3>();
         let state =
             |s: &ParticleState| (s.position.capacity() + s.velocity.capacity() + s.angular_velocity.capacity() + s.force.capacity() + s.torque.capacity()) * v3;
@@ -483,15 +490,14 @@ impl Simulation {
         let props =
             p.id.capacity() * 8 + (p.radius.capacity() + p.mass.capacity() + p.inertia.capacity()) * 8 + p.material.capacity() * size_of::<MaterialId>();
         let walls = |b: &[WallBlock]| b.iter().map(|b| b.records.capacity() * size_of::<WallRecord>() + b.scratch.capacity() * 64).sum::<usize>();
-        state(&p.state)
-            + state(&self.next)
-            + props
-            + self.list.bytes()
-            + self.pair_contacts.bytes()
-            + self.next_pair_contacts.bytes()
-            + self.pair_forces.capacity() * size_of::<PairForces>()
-            + walls(&self.wall_blocks)
-            + walls(&self.next_wall_blocks)
+        vec![
+            ("particle_state", state(&p.state) + state(&self.next)),
+            ("particle_properties", props),
+            ("neighbor_list", self.list.bytes()),
+            ("pair_contacts", self.pair_contacts.bytes() + self.next_pair_contacts.bytes()),
+            ("pair_forces", self.pair_forces.capacity() * size_of::<PairForces>()),
+            ("wall_contacts", walls(&self.wall_blocks) + walls(&self.next_wall_blocks)),
+        ]
     }
     /// Starts (or stops) the energy ledger of [`crate::energy`]: from now on every evaluation
     /// also books stored energy, wall work and dissipation (a few per cent more time per step).
@@ -727,16 +733,26 @@ impl Simulation {
         let mut bad = half.non_finite;
         if !bad {
             lap.mark(&mut self.timings.integrate);
-            self.evaluate_forces(&mut next, dt)?;
+            // The forces are kept once: the old ones, read by the half kick above, are
+            // overwritten by the new evaluation (a failed step re-derives them in `recover`).
+            std::mem::swap(&mut next.force, &mut self.particles.state.force);
+            std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
+            let evaluated = self.evaluate_forces(&mut next, dt);
             lap = Lap::start();
-            bad = integrator::second_half(&self.particles, &mut next, dt).non_finite;
+            bad = evaluated.is_err() || integrator::second_half(&self.particles, &mut next, dt).non_finite;
+            if bad {
+                std::mem::swap(&mut next.force, &mut self.particles.state.force);
+                std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
+            }
+            if let Err(e) = evaluated {
+                self.next = next;
+                self.recover();
+                return Err(e);
+            }
         }
         lap.mark(&mut self.timings.integrate);
         if let Some((k, quantity)) = bad.then(|| integrator::first_non_finite(&next)).flatten() {
             self.next = next;
-            for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
-                w.pose = *p;
-            }
             self.recover();
             return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
         }
@@ -750,12 +766,15 @@ impl Simulation {
         Ok(())
     }
 
-    /// After a failed step: evaluates the forces of the last good state again, with the springs
+    /// After a failed step: puts the walls back, evaluates the forces of the last good state again, with the springs
     /// not advanced, and accepts that, so the contacts, their forces, the particles' forces and
     /// the wall loads describe that state (positions and velocities are kept bit for bit; forces
     /// and histories are re-derived from them, which differs from the step's own evaluation by
     /// the half-step velocity the dashpots saw there). Nothing is booked in the energy ledger.
     fn recover(&mut self) {
+        for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
+            w.pose = *p;
+        }
         let mut state = std::mem::take(&mut self.particles.state);
         let ok = self.evaluate_forces(&mut state, 0.0).is_ok();
         self.particles.state = state;

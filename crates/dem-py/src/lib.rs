@@ -530,9 +530,18 @@ impl Simulation {
     fn neighbor_builds(&self) -> u64 {
         self.inner.neighbor_builds()
     }
-    /// Bytes the engine holds for particles, neighbour list and contacts (wall meshes excluded).
-    fn memory_bytes(&self) -> usize {
-        self.inner.memory_bytes()
+    /// Bytes the engine holds for particles, neighbour list and contacts (wall meshes excluded);
+    /// `by_part=True` gives a dict of the parts instead.
+    #[pyo3(signature = (by_part = false))]
+    fn memory_bytes<'py>(&self, py: Python<'py>, by_part: bool) -> PyResult<Bound<'py, PyAny>> {
+        if !by_part {
+            return Ok(self.inner.memory_bytes().into_pyobject(py)?.into_any());
+        }
+        let d = PyDict::new(py);
+        for (k, v) in self.inner.memory_report() {
+            d.set_item(k, v)?;
+        }
+        Ok(d.into_any())
     }
     /// Wall-clock seconds spent in each phase of the step so far, like LAMMPS' breakdown:
     /// {"steps", "neighbor", "pairs", "walls", "reduce", "integrate", "other", "total"}.

@@ -49,6 +49,12 @@ impl Simulation {
             return Err(err(what, format!("{} unexpected bytes after the state", rest.len())));
         }
         sim.compiled = sim.interactions.compile(&sim.materials);
+        // serde grows vectors by doubling: give the slack back (memory reports, big beds).
+        sim.list.shrink_to_fit();
+        sim.pair_contacts.pair.shrink_to_fit();
+        sim.pair_contacts.history.shrink_to_fit();
+        sim.pair_forces.shrink_to_fit();
+        sim.wall_blocks.iter_mut().for_each(|b| b.records.shrink_to_fit());
         Ok(sim)
     }
 

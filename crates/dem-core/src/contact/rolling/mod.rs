@@ -234,6 +234,17 @@ impl PairHistories {
         }
     }
 
+    /// Gives back unused capacity.
+    pub fn shrink_to_fit(&mut self) {
+        match self {
+            PairHistories::Plain(v) => v.shrink_to_fit(),
+            PairHistories::Epsd(v) => v.shrink_to_fit(),
+            PairHistories::EpsdPair(v) => v.shrink_to_fit(),
+            PairHistories::Slider(v) => v.shrink_to_fit(),
+            PairHistories::Any(v) => v.shrink_to_fit(),
+        }
+    }
+
     /// Bytes of the buffer's capacity.
     pub fn bytes(&self) -> usize {
         fn b<T>(v: &Vec<T>) -> usize {
