@@ -158,3 +158,27 @@ def test_timings_account_for_the_run_by_phase(glass_sim):
     assert 0.5 * wall < t["total"] <= wall, f"phases {t['total']:.4f} s of {wall:.4f} s"
     sim.timings(reset=True)
     assert sim.timings()["steps"] == 0 and sim.timings()["total"] == 0.0
+
+
+def test_rows_stay_in_id_order_when_the_engine_sorts_particles():
+    # The engine re-orders big beds in memory by cell (sort_every steps); every array keeps rows
+    # in id order, and the run follows the unsorted one to rounding.
+    def run(sort_every: int) -> demcal.Simulation:
+        sim = demcal.Simulation(2e-5, threads=1)
+        m = sim.add_material(density=2500.0, youngs_modulus=5e6, poisson_ratio=0.25)
+        sim.set_interaction(m, m, restitution=0.5, sliding_friction=0.5)
+        sim.add_box((-0.01, -0.01, -0.01), (0.15, 0.15, 1.0), material=m, inside=True)
+        x = jittered_lattice(13, 0.0112, seed=3)
+        order = np.random.default_rng(4).permutation(len(x))  # scrambled insertion order
+        sim.add_particles(x[order], np.full(len(x), 0.005), material=m, velocities=np.random.default_rng(5).uniform(-0.5, 0.5, (len(x), 3)))
+        sim.sort_every = sort_every
+        sim.step(150)
+        return sim
+
+    plain, sorted_ = run(0), run(50)
+    assert plain.sort_every == 0 and sorted_.sort_every == 50
+    np.testing.assert_array_equal(sorted_.ids, np.arange(2197))
+    np.testing.assert_array_equal(sorted_.radii, plain.radii)
+    np.testing.assert_allclose(sorted_.positions, plain.positions, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sorted_.velocities, plain.velocities, rtol=0, atol=1e-6)
+    assert len(sorted_.contacts()["i"]) == len(plain.contacts()["i"]) > 100

@@ -249,6 +249,20 @@ impl NeighborList {
         self.built_at.extend_from_slice(pos);
     }
 
+    /// The particles in the cell grid's order (see [`CellList::spatial_order`]).
+    pub(crate) fn spatial_order(&mut self, pos: &[Vec3], radius: &[f64], out: &mut Vec<u32>) {
+        self.cells.spatial_order(pos, radius, out);
+    }
+
+    /// The particles were renumbered (`new_index[old]`): the pairs follow, and the list is
+    /// rebuilt at the next evaluation (which carries the histories over by ids, as always).
+    pub(crate) fn renumber(&mut self, new_index: &[u32]) {
+        for p in &mut self.pairs {
+            *p = (new_index[p.0 as usize], new_index[p.1 as usize]);
+        }
+        self.invalidate();
+    }
+
     /// Gives back unused capacity (after a checkpoint is read: serde grows vectors by doubling).
     pub(crate) fn shrink_to_fit(&mut self) {
         self.pairs.shrink_to_fit();

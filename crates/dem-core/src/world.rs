@@ -184,6 +184,22 @@ pub struct Simulation {
     /// Time per phase of the step (see [`Timings`]).
     #[serde(skip)]
     timings: Timings,
+    /// Steps between spatial re-orderings of the particles (0: never); see
+    /// [`Simulation::set_sort_every`].
+    sort_every: Option<u64>,
+}
+
+/// Default of [`Simulation::set_sort_every`] (LAMMPS' `atom_modify sort` default is 1000 steps too).
+pub const SORT_EVERY: u64 = 1000;
+
+/// Fewer particles than this are never re-ordered (they fit in the caches in any order).
+const SORT_MIN_PARTICLES: usize = 2048;
+
+/// `v` re-ordered so that element k is the old `v[order[k]]`.
+fn permute<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+    if v.len() == order.len() {
+        *v = order.iter().map(|&o| v[o as usize]).collect();
+    }
 }
 
 /// Default of [`Simulation::set_max_insert_overlap`].
@@ -250,6 +266,61 @@ impl Simulation {
     pub fn set_max_insert_overlap(&mut self, fraction: f64) -> Result<()> {
         self.max_insert_overlap = Some(overlap_limit(fraction)?);
         Ok(())
+    }
+
+    /// Re-orders the particles in memory by their cell in space every `steps` steps (0: never;
+    /// default [`SORT_EVERY`]; beds of fewer than 2048 particles are left as they are), so that
+    /// neighbours in space are neighbours in memory: the force loop then reads the caches, not
+    /// main memory. Ids stay the same and histories follow; array indices of
+    /// [`Simulation::particles`] change (the Python accessors return rows in id order).
+    pub fn set_sort_every(&mut self, steps: u64) {
+        self.sort_every = Some(steps);
+    }
+
+    /// See [`Simulation::set_sort_every`].
+    pub fn sort_every(&self) -> u64 {
+        self.sort_every.unwrap_or(SORT_EVERY)
+    }
+
+    /// Re-orders the particles by cell (see [`Simulation::set_sort_every`]) between steps: the
+    /// particle arrays, the list's pairs and the accepted wall contacts are renumbered (the
+    /// list is rebuilt at the next evaluation); the accepted pair contacts refer to list
+    /// entries and need nothing. Returns whether the order changed.
+    fn sort_particles(&mut self) -> bool {
+        let p = &mut self.particles;
+        let mut order = Vec::with_capacity(p.len());
+        self.list.spatial_order(&p.state.position, &p.radius, &mut order);
+        if order.iter().enumerate().all(|(k, &o)| k == o as usize) {
+            return false;
+        }
+        let mut new_index = vec![0u32; order.len()];
+        for (k, &o) in order.iter().enumerate() {
+            new_index[o as usize] = k as u32;
+        }
+        permute(&mut p.id, &order);
+        permute(&mut p.radius, &order);
+        permute(&mut p.mass, &order);
+        permute(&mut p.inertia, &order);
+        permute(&mut p.material, &order);
+        let s = &mut p.state;
+        for v in [&mut s.position, &mut s.velocity, &mut s.angular_velocity, &mut s.force, &mut s.torque] {
+            permute(v, &order);
+        }
+        self.list.renumber(&new_index);
+        // Wall contacts are kept in blocks by particle, sorted: renumber, re-sort (stably, so a
+        // particle's contacts keep their order), re-block.
+        let mut records: Vec<WallRecord> = self.wall_blocks.iter_mut().flat_map(|b| b.records.drain(..)).collect();
+        for r in &mut records {
+            r.a = new_index[r.a as usize];
+        }
+        records.sort_by_key(|r| r.a);
+        for b in &mut self.wall_blocks {
+            b.records.clear();
+        }
+        for r in records {
+            self.wall_blocks[r.a as usize / WALL_BLOCK].records.push(r);
+        }
+        true
     }
 
     /// See [`Simulation::set_max_insert_overlap`].
@@ -715,6 +786,12 @@ impl Simulation {
     /// One step; runs on a worker of the pool (see [`Simulation::step_n`]).
     fn step_in_pool(&mut self) -> Result<()> {
         self.prepare()?;
+        let every = self.sort_every();
+        if every > 0 && self.steps > 0 && self.steps % every == 0 && self.particles.len() >= SORT_MIN_PARTICLES {
+            let mut lap = Lap::start();
+            self.sort_particles();
+            lap.mark(&mut self.timings.other);
+        }
         let mut lap = Lap::start();
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);

@@ -212,6 +212,37 @@ impl Simulation {
         Ok(Simulation { inner })
     }
 
+    /// The engine's index of each row (row r = particle id r: ids are 0, 1, 2, ... and never
+    /// removed), or None while the engine keeps them in that order.
+    fn row_index(&self) -> Option<Vec<usize>> {
+        let ids = &self.inner.particles().id;
+        if ids.iter().enumerate().all(|(k, i)| i.0 == k as u64) {
+            return None;
+        }
+        let mut idx = vec![0usize; ids.len()];
+        for (k, i) in ids.iter().enumerate() {
+            idx[i.0 as usize] = k;
+        }
+        Some(idx)
+    }
+
+    /// A per-particle array in row (id) order.
+    fn rows<'py, T: Copy, U: numpy::Element>(&self, py: Python<'py>, v: &[T], f: impl Fn(T) -> U) -> Bound<'py, PyAny> {
+        let out: Vec<U> = match self.row_index() {
+            None => v.iter().map(|&x| f(x)).collect(),
+            Some(idx) => idx.iter().map(|&k| f(v[k])).collect(),
+        };
+        Array1::from_vec(out).into_pyarray(py).into_any()
+    }
+
+    /// A per-particle (N, 3) array in row (id) order.
+    fn rows3<'py>(&self, py: Python<'py>, v: &[Vec3]) -> Bound<'py, PyAny> {
+        match self.row_index() {
+            None => vec3_array(py, v.iter().copied()),
+            Some(idx) => vec3_array(py, idx.iter().map(|&k| v[k])),
+        }
+    }
+
     fn emit_warnings(&mut self, py: Python<'_>) -> PyResult<()> {
         let msgs = self.inner.take_warnings();
         if msgs.is_empty() {
@@ -559,45 +590,58 @@ impl Simulation {
         }
         Ok(d)
     }
-    /// Stable particle ids (copy).
+    /// Stable particle ids (copy): 0, 1, 2, ... in the order the particles were added, which is
+    /// the row order of every per-particle array (the engine may keep them in another order).
     #[getter]
     fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_iter(self.inner.particles().id.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any()
+        self.rows(py, &self.inner.particles().id, |i| i.0 as i64)
     }
     /// Positions (N, 3), m (copy).
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        vec3_array(py, self.inner.particles().state.position.iter().copied())
+        self.rows3(py, &self.inner.particles().state.position)
     }
     /// Velocities (N, 3), m/s (copy).
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        vec3_array(py, self.inner.particles().state.velocity.iter().copied())
+        self.rows3(py, &self.inner.particles().state.velocity)
     }
     /// Angular velocities (N, 3), rad/s (copy).
     #[getter]
     fn angular_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        vec3_array(py, self.inner.particles().state.angular_velocity.iter().copied())
+        self.rows3(py, &self.inner.particles().state.angular_velocity)
     }
     /// Total forces (contacts + gravity) of the last evaluation (N, 3), N (copy).
     #[getter]
     fn forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        vec3_array(py, self.inner.particles().state.force.iter().copied())
+        self.rows3(py, &self.inner.particles().state.force)
     }
     /// Radii (N,), m (copy).
     #[getter]
     fn radii<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_vec(self.inner.particles().radius.clone()).into_pyarray(py).into_any()
+        self.rows(py, &self.inner.particles().radius, |r| r)
     }
     /// Masses (N,), kg (copy).
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_vec(self.inner.particles().mass.clone()).into_pyarray(py).into_any()
+        self.rows(py, &self.inner.particles().mass, |m| m)
     }
     /// Material id of each particle (N,) (copy).
     #[getter]
     fn materials<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_iter(self.inner.particles().material.iter().map(|m| m.0 as i64)).into_pyarray(py).into_any()
+        self.rows(py, &self.inner.particles().material, |m| m.0 as i64)
+    }
+
+    /// Steps between spatial re-orderings of the particles in memory (0: never; default 1000;
+    /// beds under 2048 particles are never re-ordered). Rows of every array stay in id order.
+    #[getter]
+    fn sort_every(&self) -> u64 {
+        self.inner.sort_every()
+    }
+
+    #[setter]
+    fn set_sort_every(&mut self, steps: u64) {
+        self.inner.set_sort_every(steps);
     }
 
     /// Largest overlap a new sphere may have with a wall or another sphere, as a fraction of the

@@ -8,6 +8,20 @@
 use crate::math::Vec3;
 use rayon::prelude::*;
 
+/// Placement of the grid: lower corner, inverse cell edge, cells per axis.
+struct Grid {
+    lo: Vec3,
+    inv_h: f64,
+    dims: [usize; 3],
+}
+
+impl Grid {
+    #[inline(always)]
+    fn coord(&self, x: &Vec3) -> [usize; 3] {
+        [0, 1, 2].map(|k| (((x[k] - self.lo[k]) * self.inv_h).min(1e12) as usize).min(self.dims[k] - 1))
+    }
+}
+
 /// Reusable buffers of the cell grid.
 #[derive(Debug, Clone, Default)]
 pub struct CellList {
@@ -27,14 +41,22 @@ impl CellList {
         self.pairs_within(pos, radius, 0.0, out)
     }
 
-    /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b + `margin` (a Verlet list
-    /// with skin `margin`), appending to `out` (cleared).
-    pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) {
+    /// The particle indices in cell order (cells of the pair search's size, x fastest, then y,
+    /// then z; by index within a cell): an order in which particles near in space are near in
+    /// memory. Written to `out` (cleared).
+    pub fn spatial_order(&mut self, pos: &[Vec3], radius: &[f64], out: &mut Vec<u32>) {
         out.clear();
-        let n = pos.len();
-        if n < 2 {
+        if pos.len() < 2 {
+            out.extend(0..pos.len() as u32);
             return;
         }
+        self.grid(pos, radius, 0.0);
+        out.extend_from_slice(&self.sorted);
+    }
+
+    /// Sorts the particles into cells of edge ≥ 2 R_max + `margin` (counting sort, stable).
+    fn grid(&mut self, pos: &[Vec3], radius: &[f64], margin: f64) -> Grid {
+        let n = pos.len();
         let mut lo = pos[0];
         let mut hi = pos[0];
         let mut rmax: f64 = 0.0;
@@ -54,12 +76,11 @@ impl CellList {
             }
             h *= 2.0;
         };
-        let inv_h = 1.0 / h;
-        let coord = |x: &Vec3| -> [usize; 3] { [0, 1, 2].map(|k| (((x[k] - lo[k]) * inv_h).min(1e12) as usize).min(dims[k] - 1)) };
+        let g = Grid { lo, inv_h: 1.0 / h, dims };
         let ncell = dims[0] * dims[1] * dims[2];
         self.cell_of.clear();
         self.cell_of.extend(pos.iter().map(|x| {
-            let c = coord(x);
+            let c = g.coord(x);
             (c[2] * dims[1] + c[1]) * dims[0] + c[0]
         }));
         self.start.clear();
@@ -77,6 +98,19 @@ impl CellList {
             self.sorted[fill[c]] = i as u32;
             fill[c] += 1;
         }
+        g
+    }
+
+    /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b + `margin` (a Verlet list
+    /// with skin `margin`), appending to `out` (cleared).
+    pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) {
+        out.clear();
+        let n = pos.len();
+        if n < 2 {
+            return;
+        }
+        let g = self.grid(pos, radius, margin);
+        let (dims, coord) = (g.dims, |x: &Vec3| g.coord(x));
         let (start, sorted) = (&self.start, &self.sorted);
         // Chunks of particles in parallel, each into its own buffer, concatenated in order.
         const CHUNK: usize = 512;
