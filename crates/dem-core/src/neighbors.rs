@@ -92,8 +92,40 @@ pub(crate) struct WallRecord {
     pub overlap: f64,
     pub normal: Vec3,
     pub point: Vec3,
-    pub forces: ContactForces,
+    pub forces: WallForces,
     pub history: ContactHistory,
+}
+
+/// What a wall contact exerts on its particle (the wall takes the opposite force at the point).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub(crate) struct WallForces {
+    /// Normal + tangential force, N.
+    pub force: Vec3,
+    /// Torque on the particle, N·m.
+    pub torque: Vec3,
+    /// The rolling-resistance part of `torque`, N·m.
+    pub rolling_torque: Vec3,
+}
+
+impl WallForces {
+    #[inline(always)]
+    pub(crate) fn from_forces(f: &ContactForces) -> Self {
+        WallForces { force: f.force(), torque: f.torque_i, rolling_torque: f.rolling_torque_i }
+    }
+
+    /// The full record along the contact normal `n` (the tangential force lies in the contact
+    /// plane); the wall's side is the reaction: −rolling torque, no lever.
+    pub(crate) fn expand(&self, n: &Vec3) -> ContactForces {
+        let normal_force = n * self.force.dot(n);
+        ContactForces {
+            normal_force,
+            tangential_force: self.force - normal_force,
+            torque_i: self.torque,
+            torque_j: -self.rolling_torque,
+            rolling_torque_i: self.rolling_torque,
+            rolling_torque_j: -self.rolling_torque,
+        }
+    }
 }
 
 /// Wall contacts of a block of particles, with a scratch buffer for the wall queries; kept

@@ -9,7 +9,7 @@ use crate::integrator;
 use crate::interaction::{CompiledInteractions, InteractionParams, InteractionTable};
 use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
-use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, WallBlock, WallRecord, NONE, WALL_BLOCK};
+use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, WallBlock, WallForces, WallRecord, NONE, WALL_BLOCK};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
@@ -108,7 +108,7 @@ pub struct ContactRecord {
     pub normal: Vec3,
     /// Contact point x_c, m.
     pub point: Vec3,
-    /// Forces and torques.
+    /// Forces and torques (at a wall, the j side holds the reaction of the rolling torque).
     pub forces: ContactForces,
     /// History after this evaluation.
     pub history: ContactHistory,
@@ -517,7 +517,7 @@ impl Simulation {
                 overlap: r.overlap,
                 normal: r.normal,
                 point: r.point,
-                forces: r.forces,
+                forces: r.forces.expand(&r.normal),
                 history: r.history,
             });
         }
@@ -670,7 +670,7 @@ impl Simulation {
             w.torque = Vec3::zeros();
         }
         for r in self.wall_blocks.iter().flat_map(|b| &b.records) {
-            let f = -r.forces.force();
+            let f = -r.forces.force;
             let wall = &mut self.walls[r.w as usize];
             wall.force += f;
             wall.torque += r.point.cross(&f);
@@ -761,8 +761,8 @@ impl Simulation {
         }
         for r in next_wall_blocks.iter().flat_map(|b| &b.records) {
             let a = r.a as usize;
-            state.force[a] += r.forces.force();
-            state.torque[a] += r.forces.torque_i;
+            state.force[a] += r.forces.force;
+            state.torque[a] += r.forces.torque;
         }
         lap.mark(&mut timings.reduce);
         Ok(())
@@ -1005,6 +1005,11 @@ impl ForceContext<'_> {
             for a in b * WALL_BLOCK..((b + 1) * WALL_BLOCK).min(n) {
                 self.walls_of::<R>(a, mask[a], block);
             }
+            // A block keeps its buffer between steps, but not the peak of a past flow through it.
+            let len = block.records.len();
+            if block.records.capacity() > len + len / 2 + 16 {
+                block.records.shrink_to(len + len / 4 + 8);
+            }
         });
     }
 
@@ -1150,7 +1155,7 @@ impl ForceContext<'_> {
                 } else {
                     contact::resolve::<R>(params, &input, &mut history, self.dt)
                 };
-                block.records.push(WallRecord { a: a as u32, w: w as u32, sub, overlap: wc.overlap, normal: n, point, forces, history });
+                block.records.push(WallRecord { a: a as u32, w: w as u32, sub, overlap: wc.overlap, normal: n, point, forces: WallForces::from_forces(&forces), history });
             }
         }
     }

@@ -25,15 +25,15 @@ impl Grid {
 /// Reusable buffers of the cell grid.
 #[derive(Debug, Clone, Default)]
 pub struct CellList {
-    cell_of: Vec<usize>,
-    start: Vec<usize>,
+    cell_of: Vec<u32>,
+    start: Vec<u32>,
     sorted: Vec<u32>,
 }
 
 impl CellList {
     /// Bytes held (capacities), for memory reports.
     pub fn bytes(&self) -> usize {
-        (self.cell_of.capacity() + self.start.capacity()) * size_of::<usize>() + self.sorted.capacity() * 4
+        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
@@ -81,23 +81,33 @@ impl CellList {
         self.cell_of.clear();
         self.cell_of.extend(pos.iter().map(|x| {
             let c = g.coord(x);
-            (c[2] * dims[1] + c[1]) * dims[0] + c[0]
+            ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as u32
         }));
         self.start.clear();
+        // A grid far smaller than the last one (a bed that has settled) gives the memory back.
+        if self.start.capacity() > 2 * (ncell + 1) + 1024 {
+            self.start.shrink_to(ncell + 1);
+        }
         self.start.resize(ncell + 1, 0);
         for &c in &self.cell_of {
-            self.start[c + 1] += 1;
+            self.start[c as usize + 1] += 1;
         }
         for c in 0..ncell {
             self.start[c + 1] += self.start[c];
         }
         self.sorted.clear();
         self.sorted.resize(n, 0);
-        let mut fill = self.start.clone();
+        // Fill pointers: the starts, shifted by one as they advance (no second array).
         for (i, &c) in self.cell_of.iter().enumerate() {
-            self.sorted[fill[c]] = i as u32;
-            fill[c] += 1;
+            let f = &mut self.start[c as usize];
+            self.sorted[*f as usize] = i as u32;
+            *f += 1;
         }
+        // Each start now holds the next cell's start: shift back.
+        for c in (1..=ncell).rev() {
+            self.start[c] = self.start[c - 1];
+        }
+        self.start[0] = 0;
         g
     }
 
@@ -127,7 +137,7 @@ impl CellList {
                             let x0 = c[0].saturating_sub(1);
                             let x1 = (c[0] + 2).min(dims[0]);
                             // Cells x0..x1 of a row are contiguous in the sorted array.
-                            for &b in &sorted[start[row + x0]..start[row + x1]] {
+                            for &b in &sorted[start[row + x0] as usize..start[row + x1] as usize] {
                                 let b = b as usize;
                                 if b <= a {
                                     continue;
