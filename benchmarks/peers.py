@@ -133,12 +133,14 @@ def run_demcal_child(args: argparse.Namespace) -> None:
     sim.add_box((0.0, 0.0, 0.0), (BOX[0], BOX[1], float(data["height"]) + 0.1), material=mat, inside=True)
     sim.add_particles(pos, np.full(len(pos), 0.5 * D), material=mat)
     sim.step(1)  # compile the interactions, first neighbour list
+    sim.timings(reset=True)
     t0 = time.perf_counter()
     sim.step(args.steps - 1)
     loop = time.perf_counter() - t0
     x, v, w = sim.positions, sim.velocities, sim.angular_velocities
     res = {"loop_s": loop * args.steps / (args.steps - 1), "memory_bytes": sim.memory_bytes(),
-           "neighbor_builds": sim.neighbor_builds, "contacts": sim.n_contacts}
+           "neighbor_builds": sim.neighbor_builds, "contacts": sim.n_contacts,
+           "timings": sim.timings(), "memory_by_part": sim.memory_bytes(by_part=True)}
     res.update(cross_check(x, sim.radii, v, w))
     print("RESULT " + json.dumps(res), flush=True)
 
@@ -355,6 +357,15 @@ def report(rows: list[dict], args: argparse.Namespace) -> None:
         if one:
             extra.append(f"demcal memory at n = {n}: {one['memory_bytes'] / n:.0f} bytes per particle "
                          f"(particles, neighbour list, contacts and their histories; {one['contacts']} contacts)")
+        for cores in args.cores:
+            r = by.get(("demcal", n, cores))
+            if r and "timings" in r:
+                t = r["timings"]
+                parts = ", ".join(f"{k} {100 * t[k] / t['total']:.0f} %" for k in ("pairs", "reduce", "neighbor", "walls", "integrate", "other"))
+                extra.append(f"demcal time by phase at n = {n}, {cores} thread(s): {parts} ({r['neighbor_builds']} list builds)")
+        if one and "memory_by_part" in one:
+            extra.append(f"demcal memory by part at n = {n} (bytes per particle): "
+                         + ", ".join(f"{k} {v / n:.0f}" for k, v in one["memory_by_part"].items()))
         lg = by.get(("liggghts", n, 1))
         if one and lg:
             extra.append(f"cross-check at n = {n}: coordination demcal/LIGGGHTS {one['coordination'] / lg['coordination']:.3f}, "
