@@ -88,3 +88,25 @@ fn sorted_runs_give_the_same_bits_for_one_and_two_threads() {
     assert!(a.position.iter().zip(&b.position).all(|(p, q)| p.iter().zip(q.iter()).all(|(x, y)| x.to_bits() == y.to_bits())));
     assert!(a.angular_velocity.iter().zip(&b.angular_velocity).all(|(p, q)| p.iter().zip(q.iter()).all(|(x, y)| x.to_bits() == y.to_bits())));
 }
+
+#[test]
+fn a_restart_across_sorts_gives_the_same_bits() {
+    // Saved between two sorts (every 25 steps), loaded, continued across the next sort: the
+    // same bits as the run that never stopped.
+    let mut whole = bed(25, 2);
+    whole.step_n(70).unwrap();
+    let mut first = bed(25, 2);
+    first.step_n(40).unwrap();
+    let bytes = first.to_checkpoint_bytes().unwrap();
+    let mut second = Simulation::from_checkpoint_bytes(&bytes, std::path::Path::new("<memory>")).unwrap();
+    second.set_threads(Some(1)).unwrap();
+    second.step_n(30).unwrap();
+    assert_eq!(whole.particles().id, second.particles().id, "the same order after the sorts");
+    let (a, b) = (&whole.particles().state, &second.particles().state);
+    for (p, q) in [(&a.position, &b.position), (&a.velocity, &b.velocity), (&a.angular_velocity, &b.angular_velocity)] {
+        assert!(p.iter().zip(q.iter()).all(|(u, v)| u.iter().zip(v.iter()).all(|(x, y)| x.to_bits() == y.to_bits())));
+    }
+    let (ca, cb) = (whole.contacts(), second.contacts());
+    assert_eq!(ca.len(), cb.len());
+    assert!(ca.iter().zip(&cb).all(|(x, y)| x.i == y.i && x.j == y.j && x.history == y.history));
+}
