@@ -466,7 +466,8 @@ impl Simulation {
     pub fn steps(&self) -> u64 {
         self.steps
     }
-    /// The particles and their state.
+    /// The particles and their state, in the engine's order: it changes when the particles are
+    /// re-ordered in space (see [`Simulation::set_sort_every`]); find a particle by its `id`.
     pub fn particles(&self) -> &ParticleSet {
         &self.particles
     }
