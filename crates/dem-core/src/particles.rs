@@ -98,6 +98,24 @@ impl ParticleSet {
         id
     }
 
+    /// Re-orders every per-particle array so that index k holds the particle that was at
+    /// `order[k]` (a permutation of 0..len); ids travel with their particles.
+    pub(crate) fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            assert_eq!(v.len(), order.len(), "a per-particle array out of step with the particles");
+            *v = order.iter().map(|&o| v[o as usize]).collect();
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inertia, order);
+        apply(&mut self.material, order);
+        let s = &mut self.state;
+        for v in [&mut s.position, &mut s.velocity, &mut s.angular_velocity, &mut s.force, &mut s.torque] {
+            apply(v, order);
+        }
+    }
+
     /// Translational and rotational kinetic energy, J.
     pub fn kinetic_energy(&self) -> (f64, f64) {
         let s = &self.state;

@@ -195,12 +195,7 @@ pub const SORT_EVERY: u64 = 1000;
 /// Fewer particles than this are never re-ordered (they fit in the caches in any order).
 const SORT_MIN_PARTICLES: usize = 2048;
 
-/// `v` re-ordered so that element k is the old `v[order[k]]`.
-fn permute<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
-    if v.len() == order.len() {
-        *v = order.iter().map(|&o| v[o as usize]).collect();
-    }
-}
+
 
 /// Default of [`Simulation::set_max_insert_overlap`].
 pub const MAX_INSERT_OVERLAP: f64 = 0.05;
@@ -297,15 +292,7 @@ impl Simulation {
         for (k, &o) in order.iter().enumerate() {
             new_index[o as usize] = k as u32;
         }
-        permute(&mut p.id, &order);
-        permute(&mut p.radius, &order);
-        permute(&mut p.mass, &order);
-        permute(&mut p.inertia, &order);
-        permute(&mut p.material, &order);
-        let s = &mut p.state;
-        for v in [&mut s.position, &mut s.velocity, &mut s.angular_velocity, &mut s.force, &mut s.torque] {
-            permute(v, &order);
-        }
+        p.permute(&order);
         self.list.renumber(&new_index);
         // Wall contacts are kept in blocks by particle, sorted: renumber, re-sort (stably, so a
         // particle's contacts keep their order), re-block.
