@@ -197,6 +197,9 @@ const SORT_MIN_PARTICLES: usize = 2048;
 
 
 
+/// Pieces the pair list is cut into for the parallel contact test and numbering.
+const TEST_PIECES: usize = 64;
+
 /// Default of [`Simulation::set_max_insert_overlap`].
 pub const MAX_INSERT_OVERLAP: f64 = 0.05;
 
@@ -929,20 +932,43 @@ impl ForceContext<'_> {
     ) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
-        // Which pairs touch (a distance test), then their slots in list order.
-        list.slot.par_iter_mut().zip(pairs.par_iter()).with_min_len(2048).for_each(|(slot, &(i, j))| {
-            let (i, j) = (i as usize, j as usize);
-            // The same test as `pair_geometry`, so every slot is a contact.
-            let dist = (s.position[i] - s.position[j]).norm();
-            *slot = if p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0 { 0 } else { NONE };
-        });
-        next.pair.clear();
-        for (k, slot) in list.slot.iter_mut().enumerate() {
-            if *slot != NONE {
-                *slot = next.pair.len() as u32;
-                next.pair.push(k as u32);
+        // Which pairs touch (a distance test), then their slots in list order: the list is cut
+        // into a fixed number of pieces (the same for any thread count), each counts its
+        // contacts, and each then numbers its own from its offset, all in parallel.
+        let piece = pairs.len().div_ceil(TEST_PIECES).max(1);
+        let mut counts = [0u32; TEST_PIECES];
+        list.slot.par_chunks_mut(piece).zip(pairs.par_chunks(piece)).zip(counts.par_iter_mut()).for_each(|((slots, prs), count)| {
+            for (slot, &(i, j)) in slots.iter_mut().zip(prs) {
+                let (i, j) = (i as usize, j as usize);
+                // The same test as `pair_geometry`, so every slot is a contact.
+                let dist = (s.position[i] - s.position[j]).norm();
+                let touching = p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0;
+                *slot = if touching { 0 } else { NONE };
+                *count += touching as u32;
             }
-        }
+        });
+        let m: usize = counts.iter().map(|&c| c as usize).sum();
+        next.pair.clear();
+        next.pair.resize(m, 0);
+        let (mut rest, mut offset) = (&mut next.pair[..], 0u32);
+        let outs: [(&mut [u32], u32); TEST_PIECES] = std::array::from_fn(|c| {
+            let (mine, others) = std::mem::take(&mut rest).split_at_mut(counts[c] as usize);
+            rest = others;
+            offset += counts[c];
+            (mine, offset - counts[c])
+        });
+        list.slot.par_chunks_mut(piece).enumerate().zip(outs).for_each(|((c, slots), (out, offset))| {
+            let mut next_out = out.iter_mut();
+            let first = (c * piece) as u32;
+            let mut n = offset;
+            for (k, slot) in slots.iter_mut().enumerate() {
+                if *slot != NONE {
+                    *slot = n;
+                    n += 1;
+                    *next_out.next().expect("counted") = first + k as u32;
+                }
+            }
+        });
         let m = next.pair.len();
         reserve_headroom(forces, m);
         forces.resize(m, PairForces::default());
