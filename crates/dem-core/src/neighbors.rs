@@ -7,9 +7,10 @@
 //!
 //! Each evaluation compacts the touching pairs, in list order, into a [`PairContacts`]; every
 //! pair remembers the slot of its contact in the last accepted evaluation, so a contact finds
-//! its history by index, with no hashing in the force loop, and a pair that is not touching
-//! costs nothing but its distance test. Histories follow the particle ids (the smaller id is
-//! `i`), so they survive a rebuild of the list: only then is a hash map used, to carry them over.
+//! its history by index, with no hashing, and a pair that is not touching costs nothing but its
+//! distance test. Histories follow the particle ids (the smaller id is `i`), so they survive a
+//! rebuild of the list: the rebuild finds each new pair's old contact among the few old
+//! contacts of its particle.
 //!
 //! Each particle's pairs are kept as a CSR table in ascending list order, so the per-particle
 //! force sums run in parallel and in a fixed order: the same bits for any thread count.
@@ -26,7 +27,6 @@ use crate::particles::ParticleSet;
 use crate::walls::{Wall, WallContact};
 use nalgebra::Isometry3;
 use rayon::prelude::*;
-use rustc_hash::FxHashMap;
 
 /// "No slot": the pair is not touching.
 pub(crate) const NONE: u32 = u32::MAX;
@@ -167,8 +167,6 @@ pub(crate) struct NeighborList {
     cells: CellList,
     #[serde(skip)]
     old_pairs: Vec<(u32, u32)>,
-    #[serde(skip)]
-    carry: FxHashMap<(u64, u64), u32>,
     /// Builds so far.
     pub builds: u64,
 }
@@ -219,21 +217,42 @@ impl NeighborList {
                 *p = (p.1, p.0);
             }
         }
-        // Carry the accepted contacts' slots over by particle ids.
-        self.carry.clear();
-        for (k, &p) in cur.pair.iter().enumerate().filter(|(_, &p)| p != NONE) {
-            let (a, b) = self.old_pairs[p as usize];
-            self.carry.insert((id[a as usize].0, id[b as usize].0), k as u32);
+        // Carry the accepted contacts' slots over. Both lists are in the current particle
+        // indices, so a pair is keyed by its (lower, higher) index: the old contacts are
+        // grouped by their lower index (a counting sort), and each new pair looks among the
+        // few of its lower particle, in parallel, with no hashing.
+        let key = |(a, b): (u32, u32)| if a < b { (a, b) } else { (b, a) };
+        let old = &self.old_pairs;
+        let mut first = vec![0u32; n + 1];
+        for &p in cur.pair.iter().filter(|&&p| p != NONE) {
+            first[key(old[p as usize]).0 as usize + 1] += 1;
         }
-        let carry = &self.carry;
-        self.prev_slot.clear();
-        self.prev_slot.extend(self.pairs.iter().map(|&(a, b)| carry.get(&(id[a as usize].0, id[b as usize].0)).copied().unwrap_or(NONE)));
+        for k in 0..n {
+            first[k + 1] += first[k];
+        }
+        let mut partner = vec![(0u32, 0u32); first[n] as usize];
+        {
+            let mut fill = first.clone();
+            for (k, &p) in cur.pair.iter().enumerate().filter(|(_, &p)| p != NONE) {
+                let (lo, hi) = key(old[p as usize]);
+                partner[fill[lo as usize] as usize] = (hi, k as u32);
+                fill[lo as usize] += 1;
+            }
+        }
+        self.pairs
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&p| {
+                let (lo, hi) = key(p);
+                let mine = &partner[first[lo as usize] as usize..first[lo as usize + 1] as usize];
+                mine.iter().find(|e| e.0 == hi).map_or(NONE, |e| e.1)
+            })
+            .collect_into_vec(&mut self.prev_slot);
         cur.pair.fill(NONE);
         for (k, &s) in self.prev_slot.iter().enumerate().filter(|(_, &s)| s != NONE) {
             cur.pair[s as usize] = k as u32;
         }
-        // The map and the old list are needed only here: give their memory back until the next build.
-        self.carry = FxHashMap::default();
+        // The old list is needed only here: give its memory back until the next build.
         self.old_pairs = Vec::new();
         self.slot.clear();
         self.slot.resize(self.pairs.len(), NONE);
@@ -312,7 +331,6 @@ impl NeighborList {
             + (self.adj_start.capacity() + self.adj.capacity() + self.prev_slot.capacity() + self.slot.capacity()) * 4
             + self.wall_mask.capacity() * 8
             + self.built_at.capacity() * size_of::<Vec3>()
-            + self.carry.capacity() * 24
             + self.cells.bytes()
     }
 }

@@ -139,11 +139,10 @@ impl CellList {
                             // Cells x0..x1 of a row are contiguous in the sorted array.
                             for &b in &sorted[start[row + x0] as usize..start[row + x1] as usize] {
                                 let b = b as usize;
-                                if b <= a {
-                                    continue;
-                                }
                                 let rs = ra + radius[b] + margin;
-                                if (xa - pos[b]).norm_squared() < rs * rs {
+                                // One branch, taken for the few pairs: the order test alone
+                                // (half the candidates) would be mispredicted half the time.
+                                if (b > a) & ((xa - pos[b]).norm_squared() < rs * rs) {
                                     found.push((a as u32, b as u32));
                                 }
                             }
@@ -153,6 +152,7 @@ impl CellList {
                 found
             })
             .collect();
+        out.reserve_exact(chunks.iter().map(Vec::len).sum());
         for v in chunks {
             out.extend(v);
         }
