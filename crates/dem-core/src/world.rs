@@ -1013,10 +1013,17 @@ impl ForceContext<'_> {
             return;
         }
         let mask = &list.wall_mask;
+        // Particles whose every wall is masked and not a candidate are skipped on one test
+        // (most of a bed; `walls_of` is kept out of line so nothing of it runs for them).
+        let every = if self.walls.len() >= 64 { u64::MAX } else { (1u64 << self.walls.len()) - 1 };
+        let all_masked = self.walls.len() <= 64 && self.masked & every == every;
         blocks.par_iter_mut().enumerate().for_each(|(b, block)| {
             block.records.clear();
             block.energy.clear();
             for a in b * WALL_BLOCK..((b + 1) * WALL_BLOCK).min(n) {
+                if all_masked && mask[a] == 0 {
+                    continue;
+                }
                 self.walls_of::<R>(a, mask[a], block);
             }
             // A block keeps its buffer between steps, but not the peak of a past flow through it.
@@ -1121,6 +1128,7 @@ impl ForceContext<'_> {
 
     /// Contacts of particle `a` with the walls, appended to `block.records`. Masked walls are
     /// tested only if their bit is set in `candidates`.
+    #[inline(never)]
     fn walls_of<R: RollingModel>(&self, a: usize, candidates: u64, block: &mut WallBlock) {
         let (p, s) = (self.parts, self.state);
         let x = s.position[a];
