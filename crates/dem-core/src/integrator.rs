@@ -5,6 +5,7 @@
 //! second buffer so the old one survives a failed step untouched.
 
 use crate::particles::{ParticleSet, ParticleState};
+use crate::Vec3;
 use rayon::prelude::*;
 
 /// What a half step saw, for the checks that follow it (found in the same pass, so a step reads
@@ -24,7 +25,7 @@ impl HalfStep {
 }
 
 #[inline(always)]
-fn finite(v: &crate::Vec3) -> bool {
+fn finite(v: &Vec3) -> bool {
     v.x.is_finite() && v.y.is_finite() && v.z.is_finite()
 }
 
@@ -53,21 +54,15 @@ pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) -> HalfSte
         .reduce(HalfStep::default, HalfStep::or)
 }
 
-/// v_{n+1} = v_{n+½} + F_{n+1} Δt/(2m), ω likewise, in place. Reports non-finite states (the
-/// positions are those checked after [`first_half`]).
-pub fn second_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) -> HalfStep {
+/// v_{n+1} = v_{n+½} + F_{n+1} Δt/(2m), ω likewise, in place, for one particle; whether the
+/// new velocities are finite (the positions are those checked after [`first_half`]). The world
+/// applies it in the same pass that sums the particle's forces, so the state is read once.
+#[inline(always)]
+pub fn second_half_kick(v: &mut Vec3, w: &mut Vec3, f: &Vec3, t: &Vec3, mass: f64, inertia: f64, dt: f64) -> bool {
     let h = 0.5 * dt;
-    let (f, t) = (&next.force, &next.torque);
-    (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut())
-        .into_par_iter()
-        .enumerate()
-        .with_min_len(4096)
-        .fold(HalfStep::default, |acc, (k, (v, w))| {
-            *v += f[k] * (h / p.mass[k]);
-            *w += t[k] * (h / p.inertia[k]);
-            HalfStep { fast: false, non_finite: acc.non_finite || !(finite(v) && finite(w)) }
-        })
-        .reduce(HalfStep::default, HalfStep::or)
+    *v += f * (h / mass);
+    *w += t * (h / inertia);
+    finite(v) && finite(w)
 }
 
 /// The first particle (array index) whose state is not finite, and which quantity.

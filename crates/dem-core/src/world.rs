@@ -640,7 +640,7 @@ impl Simulation {
             }
         }
         let mut state = std::mem::take(&mut self.particles.state);
-        let result = self.evaluate_forces(&mut state, 0.0);
+        let result = self.evaluate_forces(&mut state, 0.0, None);
         self.particles.state = state;
         result?;
         self.commit_contacts();
@@ -670,8 +670,11 @@ impl Simulation {
 
     /// Computes the contacts and total forces of `state`, advancing the springs by `spring_dt`.
     /// Writes `state.force`/`torque`, the next pair contacts and wall blocks; the accepted
-    /// contacts and histories are read only.
-    fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64) -> Result<()> {
+    /// contacts and histories are read only. With `kick = Some(dt)` the second half kick of
+    /// velocity Verlet is applied in the same pass as each particle's force sum (see
+    /// [`integrator::second_half_kick`]), and the result says whether every new velocity is
+    /// finite.
+    fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64, kick: Option<f64>) -> Result<bool> {
         let time = self.time + spring_dt;
         let Simulation {
             list,
@@ -726,37 +729,54 @@ impl Simulation {
                 pair_energy.iter().chain(next_wall_blocks.iter().flat_map(|b| &b.energy)).for_each(|e| sum.add(e));
                 sum
             });
-            // Per-particle sums in a fixed order: gravity, pairs in list order, then walls.
-            let (g, mass) = (*gravity, &particles.mass);
+            // Per-particle sums in a fixed order: gravity, pairs in list order, then walls (the
+            // wall records of a block are in particle order), then the kick.
+            let (g, mass, inertia) = (*gravity, &particles.mass, &particles.inertia);
             let (adj_start, adj, slot, forces) = (&list.adj_start, &list.adj, &list.slot, &*pair_forces);
-            state.force.par_iter_mut().zip(state.torque.par_iter_mut()).enumerate().with_min_len(512).for_each(|(k, (fk, tk))| {
-                let mut f = g * mass[k];
-                let mut t = Vec3::zeros();
-                for &e in &adj[adj_start[k] as usize..adj_start[k + 1] as usize] {
-                    let s = slot[(e >> 1) as usize];
-                    if s == NONE {
-                        continue;
+            let blocks = &*next_wall_blocks;
+            let ParticleState { force, torque, velocity, angular_velocity, .. } = state;
+            let chunks = force.par_chunks_mut(WALL_BLOCK).zip(torque.par_chunks_mut(WALL_BLOCK)).zip(velocity.par_chunks_mut(WALL_BLOCK)).zip(angular_velocity.par_chunks_mut(WALL_BLOCK));
+            let finite = chunks
+                .enumerate()
+                .map(|(b, (((fs, ts), vs), ws))| {
+                    let recs: &[WallRecord] = blocks.get(b).map_or(&[], |bl| &bl.records);
+                    let mut cursor = 0;
+                    let mut finite = true;
+                    for (o, (((fk, tk), vk), wk)) in fs.iter_mut().zip(ts.iter_mut()).zip(vs.iter_mut()).zip(ws.iter_mut()).enumerate() {
+                        let k = b * WALL_BLOCK + o;
+                        let mut f = g * mass[k];
+                        let mut t = Vec3::zeros();
+                        for &e in &adj[adj_start[k] as usize..adj_start[k + 1] as usize] {
+                            let s = slot[(e >> 1) as usize];
+                            if s == NONE {
+                                continue;
+                            }
+                            let c = &forces[s as usize];
+                            if e & 1 == 0 {
+                                f += c.force;
+                                t += c.torque_i;
+                            } else {
+                                f -= c.force;
+                                t += c.torque_j;
+                            }
+                        }
+                        while let Some(r) = recs.get(cursor).filter(|r| r.a as usize == k) {
+                            f += r.forces.force;
+                            t += r.forces.torque;
+                            cursor += 1;
+                        }
+                        *fk = f;
+                        *tk = t;
+                        if let Some(dt) = kick {
+                            finite &= integrator::second_half_kick(vk, wk, &f, &t, mass[k], inertia[k], dt);
+                        }
                     }
-                    let c = &forces[s as usize];
-                    if e & 1 == 0 {
-                        f += c.force;
-                        t += c.torque_i;
-                    } else {
-                        f -= c.force;
-                        t += c.torque_j;
-                    }
-                }
-                *fk = f;
-                *tk = t;
-            });
+                    finite
+                })
+                .reduce(|| true, |a, b| a && b);
+            lap.mark(&mut timings.reduce);
+            Ok(finite)
         }
-        for r in next_wall_blocks.iter().flat_map(|b| &b.records) {
-            let a = r.a as usize;
-            state.force[a] += r.forces.force;
-            state.torque[a] += r.forces.torque;
-        }
-        lap.mark(&mut timings.reduce);
-        Ok(())
     }
 
     /// Advances one step of velocity Verlet. On divergence the state, histories and contacts
@@ -805,9 +825,10 @@ impl Simulation {
             // overwritten by the new evaluation (a failed step re-derives them in `recover`).
             std::mem::swap(&mut next.force, &mut self.particles.state.force);
             std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
-            let evaluated = self.evaluate_forces(&mut next, dt);
+            // The second half kick is applied in the force evaluation's per-particle pass.
+            let evaluated = self.evaluate_forces(&mut next, dt, Some(dt));
             lap = Lap::start();
-            bad = evaluated.is_err() || integrator::second_half(&self.particles, &mut next, dt).non_finite;
+            bad = !matches!(evaluated, Ok(true));
             if bad {
                 std::mem::swap(&mut next.force, &mut self.particles.state.force);
                 std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
@@ -844,7 +865,7 @@ impl Simulation {
             w.pose = *p;
         }
         let mut state = std::mem::take(&mut self.particles.state);
-        let ok = self.evaluate_forces(&mut state, 0.0).is_ok();
+        let ok = self.evaluate_forces(&mut state, 0.0, None).is_ok();
         self.particles.state = state;
         self.pending_energy = None;
         if ok {

@@ -15,9 +15,10 @@ pub struct Timings {
     pub pairs: f64,
     /// Wall contacts (queries and contact law).
     pub walls: f64,
-    /// Per-particle sums of the contact forces.
+    /// Per-particle sums of the contact forces, with the second half kick of velocity Verlet
+    /// applied in the same pass.
     pub reduce: f64,
-    /// Velocity Verlet (both half steps, finiteness checks) and wall motion.
+    /// Velocity Verlet's first half (kick, drift, finiteness checks) and wall motion.
     pub integrate: f64,
     /// The rest: committing contacts and wall loads, energy sums, re-ordering of particles.
     pub other: f64,
