@@ -1041,11 +1041,19 @@ impl ForceContext<'_> {
         blocks.par_iter_mut().enumerate().for_each(|(b, block)| {
             block.records.clear();
             block.energy.clear();
+            // The accepted records of the block are in particle order: a cursor finds each
+            // particle's.
+            let prev: &[WallRecord] = self.prev_walls.get(b).map_or(&[], |bl| &bl.records);
+            let mut cursor = 0;
             for a in b * WALL_BLOCK..((b + 1) * WALL_BLOCK).min(n) {
                 if all_masked && mask[a] == 0 {
                     continue;
                 }
-                self.walls_of::<R>(a, mask[a], block);
+                while prev.get(cursor).is_some_and(|r| (r.a as usize) < a) {
+                    cursor += 1;
+                }
+                let mine = prev[cursor..].iter().take_while(|r| r.a as usize == a).count();
+                self.walls_of::<R>(a, mask[a], &prev[cursor..cursor + mine], block);
             }
             // A block keeps its buffer between steps, but not the peak of a past flow through it.
             let len = block.records.len();
@@ -1107,23 +1115,15 @@ impl ForceContext<'_> {
         (PairForces::from_forces(&forces), energy)
     }
 
-    /// The accepted wall contacts of particle `a` with wall `w`: found in its block by binary
-    /// search (records are in particle order), no hashing.
-    fn prev_wall_contacts(&self, a: usize, w: u32) -> impl Iterator<Item = &WallRecord> {
-        let recs: &[WallRecord] = self.prev_walls.get(a / WALL_BLOCK).map_or(&[], |b| &b.records);
-        let lo = recs.partition_point(|r| (r.a as usize) < a);
-        recs[lo..].iter().take_while(move |r| r.a as usize == a).filter(move |r| r.w == w)
-    }
-
-    /// History of a wall contact: planes and boxes by their sub-contact id; meshes by matching
-    /// the normal to the particle's previous contacts with that wall, so the history follows a
+    /// History of a wall contact among the particle's accepted ones (`prev`): planes and boxes
+    /// by their sub-contact id; meshes by matching the normal to its previous contacts with wall `w`, so the history follows a
     /// sphere from one triangle to its neighbour.
-    fn wall_history(&self, a: usize, w: u32, sub: u8, normal: &Vec3, mesh: bool, taken: &mut [bool; 8]) -> (u8, ContactHistory) {
+    fn wall_history(prev: &[WallRecord], w: u32, sub: u8, normal: &Vec3, mesh: bool, taken: &mut [bool; 8]) -> (u8, ContactHistory) {
         if !mesh {
-            return (sub, self.prev_wall_contacts(a, w).find(|r| r.sub == sub).map(|r| r.history).unwrap_or_default());
+            return (sub, prev.iter().filter(|r| r.w == w).find(|r| r.sub == sub).map(|r| r.history).unwrap_or_default());
         }
         let mut best: Option<(f64, u8, ContactHistory)> = None;
-        for r in self.prev_wall_contacts(a, w) {
+        for r in prev.iter().filter(|r| r.w == w) {
             if taken[r.sub as usize] {
                 continue;
             }
@@ -1135,7 +1135,7 @@ impl ForceContext<'_> {
         let (s, h) = match best {
             Some((_, s, h)) => (s, h),
             None => {
-                let used = |s: u8| self.prev_wall_contacts(a, w).any(|r| r.sub == s);
+                let used = |s: u8| prev.iter().filter(|r| r.w == w).any(|r| r.sub == s);
                 let free = (0..crate::walls::MAX_MESH_CONTACTS as u8)
                     .find(|&s| !taken[s as usize] && !used(s))
                     .or_else(|| (0..crate::walls::MAX_MESH_CONTACTS as u8).find(|&s| !taken[s as usize]))
@@ -1147,10 +1147,10 @@ impl ForceContext<'_> {
         (s, h)
     }
 
-    /// Contacts of particle `a` with the walls, appended to `block.records`. Masked walls are
-    /// tested only if their bit is set in `candidates`.
+    /// Contacts of particle `a` with the walls, appended to `block.records` (`prev`: its accepted
+    /// wall contacts). Masked walls are tested only if their bit is set in `candidates`.
     #[inline(never)]
-    fn walls_of<R: RollingModel>(&self, a: usize, candidates: u64, block: &mut WallBlock) {
+    fn walls_of<R: RollingModel>(&self, a: usize, candidates: u64, prev: &[WallRecord], block: &mut WallBlock) {
         let (p, s) = (self.parts, self.state);
         let x = s.position[a];
         let r = p.radius[a];
@@ -1189,7 +1189,7 @@ impl ForceContext<'_> {
                         wall: true,
                     },
                 };
-                let (sub, mut history) = self.wall_history(a, w as u32, sub, &n, wall.is_mesh(), &mut taken);
+                let (sub, mut history) = Self::wall_history(prev, w as u32, sub, &n, wall.is_mesh(), &mut taken);
                 let params = self.params(p.material[a], wall.material);
                 let forces = if self.track_energy {
                     let (forces, detail) = contact::resolve_history::<R, true>(params, &input, &mut history, self.dt);
