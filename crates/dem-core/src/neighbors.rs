@@ -12,8 +12,9 @@
 //! rebuild of the list: the rebuild finds each new pair's old contact among the few old
 //! contacts of its particle.
 //!
-//! Each particle's pairs are kept as a CSR table in ascending list order, so the per-particle
-//! force sums run in parallel and in a fixed order: the same bits for any thread count.
+//! Each particle's force sum adds its contacts in list order, whichever thread computes them:
+//! the same bits for any thread count (see `ForceContext::evaluate_pairs` in the world; the list
+//! keeps each particle's first pair for it).
 //!
 //! Walls are tested only for particles that were within the skin of them when the list was
 //! built (a bit mask per particle, walls 0–63), unless the wall has rotated since: a rotating
@@ -148,10 +149,9 @@ pub(crate) const WALL_BLOCK: usize = 256;
 pub(crate) struct NeighborList {
     /// (i, j) particle indices; i has the smaller id.
     pub pairs: Vec<(u32, u32)>,
-    /// Per particle: its entries in `adj` are `adj_start[k]..adj_start[k + 1]`.
-    pub adj_start: Vec<u32>,
-    /// Pair index << 1, | 1 when the particle is the pair's j; ascending per particle.
-    pub adj: Vec<u32>,
+    /// Per particle: the lowest index of its pairs in `pairs` ([`NONE`] if it has none). The
+    /// force loop's pieces use it to tell which piece owns the particle's force sum.
+    pub first_pair: Vec<u32>,
     /// Per pair: its slot in the last accepted [`PairContacts`], or [`NONE`].
     pub prev_slot: Vec<u32>,
     /// Per pair: its slot in the evaluation in progress, or [`NONE`].
@@ -256,28 +256,17 @@ impl NeighborList {
         self.old_pairs = Vec::new();
         self.slot.clear();
         self.slot.resize(self.pairs.len(), NONE);
-        // CSR of each particle's pairs, ascending.
-        self.adj_start.clear();
-        self.adj_start.resize(n + 1, 0);
-        for &(a, b) in &self.pairs {
-            self.adj_start[a as usize + 1] += 1;
-            self.adj_start[b as usize + 1] += 1;
-        }
-        for k in 0..n {
-            self.adj_start[k + 1] += self.adj_start[k];
-        }
-        self.adj.clear();
-        self.adj.resize(2 * self.pairs.len(), 0);
-        let mut fill: Vec<u32> = self.adj_start[..n].to_vec();
+        // Each particle's first pair.
+        self.first_pair.clear();
+        self.first_pair.resize(n, NONE);
         for (p, &(a, b)) in self.pairs.iter().enumerate() {
-            let p = p as u32;
-            self.adj[fill[a as usize] as usize] = p << 1;
-            fill[a as usize] += 1;
-            self.adj[fill[b as usize] as usize] = (p << 1) | 1;
-            fill[b as usize] += 1;
+            for k in [a, b] {
+                let f = &mut self.first_pair[k as usize];
+                *f = (*f).min(p as u32);
+            }
         }
         // Little slack: these live until the next build.
-        for v in [&mut self.prev_slot, &mut self.slot, &mut self.adj] {
+        for v in [&mut self.prev_slot, &mut self.slot] {
             v.shrink_to(v.len() + v.len() / 20);
         }
         self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 20);
@@ -317,7 +306,7 @@ impl NeighborList {
     /// Gives back unused capacity (after a checkpoint is read: serde grows vectors by doubling).
     pub(crate) fn shrink_to_fit(&mut self) {
         self.pairs.shrink_to_fit();
-        for v in [&mut self.adj_start, &mut self.adj, &mut self.prev_slot, &mut self.slot] {
+        for v in [&mut self.first_pair, &mut self.prev_slot, &mut self.slot] {
             v.shrink_to_fit();
         }
         self.wall_mask.shrink_to_fit();
@@ -328,7 +317,7 @@ impl NeighborList {
     pub(crate) fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
             + self.old_pairs.capacity() * 8
-            + (self.adj_start.capacity() + self.adj.capacity() + self.prev_slot.capacity() + self.slot.capacity()) * 4
+            + (self.first_pair.capacity() + self.prev_slot.capacity() + self.slot.capacity()) * 4
             + self.wall_mask.capacity() * 8
             + self.built_at.capacity() * size_of::<Vec3>()
             + self.cells.bytes()

@@ -187,6 +187,10 @@ pub struct Simulation {
     /// Steps between spatial re-orderings of the particles (0: never); see
     /// [`Simulation::set_sort_every`].
     sort_every: Option<u64>,
+    /// Per piece of the pair loop: its contacts whose particle's force sum belongs to an earlier
+    /// piece (contact << 1 | 1 for the j side); see [`ForceContext::evaluate_pairs`].
+    #[serde(skip)]
+    replays: Vec<Vec<u32>>,
 }
 
 /// Default of [`Simulation::set_sort_every`] (LAMMPS' `atom_modify sort` default is 1000 steps too).
@@ -199,6 +203,11 @@ const SORT_MIN_PARTICLES: usize = 2048;
 
 /// Pieces the pair list is cut into for the parallel contact test and numbering.
 const TEST_PIECES: usize = 64;
+
+/// Pieces of the contact loop per thread (a few, so a thread that is held up is helped), and
+/// at most (see [`ForceContext::evaluate_pairs`]).
+const PIECES_PER_THREAD: usize = 4;
+const MAX_PIECES: usize = 64;
 
 /// Default of [`Simulation::set_max_insert_overlap`].
 pub const MAX_INSERT_OVERLAP: f64 = 0.05;
@@ -692,6 +701,7 @@ impl Simulation {
             pair_energy,
             pending_energy,
             timings,
+            replays,
             ..
         } = self;
         let mut lap = Lap::start();
@@ -700,9 +710,16 @@ impl Simulation {
                 list.rebuild(particles, &state.position, walls, pair_contacts);
             }
             lap.mark(&mut timings.neighbor);
+            let (g, mass, inertia) = (*gravity, &particles.mass, &particles.inertia);
+            let ParticleState { position, velocity, angular_velocity, force, torque } = state;
+            // Every particle's sum starts from its weight (the pairs then add in list order).
+            force.par_iter_mut().zip(torque.par_iter_mut()).zip(mass.par_iter()).with_min_len(4096).for_each(|((f, t), &m)| {
+                *f = g * m;
+                *t = Vec3::zeros();
+            });
             let ctx = ForceContext {
                 parts: particles,
-                state,
+                state: Kinematics { position, velocity, angular_velocity },
                 params: compiled,
                 prev_walls: wall_blocks,
                 walls,
@@ -718,7 +735,7 @@ impl Simulation {
             relayout(pair_contacts, kind);
             let cur = &*pair_contacts;
             with_model!(kind, R => {
-                ctx.evaluate_pairs::<R>(list, cur, next, pair_forces, energy);
+                ctx.evaluate_pairs::<R>(list, cur, next, pair_forces, energy, (force, torque), replays);
                 lap.mark(&mut timings.pairs);
                 ctx.evaluate_walls::<R>(list, blocks);
                 lap.mark(&mut timings.walls);
@@ -729,12 +746,23 @@ impl Simulation {
                 pair_energy.iter().chain(next_wall_blocks.iter().flat_map(|b| &b.energy)).for_each(|e| sum.add(e));
                 sum
             });
-            // Per-particle sums in a fixed order: gravity, pairs in list order, then walls (the
-            // wall records of a block are in particle order), then the kick.
-            let (g, mass, inertia) = (*gravity, &particles.mass, &particles.inertia);
-            let (adj_start, adj, slot, forces) = (&list.adj_start, &list.adj, &list.slot, &*pair_forces);
+            // The contacts whose particle's sum belongs to another piece of the force loop, in
+            // piece order: each particle's sum stays in list order.
+            let (pairs, contact_pair, forces) = (&list.pairs, &next_pair_contacts.pair, &*pair_forces);
+            for &r in replays.iter().flatten() {
+                let c = (r >> 1) as usize;
+                let (i, j) = pairs[contact_pair[c] as usize];
+                let pf = &forces[c];
+                if r & 1 == 0 {
+                    force[i as usize] += pf.force;
+                    torque[i as usize] += pf.torque_i;
+                } else {
+                    force[j as usize] -= pf.force;
+                    torque[j as usize] += pf.torque_j;
+                }
+            }
+            // Then the walls (the wall records of a block are in particle order), then the kick.
             let blocks = &*next_wall_blocks;
-            let ParticleState { force, torque, velocity, angular_velocity, .. } = state;
             let chunks = force.par_chunks_mut(WALL_BLOCK).zip(torque.par_chunks_mut(WALL_BLOCK)).zip(velocity.par_chunks_mut(WALL_BLOCK)).zip(angular_velocity.par_chunks_mut(WALL_BLOCK));
             let finite = chunks
                 .enumerate()
@@ -744,22 +772,7 @@ impl Simulation {
                     let mut finite = true;
                     for (o, (((fk, tk), vk), wk)) in fs.iter_mut().zip(ts.iter_mut()).zip(vs.iter_mut()).zip(ws.iter_mut()).enumerate() {
                         let k = b * WALL_BLOCK + o;
-                        let mut f = g * mass[k];
-                        let mut t = Vec3::zeros();
-                        for &e in &adj[adj_start[k] as usize..adj_start[k + 1] as usize] {
-                            let s = slot[(e >> 1) as usize];
-                            if s == NONE {
-                                continue;
-                            }
-                            let c = &forces[s as usize];
-                            if e & 1 == 0 {
-                                f += c.force;
-                                t += c.torque_i;
-                            } else {
-                                f -= c.force;
-                                t += c.torque_j;
-                            }
-                        }
+                        let (mut f, mut t) = (*fk, *tk);
                         while let Some(r) = recs.get(cursor).filter(|r| r.a as usize == k) {
                             f += r.forces.force;
                             t += r.forces.torque;
@@ -923,10 +936,67 @@ impl Simulation {
     }
 }
 
+/// Positions and velocities of the state being evaluated (its forces are written apart).
+#[derive(Clone, Copy)]
+struct Kinematics<'a> {
+    position: &'a [Vec3],
+    velocity: &'a [Vec3],
+    angular_velocity: &'a [Vec3],
+}
+
+/// Per-particle vectors written by several threads at indices that the force loop's ownership
+/// rule keeps apart (see [`ForceContext::evaluate_pairs`]): no locks, no atomics.
+struct Disjoint<T>(*mut T, usize);
+
+// SAFETY: shared between threads only while each index is written by one thread (the owner
+// rule of `evaluate_pairs`); T itself is sent between threads.
+unsafe impl<T: Send> Sync for Disjoint<T> {}
+
+impl<T> Disjoint<T> {
+    fn new(v: &mut [T]) -> Self {
+        Disjoint(v.as_mut_ptr(), v.len())
+    }
+
+    /// # Safety
+    /// No other thread may touch index `k` while the reference lives.
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn at(&self, k: usize) -> &mut T {
+        assert!(k < self.1, "index {k} out of {}", self.1);
+        // SAFETY: in bounds (checked); exclusive per the caller's contract.
+        unsafe { &mut *self.0.add(k) }
+    }
+}
+
+/// `v` cut at `bounds` (ascending, the last one `v.len()`) into `bounds.len() - 1` slices, the
+/// rest of the array empty.
+fn cut<'a, T>(v: &'a mut [T], bounds: &[usize]) -> [&'a mut [T]; MAX_PIECES] {
+    let mut rest = v;
+    std::array::from_fn(|c| {
+        if c + 1 >= bounds.len() {
+            return &mut [][..];
+        }
+        let (mine, others) = std::mem::take(&mut rest).split_at_mut(bounds[c + 1] - bounds[c]);
+        rest = others;
+        mine
+    })
+}
+
+/// What every piece of the pair loop reads.
+struct PieceInput<'a, H> {
+    pairs: &'a [(u32, u32)],
+    contact_pair: &'a [u32],
+    prev_slot: &'a [u32],
+    prev_hist: &'a [H],
+    first_pair: &'a [u32],
+    force: Disjoint<Vec3>,
+    torque: Disjoint<Vec3>,
+}
+
 /// Read-only view the parallel force loop works on.
 struct ForceContext<'a> {
     parts: &'a ParticleSet,
-    state: &'a ParticleState,
+    state: Kinematics<'a>,
     params: &'a CompiledInteractions,
     /// The accepted wall contacts, in blocks of particles (sorted by particle within a block).
     prev_walls: &'a [WallBlock],
@@ -942,7 +1012,16 @@ struct ForceContext<'a> {
 
 impl ForceContext<'_> {
     /// The particle-pair contacts of the current state with rolling model `R`: the touching
-    /// pairs of the list, compacted into `next` in list order (their slots into `list.slot`).
+    /// pairs of the list, compacted into `next` in list order (their slots into `list.slot`),
+    /// their forces into `forces` and added to the particles' (`sums`, which hold the weights).
+    ///
+    /// The contacts are cut into pieces, a few per thread, each run by one thread. A particle's
+    /// sum belongs to the piece holding its first listed pair: that piece adds to it directly, in
+    /// list order; a later piece leaves its contacts with the particle in `replays`, which the
+    /// caller adds afterwards, piece by piece. Every particle's sum is thus taken in list order
+    /// whatever the number of pieces: the same bits for any thread count, and no pass that
+    /// gathers the forces back per particle.
+    #[allow(clippy::too_many_arguments)]
     fn evaluate_pairs<R: RollingModel>(
         &self,
         list: &mut NeighborList,
@@ -950,6 +1029,8 @@ impl ForceContext<'_> {
         next: &mut PairContacts,
         forces: &mut Vec<PairForces>,
         energy: Option<&mut Vec<ContactEnergy>>,
+        sums: (&mut [Vec3], &mut [Vec3]),
+        replays: &mut Vec<Vec<u32>>,
     ) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
@@ -997,26 +1078,87 @@ impl ForceContext<'_> {
         reserve_headroom(hist, m);
         hist.resize(m, Default::default());
         let prev_hist = <R::History as Stored>::get(&cur.history).map_or(&[][..], |v| v.as_slice());
-        let prev = &list.prev_slot;
-        let contacts = next.pair.par_iter().zip(forces.par_iter_mut()).zip(hist.par_iter_mut()).with_min_len(128);
-        // A contact's histories from the accepted evaluation (fresh for a new contact).
-        let load = |k: u32, h: &mut (TangentialHistory, R::History)| {
-            let slot = prev[k as usize];
-            *h = if slot == NONE { Default::default() } else { prev_hist[slot as usize] };
-            pairs[k as usize]
+        let pieces = (PIECES_PER_THREAD * rayon::current_num_threads()).clamp(1, MAX_PIECES).min(m.max(1));
+        let mut bounds = [0usize; MAX_PIECES + 1];
+        for (c, b) in bounds.iter_mut().enumerate().take(pieces + 1) {
+            *b = c * m / pieces;
+        }
+        let bounds = &bounds[..=pieces];
+        let contact_pair = &next.pair[..];
+        // The first list index of each piece (0 for the first: it owns every particle it meets).
+        let first_list: [u32; MAX_PIECES] = std::array::from_fn(|c| if c == 0 || c >= pieces { 0 } else { contact_pair[bounds[c]] });
+        if replays.len() < pieces {
+            replays.resize_with(pieces, Vec::new);
+        }
+        replays.truncate(pieces);
+        let (force, torque) = sums;
+        let input = PieceInput {
+            pairs: &list.pairs,
+            contact_pair,
+            prev_slot: &list.prev_slot,
+            prev_hist,
+            first_pair: &list.first_pair,
+            force: Disjoint::new(force),
+            torque: Disjoint::new(torque),
         };
+        let (fs, hs) = (cut(forces, bounds), cut(hist, bounds));
+        let work = (0..pieces).into_par_iter().zip(fs).zip(hs).zip(replays.par_iter_mut());
         match energy {
-            None => contacts.for_each(|((&k, f), h)| {
-                let (i, j) = load(k, h);
-                *f = self.pair::<R, false>(i as usize, j as usize, &mut h.0, &mut h.1).0;
-            }),
+            None => work.for_each(|(((c, fs), hs), rep)| self.pair_piece::<R, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
             Some(e) => {
                 e.clear();
                 e.resize(m, ContactEnergy::default());
-                contacts.zip(e.par_iter_mut()).for_each(|(((&k, f), h), e)| {
-                    let (i, j) = load(k, h);
-                    (*f, *e) = self.pair::<R, true>(i as usize, j as usize, &mut h.0, &mut h.1);
-                });
+                let es = cut(e, bounds);
+                work.zip(es).for_each(|((((c, fs), hs), rep), es)| self.pair_piece::<R, true>(&input, bounds[c], first_list[c], fs, hs, es, rep));
+            }
+        }
+    }
+
+    /// One piece of the pair loop: contacts `start..start + fs.len()`, whose list indices are
+    /// `>= first_list`; see [`ForceContext::evaluate_pairs`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn pair_piece<R: RollingModel, const E: bool>(
+        &self,
+        input: &PieceInput<'_, (TangentialHistory, R::History)>,
+        start: usize,
+        first_list: u32,
+        fs: &mut [PairForces],
+        hs: &mut [(TangentialHistory, R::History)],
+        es: &mut [ContactEnergy],
+        rep: &mut Vec<u32>,
+    ) {
+        rep.clear();
+        let owns = |k: u32| input.first_pair[k as usize] >= first_list;
+        for (o, (f, h)) in fs.iter_mut().zip(hs.iter_mut()).enumerate() {
+            let c = start + o;
+            let k = input.contact_pair[c] as usize;
+            // A contact's histories from the accepted evaluation (fresh for a new contact).
+            let slot = input.prev_slot[k];
+            *h = if slot == NONE { Default::default() } else { input.prev_hist[slot as usize] };
+            let (i, j) = input.pairs[k];
+            let (pf, e) = self.pair::<R, E>(i as usize, j as usize, &mut h.0, &mut h.1);
+            *f = pf;
+            if E {
+                es[o] = e;
+            }
+            // SAFETY: a particle's sum is written only by the piece that owns it (`owns`): the
+            // piece holding its first listed pair; the others leave it to the replay.
+            if owns(i) {
+                unsafe {
+                    *input.force.at(i as usize) += pf.force;
+                    *input.torque.at(i as usize) += pf.torque_i;
+                }
+            } else {
+                rep.push((c as u32) << 1);
+            }
+            if owns(j) {
+                unsafe {
+                    *input.force.at(j as usize) -= pf.force;
+                    *input.torque.at(j as usize) += pf.torque_j;
+                }
+            } else {
+                rep.push(((c as u32) << 1) | 1);
             }
         }
     }
