@@ -212,11 +212,11 @@ impl NeighborList {
         std::mem::swap(&mut self.pairs, &mut self.old_pairs);
         self.cells.pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
         let id = &parts.id;
-        for p in &mut self.pairs {
+        self.pairs.par_iter_mut().with_min_len(8192).for_each(|p| {
             if id[p.1 as usize] < id[p.0 as usize] {
                 *p = (p.1, p.0);
             }
-        }
+        });
         // Carry the accepted contacts' slots over. Both lists are in the current particle
         // indices, so a pair is keyed by its (lower, higher) index: the old contacts are
         // grouped by their lower index (a counting sort), and each new pair looks among the

@@ -57,14 +57,12 @@ impl CellList {
     /// Sorts the particles into cells of edge ≥ 2 R_max + `margin` (counting sort, stable).
     fn grid(&mut self, pos: &[Vec3], radius: &[f64], margin: f64) -> Grid {
         let n = pos.len();
-        let mut lo = pos[0];
-        let mut hi = pos[0];
-        let mut rmax: f64 = 0.0;
-        for (x, &r) in pos.iter().zip(radius) {
-            lo = lo.inf(x);
-            hi = hi.sup(x);
-            rmax = rmax.max(r);
-        }
+        let (lo, hi, rmax) = pos
+            .par_iter()
+            .zip(radius.par_iter())
+            .with_min_len(8192)
+            .fold(|| (pos[0], pos[0], 0.0f64), |(lo, hi, rmax), (x, &r)| (lo.inf(x), hi.sup(x), rmax.max(r)))
+            .reduce(|| (pos[0], pos[0], 0.0f64), |a, b| (a.0.inf(&b.0), a.1.sup(&b.1), a.2.max(b.2)));
         let extent = hi - lo;
         // Non-finite extents (the world checks positions first) fall back to one cell.
         let mut h = if extent.iter().all(|e| e.is_finite()) { (2.0 * rmax + margin).max(f64::MIN_POSITIVE) } else { f64::INFINITY };
@@ -79,10 +77,11 @@ impl CellList {
         let g = Grid { lo, inv_h: 1.0 / h, dims };
         let ncell = dims[0] * dims[1] * dims[2];
         self.cell_of.clear();
-        self.cell_of.extend(pos.iter().map(|x| {
+        self.cell_of.resize(n, 0);
+        self.cell_of.par_iter_mut().zip(pos.par_iter()).with_min_len(8192).for_each(|(cell, x)| {
             let c = g.coord(x);
-            ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as u32
-        }));
+            *cell = ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as u32;
+        });
         self.start.clear();
         // A grid far smaller than the last one (a bed that has settled) gives the memory back.
         if self.start.capacity() > 2 * (ncell + 1) + 1024 {
