@@ -204,9 +204,11 @@ const SORT_MIN_PARTICLES: usize = 2048;
 /// Pieces the pair list is cut into for the parallel contact test and numbering.
 const TEST_PIECES: usize = 64;
 
-/// Pieces of the contact loop per thread (a few, so a thread that is held up is helped), and
-/// at most (see [`ForceContext::evaluate_pairs`]).
-const PIECES_PER_THREAD: usize = 4;
+/// Pieces of the contact loop per thread, and at most (see [`ForceContext::evaluate_pairs`]).
+/// One per thread: every boundary between pieces sends about a layer of particles' contacts
+/// to the serial replay (peers scene, 10 000 spheres, 2 threads: one piece per thread 23.2 s,
+/// two 25.9 s, four 26.8 s, in one run).
+const PIECES_PER_THREAD: usize = 1;
 const MAX_PIECES: usize = 64;
 
 /// Default of [`Simulation::set_max_insert_overlap`].

@@ -1,4 +1,6 @@
-//! The same inputs give bit-identical results for 1 and 2 threads and for repeated runs.
+//! The same inputs give bit-identical results for 1, 2 and 3 threads and for repeated runs
+//! (the pair loop cuts its contacts into a few pieces per thread, so each count cuts them
+//! differently).
 
 mod common;
 use common::*;
@@ -42,10 +44,13 @@ fn settle(threads: usize) -> Vec<Vec3> {
 }
 
 #[test]
-fn one_and_two_threads_give_the_same_bits() {
+fn one_two_and_three_threads_give_the_same_bits() {
     let one = settle(1);
     let two = settle(2);
+    let three = settle(3);
     let again = settle(2);
-    assert!(one.iter().zip(&two).all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits() && a.z.to_bits() == b.z.to_bits()));
+    let same = |u: &[Vec3], v: &[Vec3]| u.iter().zip(v).all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits() && a.z.to_bits() == b.z.to_bits());
+    assert!(same(&one, &two), "1 and 2 threads differ");
+    assert!(same(&one, &three), "1 and 3 threads differ");
     assert_eq!(two, again);
 }
