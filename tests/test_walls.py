@@ -130,13 +130,18 @@ def test_sliding_flap_releases_the_bed():
     for b in (m, w):
         sim.set_interaction(m, b, restitution=0.3, sliding_friction=0.5)
     v, t = square_mesh(2, 0.1)
-    flap = sim.add_mesh(v, t, material=w, motion=demcal.motion.Translate((0.0, 1.0, 0.0), start=0.3, stop=0.5))
-    sim.add_box((-0.035, -0.035, -1.0), (0.035, 0.035, 1.0), material=w, inside=True)
+    flap = sim.add_mesh(v, t, material=w, motion=demcal.motion.Translate((0.0, 1.0, 0.0), start=0.8, stop=1.0))
+    box = sim.add_box((-0.035, -0.035, -1.0), (0.035, 0.035, 1.0), material=w, inside=True)
     bed(sim, m, n_side=5)
-    sim.run(0.3)
+    # Settled (by 0.3 s the bed still bounces: the flap's load swings between 0.9 and 1.6 m g).
+    sim.run(0.8)
     assert sim.positions[:, 2].min() > 0.0, "the flap holds the bed"
-    held = -sim.wall_force(flap)[2]
-    assert held == pytest.approx(sim.masses.sum() * 9.81, rel=0.05)
+    assert np.abs(sim.velocities).max() < 0.03, "the bed has settled"
+    weight = sim.masses.sum() * 9.81
+    held, side = -sim.wall_force(flap)[2], -sim.wall_force(box)[2]
+    # The walls carry the weight (their friction a little of it, the flap the rest).
+    assert held + side == pytest.approx(weight, rel=0.01)
+    assert held == pytest.approx(weight, rel=0.05)
     sim.run(0.3)
     np.testing.assert_allclose(sim.wall_vertices(flap)[:, 1] - v[:, 1], 0.2, atol=1e-9)
     assert np.all(sim.positions[:, 2] < 0.0), "released: every particle has fallen below the flap"
