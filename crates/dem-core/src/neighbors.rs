@@ -50,6 +50,19 @@ impl PairForces {
     pub(crate) fn from_forces(f: &ContactForces) -> Self {
         PairForces { force: f.normal_force + f.tangential_force, torque_i: f.torque_i, torque_j: f.torque_j }
     }
+
+    /// Adds this contact's share to a particle's force and torque sums: i's, or j's (`j_side`:
+    /// the opposite force and j's torque).
+    #[inline(always)]
+    pub(crate) fn add_to(&self, j_side: bool, force: &mut Vec3, torque: &mut Vec3) {
+        if j_side {
+            *force -= self.force;
+            *torque += self.torque_j;
+        } else {
+            *force += self.force;
+            *torque += self.torque_i;
+        }
+    }
 }
 
 /// The touching pairs of one evaluation, compacted in list order, with their histories (their

@@ -199,8 +199,6 @@ pub const SORT_EVERY: u64 = 1000;
 /// Fewer particles than this are never re-ordered (they fit in the caches in any order).
 const SORT_MIN_PARTICLES: usize = 2048;
 
-
-
 /// Pieces the pair list is cut into for the parallel contact test and numbering.
 const TEST_PIECES: usize = 64;
 
@@ -754,14 +752,8 @@ impl Simulation {
             for &r in replays.iter().flatten() {
                 let c = (r >> 1) as usize;
                 let (i, j) = pairs[contact_pair[c] as usize];
-                let pf = &forces[c];
-                if r & 1 == 0 {
-                    force[i as usize] += pf.force;
-                    torque[i as usize] += pf.torque_i;
-                } else {
-                    force[j as usize] -= pf.force;
-                    torque[j as usize] += pf.torque_j;
-                }
+                let (k, j_side) = if r & 1 == 0 { (i, false) } else { (j, true) };
+                forces[c].add_to(j_side, &mut force[k as usize], &mut torque[k as usize]);
             }
             // Then the walls (the wall records of a block are in particle order), then the kick.
             let blocks = &*next_wall_blocks;
@@ -970,9 +962,9 @@ impl<T> Disjoint<T> {
     }
 }
 
-/// `v` cut at `bounds` (ascending, the last one `v.len()`) into `bounds.len() - 1` slices, the
-/// rest of the array empty.
-fn cut<'a, T>(v: &'a mut [T], bounds: &[usize]) -> [&'a mut [T]; MAX_PIECES] {
+/// `v` cut at `bounds` (ascending, from 0, the last one `v.len()`) into `bounds.len() - 1`
+/// slices, the rest of the array empty.
+fn cut<'a, T, const N: usize>(v: &'a mut [T], bounds: &[usize]) -> [&'a mut [T]; N] {
     let mut rest = v;
     std::array::from_fn(|c| {
         if c + 1 >= bounds.len() {
@@ -1051,20 +1043,17 @@ impl ForceContext<'_> {
                 *count += touching as u32;
             }
         });
-        let m: usize = counts.iter().map(|&c| c as usize).sum();
+        let mut offsets = [0usize; TEST_PIECES + 1];
+        for c in 0..TEST_PIECES {
+            offsets[c + 1] = offsets[c] + counts[c] as usize;
+        }
         next.pair.clear();
-        next.pair.resize(m, 0);
-        let (mut rest, mut offset) = (&mut next.pair[..], 0u32);
-        let outs: [(&mut [u32], u32); TEST_PIECES] = std::array::from_fn(|c| {
-            let (mine, others) = std::mem::take(&mut rest).split_at_mut(counts[c] as usize);
-            rest = others;
-            offset += counts[c];
-            (mine, offset - counts[c])
-        });
-        list.slot.par_chunks_mut(piece).enumerate().zip(outs).for_each(|((c, slots), (out, offset))| {
+        next.pair.resize(offsets[TEST_PIECES], 0);
+        let outs: [&mut [u32]; TEST_PIECES] = cut(&mut next.pair, &offsets);
+        list.slot.par_chunks_mut(piece).enumerate().zip(outs).for_each(|((c, slots), out)| {
             let mut next_out = out.iter_mut();
             let first = (c * piece) as u32;
-            let mut n = offset;
+            let mut n = offsets[c] as u32;
             for (k, slot) in slots.iter_mut().enumerate() {
                 if *slot != NONE {
                     *slot = n;
@@ -1103,14 +1092,14 @@ impl ForceContext<'_> {
             force: Disjoint::new(force),
             torque: Disjoint::new(torque),
         };
-        let (fs, hs) = (cut(forces, bounds), cut(hist, bounds));
+        let (fs, hs): ([_; MAX_PIECES], [_; MAX_PIECES]) = (cut(forces, bounds), cut(hist, bounds));
         let work = (0..pieces).into_par_iter().zip(fs).zip(hs).zip(replays.par_iter_mut());
         match energy {
             None => work.for_each(|(((c, fs), hs), rep)| self.pair_piece::<R, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
             Some(e) => {
                 e.clear();
                 e.resize(m, ContactEnergy::default());
-                let es = cut(e, bounds);
+                let es: [_; MAX_PIECES] = cut(e, bounds);
                 work.zip(es).for_each(|((((c, fs), hs), rep), es)| self.pair_piece::<R, true>(&input, bounds[c], first_list[c], fs, hs, es, rep));
             }
         }
@@ -1146,21 +1135,12 @@ impl ForceContext<'_> {
             }
             // SAFETY: a particle's sum is written only by the piece that owns it (`owns`): the
             // piece holding its first listed pair; the others leave it to the replay.
-            if owns(i) {
-                unsafe {
-                    *input.force.at(i as usize) += pf.force;
-                    *input.torque.at(i as usize) += pf.torque_i;
+            for (k, j_side) in [(i, false), (j, true)] {
+                if owns(k) {
+                    unsafe { pf.add_to(j_side, input.force.at(k as usize), input.torque.at(k as usize)) };
+                } else {
+                    rep.push(((c as u32) << 1) | j_side as u32);
                 }
-            } else {
-                rep.push((c as u32) << 1);
-            }
-            if owns(j) {
-                unsafe {
-                    *input.force.at(j as usize) -= pf.force;
-                    *input.torque.at(j as usize) += pf.torque_j;
-                }
-            } else {
-                rep.push(((c as u32) << 1) | 1);
             }
         }
     }
