@@ -132,6 +132,9 @@ def run_demcal_child(args: argparse.Namespace) -> None:
                         rolling=demcal.rolling.model("C", mu_r=MU_R, stiffness="iwashita", eta_r=0.0))
     sim.add_box((0.0, 0.0, 0.0), (BOX[0], BOX[1], float(data["height"]) + 0.1), material=mat, inside=True)
     sim.add_particles(pos, np.full(len(pos), 0.5 * D), material=mat)
+    # Nothing here reads pair forces (the cross-check uses positions and velocities), and the
+    # peers' decks keep none either (LIGGGHTS and LAMMPS compute them only for a `compute pair/local`).
+    sim.keep_pair_forces = False
     sim.step(1)  # compile the interactions, first neighbour list
     sim.timings(reset=True)
     t0 = time.perf_counter()

@@ -64,6 +64,31 @@ def test_contacts_report_forces_on_i_with_wall_ids(glass_sim):
     assert c["i"][pair_row] == 0 and c["normal_force"][pair_row][2] < 0, "particle 1 pushes particle 0 down"
 
 
+def test_a_run_that_keeps_no_pair_forces_gives_the_same_bits_and_nan_pair_forces():
+    def pile(keep: bool) -> demcal.Simulation:
+        sim = demcal.Simulation(1e-5, gravity=(0, 0, -9.81), threads=2)
+        m = sim.add_material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.25)
+        sim.set_interaction(m, m, restitution=0.5, sliding_friction=0.5, rolling=demcal.rolling.model("C", mu_r=0.1))
+        sim.add_box((-0.06, -0.06, 0.0), (0.06, 0.06, 0.5), material=m, inside=True)
+        sim.add_particles(jittered_lattice(6, 0.02, seed=3) + [-0.05, -0.05, 0.011], np.full(216, 0.0085), material=m)
+        sim.keep_pair_forces = keep
+        sim.step(12000)
+        return sim
+
+    kept, skipped = pile(True), pile(False)
+    assert kept.keep_pair_forces and not skipped.keep_pair_forces
+    np.testing.assert_array_equal(kept.positions, skipped.positions)
+    np.testing.assert_array_equal(kept.angular_velocities, skipped.angular_velocities)
+    assert skipped.memory_bytes() < kept.memory_bytes()
+    a, b = kept.contacts(), skipped.contacts()
+    np.testing.assert_array_equal(a["overlap"], b["overlap"])
+    pair, wall = b["j"] >= 0, b["j"] < 0
+    assert pair.sum() > 100 and wall.sum() > 10
+    assert np.isnan(b["normal_force"][pair]).all() and np.isnan(b["rolling_torque_j"][pair]).all()
+    np.testing.assert_array_equal(a["normal_force"][wall], b["normal_force"][wall])
+    assert np.isfinite(a["normal_force"]).all()
+
+
 def test_suggest_dt_values_match_formulas(glass_sim):
     sim, m, w = glass_sim
     sim.add_plane((0, 0, 0), (0, 0, 1), material=w)

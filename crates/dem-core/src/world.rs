@@ -153,8 +153,10 @@ pub struct Simulation {
     next_pair_contacts: PairContacts,
     /// Forces of the pair contacts of the latest evaluation: one buffer, aligned with
     /// `pair_contacts` once the evaluation is accepted (a failed step re-evaluates the accepted
-    /// state, see [`Simulation::recover`]).
+    /// state, see [`Simulation::recover`]). Empty while `pair_forces_off`.
     pair_forces: Vec<PairForces>,
+    /// Whether the force loop skips writing `pair_forces` (see [`Simulation::set_keep_pair_forces`]).
+    pair_forces_off: bool,
     /// Wall contacts, in blocks of particles, likewise.
     wall_blocks: Vec<WallBlock>,
     #[serde(skip)]
@@ -187,10 +189,10 @@ pub struct Simulation {
     /// Steps between spatial re-orderings of the particles (0: never); see
     /// [`Simulation::set_sort_every`].
     sort_every: Option<u64>,
-    /// Per piece of the pair loop: its contacts whose particle's force sum belongs to an earlier
-    /// piece (contact << 1 | 1 for the j side); see [`ForceContext::evaluate_pairs`].
+    /// Per piece of the pair loop: its contacts' shares of particles whose force sums belong to
+    /// an earlier piece; see [`ForceContext::evaluate_pairs`].
     #[serde(skip)]
-    replays: Vec<Vec<u32>>,
+    replays: Vec<Vec<Replay>>,
 }
 
 /// Default of [`Simulation::set_sort_every`] (LAMMPS' `atom_modify sort` default is 1000 steps too).
@@ -491,7 +493,9 @@ impl Simulation {
         for k in 0..c.len() {
             let (i, j) = self.list.pairs[c.pair[k] as usize];
             let (i, j) = (i as usize, j as usize);
-            let f = &self.pair_forces[k];
+            const UNKEPT: PairForces = PairForces { force: Vec3::new(f64::NAN, f64::NAN, f64::NAN), torque_i: Vec3::new(f64::NAN, f64::NAN, f64::NAN), torque_j: Vec3::new(f64::NAN, f64::NAN, f64::NAN) };
+            // Not kept (or not since they were turned back on): NaN.
+            let f = if self.pair_forces.len() == c.len() { &self.pair_forces[k] } else { &UNKEPT };
             // The positions are those the forces were evaluated at, so the geometry is the same.
             let (overlap, normal, point) =
                 pair_geometry(&s.position[i], &s.position[j], p.radius[i], p.radius[j]).unwrap_or((0.0, Vec3::zeros(), s.position[i]));
@@ -581,6 +585,26 @@ impl Simulation {
         if on {
             self.ready = false;
         }
+    }
+
+    /// Keeps (the default) or stops keeping each particle-pair contact's forces.
+    ///
+    /// The force loop needs only each particle's sums; the forces of every pair contact are
+    /// written out for [`Simulation::contacts`] alone, about 70 B per contact and step. A run that
+    /// never reads pair forces (a draw-down test reads overlaps; a benchmark nothing) can skip
+    /// them: [`Simulation::contacts`] then reports the pair contacts' geometry and histories with
+    /// NaN forces and torques. Wall contacts keep their forces either way. Turning it back on
+    /// takes effect from the next step.
+    pub fn set_keep_pair_forces(&mut self, keep: bool) {
+        self.pair_forces_off = !keep;
+        if !keep {
+            self.pair_forces = Vec::new();
+        }
+    }
+
+    /// Whether each particle-pair contact's forces are kept (see [`Simulation::set_keep_pair_forces`]).
+    pub fn keeps_pair_forces(&self) -> bool {
+        !self.pair_forces_off
     }
 
     /// Whether the energy ledger is kept.
@@ -692,6 +716,7 @@ impl Simulation {
             pair_contacts,
             next_pair_contacts,
             pair_forces,
+            pair_forces_off,
             wall_blocks,
             next_wall_blocks,
             walls,
@@ -735,7 +760,8 @@ impl Simulation {
             relayout(pair_contacts, kind);
             let cur = &*pair_contacts;
             with_model!(kind, R => {
-                ctx.evaluate_pairs::<R>(list, cur, next, pair_forces, energy, (force, torque), replays);
+                let forces = if *pair_forces_off { None } else { Some(&mut *pair_forces) };
+                ctx.evaluate_pairs::<R>(list, cur, next, forces, energy, (force, torque), replays);
                 lap.mark(&mut timings.pairs);
                 ctx.evaluate_walls::<R>(list, blocks);
                 lap.mark(&mut timings.walls);
@@ -748,12 +774,8 @@ impl Simulation {
             });
             // The contacts whose particle's sum belongs to another piece of the force loop, in
             // piece order: each particle's sum stays in list order.
-            let (pairs, contact_pair, forces) = (&list.pairs, &next_pair_contacts.pair, &*pair_forces);
-            for &r in replays.iter().flatten() {
-                let c = (r >> 1) as usize;
-                let (i, j) = pairs[contact_pair[c] as usize];
-                let (k, j_side) = if r & 1 == 0 { (i, false) } else { (j, true) };
-                forces[c].add_to(j_side, &mut force[k as usize], &mut torque[k as usize]);
+            for r in replays.iter().flatten() {
+                r.forces.add_to(r.j_side, &mut force[r.particle as usize], &mut torque[r.particle as usize]);
             }
             // Then the walls (the wall records of a block are in particle order), then the kick.
             let blocks = &*next_wall_blocks;
@@ -976,6 +998,15 @@ fn cut<'a, T, const N: usize>(v: &'a mut [T], bounds: &[usize]) -> [&'a mut [T];
     })
 }
 
+/// A contact's share of a particle's sums, left by a piece of the pair loop to the piece that
+/// owns the particle, added after the loop (see [`ForceContext::evaluate_pairs`]).
+#[derive(Debug, Clone, Copy)]
+struct Replay {
+    particle: u32,
+    j_side: bool,
+    forces: PairForces,
+}
+
 /// What every piece of the pair loop reads.
 struct PieceInput<'a, H> {
     pairs: &'a [(u32, u32)],
@@ -1007,7 +1038,8 @@ struct ForceContext<'a> {
 impl ForceContext<'_> {
     /// The particle-pair contacts of the current state with rolling model `R`: the touching
     /// pairs of the list, compacted into `next` in list order (their slots into `list.slot`),
-    /// their forces into `forces` and added to the particles' (`sums`, which hold the weights).
+    /// their forces into `forces` (if kept) and added to the particles' (`sums`, which hold the
+    /// weights).
     ///
     /// The contacts are cut into pieces, a few per thread, each run by one thread. A particle's
     /// sum belongs to the piece holding its first listed pair: that piece adds to it directly, in
@@ -1021,10 +1053,10 @@ impl ForceContext<'_> {
         list: &mut NeighborList,
         cur: &PairContacts,
         next: &mut PairContacts,
-        forces: &mut Vec<PairForces>,
+        forces: Option<&mut Vec<PairForces>>,
         energy: Option<&mut Vec<ContactEnergy>>,
         sums: (&mut [Vec3], &mut [Vec3]),
-        replays: &mut Vec<Vec<u32>>,
+        replays: &mut Vec<Vec<Replay>>,
     ) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
@@ -1063,8 +1095,13 @@ impl ForceContext<'_> {
             }
         });
         let m = next.pair.len();
-        reserve_headroom(forces, m);
-        forces.resize(m, PairForces::default());
+        let keep = forces.is_some();
+        let mut none = Vec::new();
+        let forces = forces.unwrap_or(&mut none);
+        if keep {
+            reserve_headroom(forces, m);
+            forces.resize(m, PairForces::default());
+        }
         let hist = <R::History as Stored>::get_mut(&mut next.history);
         reserve_headroom(hist, m);
         hist.resize(m, Default::default());
@@ -1092,24 +1129,34 @@ impl ForceContext<'_> {
             force: Disjoint::new(force),
             torque: Disjoint::new(torque),
         };
-        let (fs, hs): ([_; MAX_PIECES], [_; MAX_PIECES]) = (cut(forces, bounds), cut(hist, bounds));
+        // (An empty `forces` cuts into empty pieces: nothing is written.)
+        let none_bounds = [0usize; MAX_PIECES + 1];
+        let fs: [_; MAX_PIECES] = cut(forces, if keep { bounds } else { &none_bounds[..=pieces] });
+        let hs: [_; MAX_PIECES] = cut(hist, bounds);
         let work = (0..pieces).into_par_iter().zip(fs).zip(hs).zip(replays.par_iter_mut());
-        match energy {
-            None => work.for_each(|(((c, fs), hs), rep)| self.pair_piece::<R, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
-            Some(e) => {
+        match (energy, keep) {
+            (None, true) => work.for_each(|(((c, fs), hs), rep)| self.pair_piece::<R, false, true>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
+            (None, false) => work.for_each(|(((c, fs), hs), rep)| self.pair_piece::<R, false, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
+            (Some(e), keep) => {
                 e.clear();
                 e.resize(m, ContactEnergy::default());
                 let es: [_; MAX_PIECES] = cut(e, bounds);
-                work.zip(es).for_each(|((((c, fs), hs), rep), es)| self.pair_piece::<R, true>(&input, bounds[c], first_list[c], fs, hs, es, rep));
+                let work = work.zip(es);
+                if keep {
+                    work.for_each(|((((c, fs), hs), rep), es)| self.pair_piece::<R, true, true>(&input, bounds[c], first_list[c], fs, hs, es, rep));
+                } else {
+                    work.for_each(|((((c, fs), hs), rep), es)| self.pair_piece::<R, true, false>(&input, bounds[c], first_list[c], fs, hs, es, rep));
+                }
             }
         }
     }
 
-    /// One piece of the pair loop: contacts `start..start + fs.len()`, whose list indices are
-    /// `>= first_list`; see [`ForceContext::evaluate_pairs`].
+    /// One piece of the pair loop: contacts `start..start + hs.len()`, whose list indices are
+    /// `>= first_list`, their forces written to `fs` when `K`; see
+    /// [`ForceContext::evaluate_pairs`].
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn pair_piece<R: RollingModel, const E: bool>(
+    fn pair_piece<R: RollingModel, const E: bool, const K: bool>(
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         start: usize,
@@ -1117,11 +1164,11 @@ impl ForceContext<'_> {
         fs: &mut [PairForces],
         hs: &mut [(TangentialHistory, R::History)],
         es: &mut [ContactEnergy],
-        rep: &mut Vec<u32>,
+        rep: &mut Vec<Replay>,
     ) {
         rep.clear();
         let owns = |k: u32| input.first_pair[k as usize] >= first_list;
-        for (o, (f, h)) in fs.iter_mut().zip(hs.iter_mut()).enumerate() {
+        for (o, h) in hs.iter_mut().enumerate() {
             let c = start + o;
             let k = input.contact_pair[c] as usize;
             // A contact's histories from the accepted evaluation (fresh for a new contact).
@@ -1129,7 +1176,9 @@ impl ForceContext<'_> {
             *h = if slot == NONE { Default::default() } else { input.prev_hist[slot as usize] };
             let (i, j) = input.pairs[k];
             let (pf, e) = self.pair::<R, E>(i as usize, j as usize, &mut h.0, &mut h.1);
-            *f = pf;
+            if K {
+                fs[o] = pf;
+            }
             if E {
                 es[o] = e;
             }
@@ -1139,7 +1188,7 @@ impl ForceContext<'_> {
                 if owns(k) {
                     unsafe { pf.add_to(j_side, input.force.at(k as usize), input.torque.at(k as usize)) };
                 } else {
-                    rep.push(((c as u32) << 1) | j_side as u32);
+                    rep.push(Replay { particle: k, j_side, forces: pf });
                 }
             }
         }

@@ -2,7 +2,8 @@
 //! they give the force and torque sums the step applied, to rounding (the sums are taken in
 //! another order here), while the spheres land and once they have settled. A report evaluated
 //! afresh at the end of the step would miss this by the dashpots' share of the half kick (a few
-//! per cent of the load during impacts, more for rolling dashpots).
+//! per cent of the load during impacts, more for rolling dashpots). A run that keeps no pair
+//! forces gives the same bits and reports NaN for them.
 
 mod common;
 use common::*;
@@ -89,4 +90,30 @@ fn reported_contacts_sum_to_the_forces_the_step_applied() {
     println!("settled: force gap {df:.2e}, torque gap {dt:.2e} of the load ({} contacts)", sim.n_contacts());
     assert!(sim.n_contacts() > 800, "a dense bed: {} contacts", sim.n_contacts());
     assert!(df < 1e-12 && dt < 1e-12, "settled: {df:.2e}, {dt:.2e}");
+}
+
+#[test]
+fn a_run_without_pair_forces_gives_the_same_bits_and_reports_nan_pair_forces() {
+    let (mut kept, mut skipped) = (bed(), bed());
+    skipped.set_keep_pair_forces(false);
+    kept.step_n(3_000).unwrap();
+    skipped.step_n(3_000).unwrap();
+    assert_eq!(kept.particles().state.position, skipped.particles().state.position);
+    assert_eq!(kept.particles().state.angular_velocity, skipped.particles().state.angular_velocity);
+    assert!(skipped.memory_bytes() < kept.memory_bytes(), "{} vs {} B", skipped.memory_bytes(), kept.memory_bytes());
+    let (a, b) = (kept.contacts(), skipped.contacts());
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!((x.i, x.j, x.overlap.to_bits(), x.history), (y.i, y.j, y.overlap.to_bits(), y.history));
+        match y.j {
+            Partner::Particle(_) => assert!(y.forces.force().x.is_nan() && y.forces.torque_j.z.is_nan()),
+            Partner::Wall(..) => assert_eq!(x.forces, y.forces),
+        }
+    }
+    // Back on: the next step's forces are kept again, and they are the ones that acted.
+    skipped.set_keep_pair_forces(true);
+    assert!(skipped.contacts().iter().any(|c| c.forces.force().x.is_nan()));
+    skipped.step().unwrap();
+    let (df, dt) = worst_gap(&skipped);
+    assert!(df < 1e-12 && dt < 1e-12, "{df:.2e}, {dt:.2e}");
 }

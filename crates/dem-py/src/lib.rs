@@ -656,6 +656,20 @@ impl Simulation {
         self.inner.set_max_insert_overlap(fraction).map_err(|e| to_py_err(py, e))
     }
 
+    /// Whether each particle-pair contact's forces are kept for `contacts()` (default True).
+    /// False skips writing them (about 70 B per contact and step): `contacts()` then gives NaN
+    /// forces and torques for particle pairs (overlaps, normals and wall contacts as ever), and
+    /// the run's results are the same bits. Turning it back on takes effect from the next step.
+    #[getter]
+    fn keep_pair_forces(&self) -> bool {
+        self.inner.keeps_pair_forces()
+    }
+
+    #[setter]
+    fn set_keep_pair_forces(&mut self, keep: bool) {
+        self.inner.set_keep_pair_forces(keep);
+    }
+
     /// Whether the energy ledger is kept (set True before the run: it resets the ledger).
     #[getter]
     fn track_energy(&self) -> bool {
@@ -702,7 +716,8 @@ impl Simulation {
     }
 
     /// Active contacts of the last force evaluation as equal-length arrays. `j` is a particle id,
-    /// or −1 − wall id for walls. Forces act on particle `i`.
+    /// or −1 − wall id for walls. Forces act on particle `i` (NaN for particle pairs while
+    /// `keep_pair_forces` is False).
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.contacts();
         let d = PyDict::new(py);

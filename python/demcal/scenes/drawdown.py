@@ -119,7 +119,7 @@ class DrawDown:
                  restitution: float = 0.75, dt: float = 1.7e-4, scale: float = 1.0, width: float = 1.0, upper_depth: float = 0.10,
                  lower_depth: float = 0.16, lower_height: float = 0.18, upper_height: float = 0.62, outlet_width: float = 0.11,
                  flap_speed: float = 0.5, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0,
-                 seed: int = 0, threads: int | None = None) -> None:
+                 seed: int = 0, threads: int | None = None, keep_pair_forces: bool = False) -> None:
         for name, v in (("scale", scale), ("width", width), ("upper_depth", upper_depth), ("lower_depth", lower_depth),
                         ("lower_height", lower_height), ("upper_height", upper_height), ("outlet_width", outlet_width),
                         ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max), ("flap_speed", flap_speed)):
@@ -150,6 +150,8 @@ class DrawDown:
                        settle_time=settle_time, seed=seed, n_particles=self.n_particles)
         self.psd = psd
         self.threads = threads
+        # The scene reads contact overlaps only; True keeps pair forces for `scene.sim.contacts()`.
+        self.keep_pair_forces = bool(keep_pair_forces)
         self.rolling_model = self._model(rolling, mu_r)
         self.rolling_model_wall = self._model(rolling, self.kw["mu_r_wall"])
         self.sim: Simulation | None = None
@@ -166,6 +168,7 @@ class DrawDown:
     def build(self) -> Simulation:
         k = self.kw
         sim = Simulation(k["dt"], threads=self.threads)
+        sim.keep_pair_forces = self.keep_pair_forces
         pel = sim.add_material(density=k["density"], youngs_modulus=k["youngs_modulus"], poisson_ratio=k["poisson_ratio"])
         steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
         sim.set_interaction(pel, pel, restitution=k["restitution"], sliding_friction=k["mu_s"], rolling=self.rolling_model)
