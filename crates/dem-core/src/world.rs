@@ -490,12 +490,13 @@ impl Simulation {
         let (p, s) = (&self.particles, &self.particles.state);
         let c = &self.pair_contacts;
         let mut out = Vec::with_capacity(c.len());
+        let nan = Vec3::repeat(f64::NAN);
+        let unkept = PairForces { force: nan, torque_i: nan, torque_j: nan };
         for k in 0..c.len() {
             let (i, j) = self.list.pairs[c.pair[k] as usize];
             let (i, j) = (i as usize, j as usize);
-            const UNKEPT: PairForces = PairForces { force: Vec3::new(f64::NAN, f64::NAN, f64::NAN), torque_i: Vec3::new(f64::NAN, f64::NAN, f64::NAN), torque_j: Vec3::new(f64::NAN, f64::NAN, f64::NAN) };
             // Not kept (or not since they were turned back on): NaN.
-            let f = if self.pair_forces.len() == c.len() { &self.pair_forces[k] } else { &UNKEPT };
+            let f = if self.pair_forces.len() == c.len() { &self.pair_forces[k] } else { &unkept };
             // The positions are those the forces were evaluated at, so the geometry is the same.
             let (overlap, normal, point) =
                 pair_geometry(&s.position[i], &s.position[j], p.radius[i], p.radius[j]).unwrap_or((0.0, Vec3::zeros(), s.position[i]));
