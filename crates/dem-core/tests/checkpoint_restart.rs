@@ -23,11 +23,7 @@ fn scene() -> Simulation {
     let v = [Vec3::new(-0.03, 0.0, 0.0), Vec3::new(0.03, 0.0, 0.0), Vec3::new(0.03, 0.0, 0.03), Vec3::new(-0.03, 0.0, 0.03)];
     let spin = Motion { translations: vec![], rotations: vec![Rotate::new(Vec3::zeros(), Vec3::z(), 2.0, 0.0, f64::INFINITY).unwrap()] };
     sim.add_mesh(&v, &[[0, 1, 2], [0, 2, 3]], w, spin, "paddle").unwrap();
-    let mut seed: u64 = 3;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = stream(3);
     let ps: Vec<_> = (0..300)
         .map(|k| {
             let (ix, iy, iz) = (k % 6, (k / 6) % 6, k / 36);

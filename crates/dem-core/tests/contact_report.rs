@@ -9,7 +9,7 @@ mod common;
 use common::*;
 use dem_core::contact::rolling::{EpsdParams, RollingStiffness};
 use dem_core::world::Partner;
-use dem_core::{InteractionParams, Material, NormalModel, Plane, RollingSpec, Simulation, Vec3};
+use dem_core::{InteractionParams, Material, NormalModel, RollingSpec, Simulation, Vec3};
 
 /// A bed of 400 spheres in a box of planes, with model C rolling resistance.
 fn bed() -> Simulation {
@@ -20,21 +20,8 @@ fn bed() -> Simulation {
     for b in [m, w] {
         sim.set_interaction(m, b, InteractionParams::new(0.5, 0.5, NormalModel::Hertz, false, rolling).unwrap()).unwrap();
     }
-    let l = 0.05;
-    for (p, n) in [
-        (Vec3::zeros(), Vec3::z()),
-        (Vec3::new(-l, 0.0, 0.0), Vec3::x()),
-        (Vec3::new(l, 0.0, 0.0), -Vec3::x()),
-        (Vec3::new(0.0, -l, 0.0), Vec3::y()),
-        (Vec3::new(0.0, l, 0.0), -Vec3::y()),
-    ] {
-        sim.add_plane(Plane::new(p, n).unwrap(), w).unwrap();
-    }
-    let mut seed: u64 = 11;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    open_box(&mut sim, 0.05, w);
+    let mut rnd = stream(11);
     let ps: Vec<_> = (0..400)
         .map(|k| {
             let (ix, iy, iz) = (k % 5, (k / 5) % 5, k / 25);

@@ -95,21 +95,8 @@ fn bed(n: usize, law: InteractionParams, dt: f64) -> Simulation {
     sim.set_threads(Some(2)).unwrap();
     let m = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
     sim.set_interaction(m, m, law).unwrap();
-    let l = 0.06;
-    for (p, nrm) in [
-        (Vec3::zeros(), Vec3::z()),
-        (Vec3::new(-l, 0.0, 0.0), Vec3::x()),
-        (Vec3::new(l, 0.0, 0.0), -Vec3::x()),
-        (Vec3::new(0.0, -l, 0.0), Vec3::y()),
-        (Vec3::new(0.0, l, 0.0), -Vec3::y()),
-    ] {
-        sim.add_plane(Plane::new(p, nrm).unwrap(), m).unwrap();
-    }
-    let mut seed: u64 = 11;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    open_box(&mut sim, 0.06, m);
+    let mut rnd = stream(11);
     let ps: Vec<_> = (0..n)
         .map(|k| {
             let (ix, iy, iz) = (k % 6, (k / 6) % 6, k / 36);

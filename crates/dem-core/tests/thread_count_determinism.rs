@@ -4,7 +4,7 @@
 
 mod common;
 use common::*;
-use dem_core::{Material, Plane, Simulation, Vec3};
+use dem_core::{Material, Simulation, Vec3};
 
 fn settle(threads: usize) -> Vec<Vec3> {
     let mut sim = Simulation::new(2e-5, Vec3::new(0.0, 0.0, -9.81)).unwrap();
@@ -14,22 +14,9 @@ fn settle(threads: usize) -> Vec<Vec3> {
     for b in [m, w] {
         sim.set_interaction(m, b, Law::hertz(0.5, 0.5).params()).unwrap();
     }
-    let l = 0.1;
-    for (p, n) in [
-        (Vec3::zeros(), Vec3::z()),
-        (Vec3::new(-l, 0.0, 0.0), Vec3::x()),
-        (Vec3::new(l, 0.0, 0.0), -Vec3::x()),
-        (Vec3::new(0.0, -l, 0.0), Vec3::y()),
-        (Vec3::new(0.0, l, 0.0), -Vec3::y()),
-    ] {
-        sim.add_plane(Plane::new(p, n).unwrap(), w).unwrap();
-    }
+    open_box(&mut sim, 0.1, w);
     // A jittered lattice of 1 000 polydisperse spheres.
-    let mut seed: u64 = 7;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = stream(7);
     let mut ps = Vec::new();
     for k in 0..1000 {
         let (ix, iy, iz) = (k % 10, (k / 10) % 10, k / 100);

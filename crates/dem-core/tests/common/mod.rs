@@ -1,7 +1,7 @@
 //! Shared set-up for the single-contact verification tests.
 #![allow(dead_code)]
 
-use dem_core::{InteractionParams, Material, NewParticle, NormalModel, Plane, RollingSpec, Simulation, Vec3};
+use dem_core::{InteractionParams, Material, MaterialId, NewParticle, NormalModel, Plane, RollingSpec, Simulation, Vec3};
 
 /// What one impact produced.
 #[derive(Debug, Clone, Copy)]
@@ -136,4 +136,26 @@ pub fn assert_rel(what: &str, measured: f64, expected: f64, tol: f64) {
     let err = (measured / expected - 1.0).abs();
     println!("{what}: measured {measured:.6e}, analytical {expected:.6e}, rel. error {err:.2e} (tol {tol:.1e})");
     assert!(err <= tol, "{what}: measured {measured:e} vs analytical {expected:e}: rel. error {err:e} > {tol:e}");
+}
+
+/// A deterministic pseudo-random stream in [0, 1) (a 64-bit LCG) for the tests' jitter.
+pub fn stream(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// An open box of planes of `material`: the floor z = 0 and walls at x = ±half and y = ±half,
+/// facing in.
+pub fn open_box(sim: &mut Simulation, half: f64, material: MaterialId) {
+    for (p, n) in [
+        (Vec3::zeros(), Vec3::z()),
+        (Vec3::new(-half, 0.0, 0.0), Vec3::x()),
+        (Vec3::new(half, 0.0, 0.0), -Vec3::x()),
+        (Vec3::new(0.0, -half, 0.0), Vec3::y()),
+        (Vec3::new(0.0, half, 0.0), -Vec3::y()),
+    ] {
+        sim.add_plane(Plane::new(p, n).unwrap(), material).unwrap();
+    }
 }
