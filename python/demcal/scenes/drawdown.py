@@ -10,7 +10,9 @@ Stated assumptions (the seed gives only the depths and the outlet): box width 1.
 height 0.18 m, upper box from 0.18 m to 0.80 m; particle–wall friction equals particle–particle
 friction unless ``mu_s_wall`` / ``mu_r_wall`` are given; the flap moves at 0.5 m/s. ``scale``
 multiplies the width and the heights (not the depths, the outlet or the particles) and the
-default particle count by scale², for quick runs.
+default particle count by scale², for quick runs. The scene reads contact overlaps only, so its
+simulation keeps no per-contact pair forces (``keep_pair_forces=True`` keeps them for
+``scene.sim.contacts()``; the results are the same bits either way).
 """
 
 from __future__ import annotations
