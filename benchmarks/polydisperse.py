@@ -11,6 +11,7 @@ the pair loop per contact and the rebuilds.
 
     python benchmarks/polydisperse.py                 # ratios 1, 2, 3; about 4 minutes
     python benchmarks/polydisperse.py --ratios 1 3 --n 5000
+    python benchmarks/polydisperse.py --ratios 3 --skins 0.2 0.6 1.0   # the skin's trade-off
 
 Never asserts; the machine is shared, so compare ratios within one run.
 """
@@ -27,7 +28,7 @@ R_MAX = 0.006
 DT = 1.5e-5
 
 
-def run(ratio: float, n: int, settle_steps: int, steps: int, seed: int) -> dict:
+def run(ratio: float, n: int, settle_steps: int, steps: int, seed: int, skin: float) -> dict:
     rng = np.random.default_rng(seed)
     r = rng.uniform(R_MAX / ratio, R_MAX, n)
     a = 2.05 * R_MAX
@@ -42,6 +43,7 @@ def run(ratio: float, n: int, settle_steps: int, steps: int, seed: int) -> dict:
     sim.add_box((-0.01 * a, -0.01 * a, -0.01 * a), (nx * a, ny * a, nz * a + 0.1), material=m, inside=True)
     sim.add_particles(pos, r, material=m)
     sim.keep_pair_forces = False
+    sim.skin = skin
     sim.step(settle_steps)
     sim.timings(reset=True)
     b0 = sim.neighbor_builds
@@ -51,6 +53,7 @@ def run(ratio: float, n: int, settle_steps: int, steps: int, seed: int) -> dict:
     by_part = sim.memory_bytes(by_part=True)
     return {
         "ratio": ratio,
+        "skin": skin,
         "ns_per_particle_step": wall / steps / n * 1e9,
         "ns_per_contact_step": sim.timings()["pairs"] / steps / max(sim.n_contacts, 1) * 1e9,
         "contacts_per_particle": sim.n_contacts / n,
@@ -68,16 +71,18 @@ def main() -> None:
     ap.add_argument("--settle-steps", type=int, default=20_000)
     ap.add_argument("--steps", type=int, default=3_000)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--skins", type=float, nargs="+", default=[0.2], help="skins to run, as fractions of the smallest radius")
     args = ap.parse_args()
     print(f"{args.n} spheres, r_max = {R_MAX * 1e3:.0f} mm, dt = {DT:g} s, {args.settle_steps} steps to settle, "
           f"{args.steps} timed, one thread")
-    print("| ratio | ns/particle-step | ns/contact-step (pair loop) | contacts/particle | list B/particle | rebuilds | KE J | phases s |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| ratio | skin | ns/particle-step | ns/contact-step (pair loop) | contacts/particle | list B/particle | rebuilds | KE J | phases s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for ratio in args.ratios:
-        res = run(ratio, args.n, args.settle_steps, args.steps, args.seed)
-        print(f"| {ratio:g} | {res['ns_per_particle_step']:.0f} | {res['ns_per_contact_step']:.0f} | "
-              f"{res['contacts_per_particle']:.2f} | {res['list_bytes_per_particle']:.0f} | {res['builds']} | "
-              f"{res['kinetic_energy']:.2e} | {res['timings']} |", flush=True)
+        for skin in args.skins:
+            res = run(ratio, args.n, args.settle_steps, args.steps, args.seed, skin)
+            print(f"| {ratio:g} | {skin:g} | {res['ns_per_particle_step']:.0f} | {res['ns_per_contact_step']:.0f} | "
+                  f"{res['contacts_per_particle']:.2f} | {res['list_bytes_per_particle']:.0f} | {res['builds']} | "
+                  f"{res['kinetic_energy']:.2e} | {res['timings']} |", flush=True)
 
 
 if __name__ == "__main__":

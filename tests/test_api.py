@@ -89,6 +89,17 @@ def test_a_run_that_keeps_no_pair_forces_gives_the_same_bits_and_nan_pair_forces
     assert np.isfinite(a["normal_force"]).all()
 
 
+def test_skin_is_a_fraction_of_the_smallest_radius_and_bad_values_are_refused(glass_sim):
+    sim, _, _ = glass_sim
+    assert sim.skin == 0.2
+    sim.skin = 0.6
+    assert sim.skin == 0.6
+    for bad in (0.0, -1.0, math.nan, 20.0):
+        with pytest.raises(demcal.errors.ParameterError, match="skin"):
+            sim.skin = bad
+    assert sim.skin == 0.6
+
+
 def test_suggest_dt_values_match_formulas(glass_sim):
     sim, m, w = glass_sim
     sim.add_plane((0, 0, 0), (0, 0, 1), material=w)

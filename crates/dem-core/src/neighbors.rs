@@ -2,7 +2,8 @@
 //! candidates.
 //!
 //! The list holds every pair closer than R_a + R_b + skin when it was built (by the cell grid of
-//! [`crate::broad_phase`]; skin = 0.2 of the smallest radius). It is rebuilt once a particle, or a
+//! [`crate::broad_phase`]; skin = 0.2 of the smallest radius by default, see
+//! [`crate::Simulation::set_skin`]). It is rebuilt once a particle, or a
 //! translating wall, has moved more than half the skin since, so no contact can start unseen.
 //!
 //! Each evaluation compacts the touching pairs, in list order, into a [`PairContacts`]; every
@@ -217,11 +218,11 @@ impl NeighborList {
     /// Rebuilds the list for `pos`, carrying the slots of the contacts in `cur` over to the new
     /// one; `cur.pair` is re-indexed into the new list (so it stays valid if the step that
     /// rebuilt is not accepted).
-    pub(crate) fn rebuild(&mut self, parts: &ParticleSet, pos: &[Vec3], walls: &[Wall], cur: &mut PairContacts) {
+    pub(crate) fn rebuild(&mut self, parts: &ParticleSet, pos: &[Vec3], walls: &[Wall], cur: &mut PairContacts, skin_fraction: f64) {
         let n = pos.len();
         self.builds += 1;
         let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
-        self.skin = if rmin.is_finite() { 0.2 * rmin } else { 0.0 };
+        self.skin = if rmin.is_finite() { skin_fraction * rmin } else { 0.0 };
         std::mem::swap(&mut self.pairs, &mut self.old_pairs);
         self.cells.pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
         let id = &parts.id;

@@ -189,11 +189,17 @@ pub struct Simulation {
     /// Steps between spatial re-orderings of the particles (0: never); see
     /// [`Simulation::set_sort_every`].
     sort_every: Option<u64>,
+    /// The neighbour list's skin as a fraction of the smallest radius (None: [`SKIN`]); see
+    /// [`Simulation::set_skin`].
+    skin: Option<f64>,
     /// Per piece of the pair loop: its contacts' shares of particles whose force sums belong to
     /// an earlier piece; see [`ForceContext::evaluate_pairs`].
     #[serde(skip)]
     replays: Vec<Vec<Replay>>,
 }
+
+/// Default of [`Simulation::set_skin`]: the skin is 0.2 of the smallest radius.
+pub const SKIN: f64 = 0.2;
 
 /// Default of [`Simulation::set_sort_every`] (LAMMPS' `atom_modify sort` default is 1000 steps too).
 pub const SORT_EVERY: u64 = 1000;
@@ -289,6 +295,27 @@ impl Simulation {
     /// See [`Simulation::set_sort_every`].
     pub fn sort_every(&self) -> u64 {
         self.sort_every.unwrap_or(SORT_EVERY)
+    }
+
+    /// Sets the neighbour list's skin to `fraction` of the smallest particle radius (default
+    /// [`SKIN`], the skin of the peers benchmark's decks). The list holds every pair closer than
+    /// R_a + R_b + skin and is rebuilt once something has moved more than half the skin, so a
+    /// larger skin means fewer rebuilds and more candidate pairs to test each step. Beds of a
+    /// wide size range, where the smallest radius sets the skin for all, may gain from a larger
+    /// one (see `benchmarks/polydisperse.py`). The physics does not depend on it: no contact
+    /// starts unseen for any skin. Takes effect at the next step (the list is rebuilt).
+    pub fn set_skin(&mut self, fraction: f64) -> Result<()> {
+        if !(fraction.is_finite() && fraction > 0.0 && fraction <= 10.0) {
+            return Err(DemError::param("skin", fraction, "must be a fraction of the smallest radius in (0, 10]"));
+        }
+        self.skin = Some(fraction);
+        self.list.invalidate();
+        Ok(())
+    }
+
+    /// See [`Simulation::set_skin`].
+    pub fn skin(&self) -> f64 {
+        self.skin.unwrap_or(SKIN)
     }
 
     /// Re-orders the particles by cell (see [`Simulation::set_sort_every`]) between steps: the
@@ -728,12 +755,13 @@ impl Simulation {
             pending_energy,
             timings,
             replays,
+            skin,
             ..
         } = self;
         let mut lap = Lap::start();
         {
             if list.is_stale(&state.position, walls) {
-                list.rebuild(particles, &state.position, walls, pair_contacts);
+                list.rebuild(particles, &state.position, walls, pair_contacts, skin.unwrap_or(SKIN));
             }
             lap.mark(&mut timings.neighbor);
             let (g, mass, inertia) = (*gravity, &particles.mass, &particles.inertia);

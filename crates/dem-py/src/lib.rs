@@ -644,6 +644,19 @@ impl Simulation {
         self.inner.set_sort_every(steps);
     }
 
+    /// The neighbour list's skin as a fraction of the smallest radius (default 0.2). Larger: fewer
+    /// list rebuilds, more candidate pairs per step (beds of a wide size range may gain). The
+    /// physics does not depend on it.
+    #[getter]
+    fn skin(&self) -> f64 {
+        self.inner.skin()
+    }
+
+    #[setter]
+    fn set_skin(&mut self, py: Python<'_>, fraction: f64) -> PyResult<()> {
+        self.inner.set_skin(fraction).map_err(|e| to_py_err(py, e))
+    }
+
     /// Largest overlap a new sphere may have with a wall or another sphere, as a fraction of the
     /// smaller radius (default 0.05; `inf` disables the check).
     #[getter]
