@@ -1124,13 +1124,6 @@ impl ForceContext<'_> {
             }
         });
         let m = next.pair.len();
-        let keep = forces.is_some();
-        let mut none = Vec::new();
-        let forces = forces.unwrap_or(&mut none);
-        if keep {
-            reserve_headroom(forces, m);
-            forces.resize(m, PairForces::default());
-        }
         let hist = <R::History as Stored>::get_mut(&mut next.history);
         reserve_headroom(hist, m);
         hist.resize(m, Default::default());
@@ -1158,9 +1151,15 @@ impl ForceContext<'_> {
             force: Disjoint::new(force),
             torque: Disjoint::new(torque),
         };
-        // (An empty `forces` cuts into empty pieces: nothing is written.)
-        let none_bounds = [0usize; MAX_PIECES + 1];
-        let fs: [_; MAX_PIECES] = cut(forces, if keep { bounds } else { &none_bounds[..=pieces] });
+        let keep = forces.is_some();
+        let fs: [&mut [PairForces]; MAX_PIECES] = match forces {
+            Some(f) => {
+                reserve_headroom(f, m);
+                f.resize(m, PairForces::default());
+                cut(f, bounds)
+            }
+            None => std::array::from_fn(|_| &mut [][..]),
+        };
         let hs: [_; MAX_PIECES] = cut(hist, bounds);
         let work = (0..pieces).into_par_iter().zip(fs).zip(hs).zip(replays.par_iter_mut());
         match (energy, keep) {
