@@ -2,8 +2,12 @@
 //!
 //! The cell edge is at least the largest diameter plus the search margin, so spheres closer than
 //! that lie in the same or adjacent cells. The grid spans the particles' bounding box; if that would need far more cells
-//! than particles (a few particles spread far apart), the edge is enlarged. Pairs come out
-//! ordered by the lower array index, then the higher: deterministic for any thread count.
+//! than particles (a few particles spread far apart), the edge is enlarged.
+//!
+//! The pair search visits each pair of cells once (a half stencil: a cell and the 13 of its 26
+//! neighbours that come after it in the grid's order), reading the candidates' positions and
+//! radii from a copy in cell order, so each cell's candidates are contiguous in memory. Pairs
+//! come out grouped by the first particle in cell order: deterministic for any thread count.
 
 use crate::math::Vec3;
 use rayon::prelude::*;
@@ -28,12 +32,14 @@ pub struct CellList {
     cell_of: Vec<u32>,
     start: Vec<u32>,
     sorted: Vec<u32>,
+    /// Position and radius of `sorted[s]` at `s`: the cells' contents, contiguous.
+    sorted_xr: Vec<[f64; 4]>,
 }
 
 impl CellList {
     /// Bytes held (capacities), for memory reports.
     pub fn bytes(&self) -> usize {
-        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4
+        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4 + self.sorted_xr.capacity() * 32
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
@@ -119,32 +125,53 @@ impl CellList {
             return;
         }
         let g = self.grid(pos, radius, margin);
-        let (dims, coord) = (g.dims, |x: &Vec3| g.coord(x));
         let (start, sorted) = (&self.start, &self.sorted);
-        // Chunks of particles in parallel, each into its own buffer, concatenated in order.
+        self.sorted_xr.clear();
+        self.sorted_xr.resize(n, [0.0; 4]);
+        self.sorted_xr.par_iter_mut().zip(sorted.par_iter()).with_min_len(8192).for_each(|(xr, &a)| {
+            let x = &pos[a as usize];
+            *xr = [x.x, x.y, x.z, radius[a as usize]];
+        });
+        let (xr, cell_of) = (&self.sorted_xr, &self.cell_of);
+        let [nx, ny, nz] = g.dims;
+        // Chunks of particles in cell order in parallel, each into its own buffer, concatenated
+        // in order.
         const CHUNK: usize = 512;
         let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|chunk| {
                 let mut found = Vec::new();
-                for a in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
-                    let c = coord(&pos[a]);
-                    let (xa, ra) = (pos[a], radius[a]);
-                    for z in c[2].saturating_sub(1)..(c[2] + 2).min(dims[2]) {
-                        for y in c[1].saturating_sub(1)..(c[1] + 2).min(dims[1]) {
-                            let row = (z * dims[1] + y) * dims[0];
-                            let x0 = c[0].saturating_sub(1);
-                            let x1 = (c[0] + 2).min(dims[0]);
-                            // Cells x0..x1 of a row are contiguous in the sorted array.
-                            for &b in &sorted[start[row + x0] as usize..start[row + x1] as usize] {
-                                let b = b as usize;
-                                let rs = ra + radius[b] + margin;
-                                // One branch, taken for the few pairs: the order test alone
-                                // (half the candidates) would be mispredicted half the time.
-                                if (b > a) & ((xa - pos[b]).norm_squared() < rs * rs) {
-                                    found.push((a as u32, b as u32));
-                                }
+                for s in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
+                    let a = sorted[s];
+                    let c = cell_of[a as usize] as usize;
+                    let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
+                    let [x, y, z, ra] = xr[s];
+                    let mut scan = |from: usize, to: usize| {
+                        for (t, b) in xr[from..to].iter().enumerate() {
+                            let (dx, dy, dz) = (x - b[0], y - b[1], z - b[2]);
+                            let rs = ra + b[3] + margin;
+                            if dx * dx + dy * dy + dz * dz < rs * rs {
+                                let b = sorted[from + t];
+                                found.push((a.min(b), a.max(b)));
                             }
+                        }
+                    };
+                    // Cells x−1..=x+1 of row (y, z) are contiguous in cell order: the span from
+                    // cell `lo` to cell `hi` (exclusive) of a row.
+                    let span = |row: usize, lo: usize, hi: usize| (start[row + lo] as usize, start[row + hi] as usize);
+                    let (x0, x1) = (cx.saturating_sub(1), (cx + 2).min(nx));
+                    // The same row: the rest of a's cell and the next cell.
+                    let row = (cz * ny + cy) * nx;
+                    scan(s + 1, start[row + x1] as usize);
+                    // The next row in y, then the three rows of the next layer in z.
+                    if cy + 1 < ny {
+                        let (f, t) = span(row + nx, x0, x1);
+                        scan(f, t);
+                    }
+                    if cz + 1 < nz {
+                        for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
+                            let (f, t) = span(((cz + 1) * ny + y) * nx, x0, x1);
+                            scan(f, t);
                         }
                     }
                 }
@@ -173,18 +200,26 @@ mod tests {
         let n = 2000;
         let pos: Vec<Vec3> = (0..n).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 0.05).collect();
         let rad: Vec<f64> = (0..n).map(|_| 0.0005 + 0.001 * rnd()).collect();
-        let mut out = Vec::new();
-        CellList::default().overlapping_pairs(&pos, &rad, &mut out);
-        out.sort_unstable();
-        let mut brute = Vec::new();
-        for a in 0..n {
-            for b in a + 1..n {
-                if (pos[a] - pos[b]).norm() < rad[a] + rad[b] {
-                    brute.push((a as u32, b as u32));
+        // Touching pairs, then a Verlet list with a skin (the half stencil must find each pair
+        // once, from whichever of its cells comes first).
+        let mut cells = CellList::default();
+        for margin in [0.0, 0.0008] {
+            let mut out = Vec::new();
+            cells.pairs_within(&pos, &rad, margin, &mut out);
+            let listed = out.len();
+            out.sort_unstable();
+            out.dedup();
+            assert_eq!(out.len(), listed, "margin {margin}: a pair listed twice");
+            let mut brute = Vec::new();
+            for a in 0..n {
+                for b in a + 1..n {
+                    if (pos[a] - pos[b]).norm_squared() < (rad[a] + rad[b] + margin).powi(2) {
+                        brute.push((a as u32, b as u32));
+                    }
                 }
             }
+            assert!(!brute.is_empty());
+            assert_eq!(out, brute, "margin {margin}");
         }
-        assert!(!brute.is_empty());
-        assert_eq!(out, brute);
     }
 }
