@@ -7,7 +7,7 @@
 //! The pair search visits each pair of cells once (a half stencil: a cell and the 13 of its 26
 //! neighbours that come after it in the grid's order), reading the candidates' positions and
 //! radii from a copy in cell order, so each cell's candidates are contiguous in memory. Pairs
-//! come out grouped by the first particle in cell order: deterministic for any thread count.
+//! come out grouped by the first particle, in index order: deterministic for any thread count.
 
 use crate::math::Vec3;
 use rayon::prelude::*;
@@ -34,12 +34,14 @@ pub struct CellList {
     sorted: Vec<u32>,
     /// Position and radius of `sorted[s]` at `s`: the cells' contents, contiguous.
     sorted_xr: Vec<[f64; 4]>,
+    /// Where each particle is in `sorted`.
+    rank: Vec<u32>,
 }
 
 impl CellList {
     /// Bytes held (capacities), for memory reports.
     pub fn bytes(&self) -> usize {
-        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4 + self.sorted_xr.capacity() * 32
+        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4 + self.sorted_xr.capacity() * 32 + self.rank.capacity() * 4
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
@@ -132,17 +134,24 @@ impl CellList {
             let x = &pos[a as usize];
             *xr = [x.x, x.y, x.z, radius[a as usize]];
         });
-        let (xr, cell_of) = (&self.sorted_xr, &self.cell_of);
+        self.rank.clear();
+        self.rank.resize(n, 0);
+        for (s, &a) in sorted.iter().enumerate() {
+            self.rank[a as usize] = s as u32;
+        }
+        let (xr, cell_of, rank) = (&self.sorted_xr, &self.cell_of, &self.rank);
         let [nx, ny, nz] = g.dims;
-        // Chunks of particles in cell order in parallel, each into its own buffer, concatenated
-        // in order.
+        // Chunks of particles in parallel, each into its own buffer, concatenated in order: the
+        // pairs come out grouped by the first particle in index order (the order the world keeps
+        // particles in space, so the force loop walks its particles' data in memory order).
         const CHUNK: usize = 512;
         let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|chunk| {
                 let mut found = Vec::new();
-                for s in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
-                    let a = sorted[s];
+                for a in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
+                    let s = rank[a] as usize;
+                    let a = a as u32;
                     let c = cell_of[a as usize] as usize;
                     let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
                     let [x, y, z, ra] = xr[s];
