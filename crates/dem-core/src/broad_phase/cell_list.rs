@@ -7,7 +7,7 @@
 //! The pair search visits each pair of cells once (a half stencil: a cell and the 13 of its 26
 //! neighbours that come after it in the grid's order), reading the candidates' positions and
 //! radii from a copy in cell order, so each cell's candidates are contiguous in memory. Pairs
-//! come out grouped by the first particle, in index order: deterministic for any thread count.
+//! come out grouped by their lower index, in index order: deterministic for any thread count.
 
 use crate::math::Vec3;
 use rayon::prelude::*;
@@ -36,12 +36,14 @@ pub struct CellList {
     sorted_xr: Vec<[f64; 4]>,
     /// Where each particle is in `sorted`.
     rank: Vec<u32>,
+    /// Counting-sort offsets of the pairs by their lower index.
+    group: Vec<u32>,
 }
 
 impl CellList {
     /// Bytes held (capacities), for memory reports.
     pub fn bytes(&self) -> usize {
-        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4 + self.sorted_xr.capacity() * 32 + self.rank.capacity() * 4
+        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4 + self.sorted_xr.capacity() * 32 + (self.rank.capacity() + self.group.capacity()) * 4
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
@@ -141,9 +143,7 @@ impl CellList {
         }
         let (xr, cell_of, rank) = (&self.sorted_xr, &self.cell_of, &self.rank);
         let [nx, ny, nz] = g.dims;
-        // Chunks of particles in parallel, each into its own buffer, concatenated in order: the
-        // pairs come out grouped by the first particle in index order (the order the world keeps
-        // particles in space, so the force loop walks its particles' data in memory order).
+        // Chunks of particles in index order, in parallel, each into its own buffer.
         const CHUNK: usize = 512;
         let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
@@ -187,10 +187,28 @@ impl CellList {
                 found
             })
             .collect();
-        out.reserve_exact(chunks.iter().map(Vec::len).sum());
-        for v in chunks {
-            out.extend(v);
+        // A pair is found from whichever of its particles comes first in the cell order; list
+        // it under its lower index (a stable counting sort), the grouping the full stencil gave:
+        // the force loop then meets each particle's pairs where its data is in memory order.
+        let group = &mut self.group;
+        group.clear();
+        group.resize(n + 1, 0);
+        for &(lo, _) in chunks.iter().flatten() {
+            group[lo as usize + 1] += 1;
         }
+        for k in 0..n {
+            group[k + 1] += group[k];
+        }
+        let total = group[n] as usize;
+        out.reserve_exact(total);
+        let dst = out.spare_capacity_mut();
+        for &(lo, hi) in chunks.iter().flatten() {
+            let at = &mut group[lo as usize];
+            dst[*at as usize].write((lo, hi));
+            *at += 1;
+        }
+        // SAFETY: the loop above wrote each of the `total` slots once (the counts sum to it).
+        unsafe { out.set_len(total) };
     }
 }
 
