@@ -234,6 +234,9 @@ mod tests {
             let mut out = Vec::new();
             cells.pairs_within(&pos, &rad, margin, &mut out);
             let listed = out.len();
+            // Grouped by the lower index, in index order (what the force loop's order relies on).
+            assert!(out.iter().all(|&(a, b)| a < b), "margin {margin}: a pair not as (lower, higher)");
+            assert!(out.windows(2).all(|w| w[0].0 <= w[1].0), "margin {margin}: pairs not grouped by their lower index");
             out.sort_unstable();
             out.dedup();
             assert_eq!(out.len(), listed, "margin {margin}: a pair listed twice");
