@@ -115,6 +115,10 @@ def cross_check(x: np.ndarray, r: np.ndarray, v: np.ndarray, w: np.ndarray) -> d
         "coordination": float(2.0 * touching.sum() / len(x)),
         "max_overlap_mm": float(1e3 * ov[touching].max()) if touching.any() else 0.0,
         "median_overlap_mm": float(1e3 * np.median(ov[touching])) if touching.any() else 0.0,
+        # The maximum is one contact of one chaotic packing; the upper quantiles show whether
+        # the whole tail agrees (the peers differ from each other by 15 % in the maximum at 10k).
+        "p99_overlap_mm": float(1e3 * np.quantile(ov[touching], 0.99)) if touching.any() else 0.0,
+        "p999_overlap_mm": float(1e3 * np.quantile(ov[touching], 0.999)) if touching.any() else 0.0,
     }
 
 
@@ -141,6 +145,7 @@ def run_demcal_child(args: argparse.Namespace) -> None:
     sim.step(args.steps - 1)
     loop = time.perf_counter() - t0
     x, v, w = sim.positions, sim.velocities, sim.angular_velocities
+    np.savez_compressed("final_demcal.npz", positions=x, radii=sim.radii, velocities=v, angular_velocities=w)
     res = {"loop_s": loop * args.steps / (args.steps - 1), "memory_bytes": sim.memory_bytes(),
            "neighbor_builds": sim.neighbor_builds, "contacts": sim.n_contacts,
            "timings": sim.timings(), "memory_by_part": sim.memory_bytes(by_part=True)}
@@ -339,19 +344,20 @@ def main() -> None:
                 r["psteps_per_s_core"] = n * args.steps / r["loop_s"] / cores
                 rows.append(r)
                 print(f"  loop {r['loop_s']:.1f} s, {r['psteps_per_s_core'] / 1e6:.3f} M particle-steps/s/core, "
-                      f"KE {r['kinetic_energy_J']:.3e} J, Z {r['coordination']:.3f}, max overlap {r['max_overlap_mm']:.4f} mm", flush=True)
+                      f"KE {r['kinetic_energy_J']:.3e} J, Z {r['coordination']:.3f}, max overlap {r['max_overlap_mm']:.4f} mm "
+                      f"(99.9 % quantile {r['p999_overlap_mm']:.4f} mm)", flush=True)
     report(rows, args)
 
 
 def report(rows: list[dict], args: argparse.Namespace) -> None:
     by = {(r["code"], r["n"], r["cores"]): r for r in rows}
-    lines = ["| n | cores | code | loop s | M p-steps/s/core | demcal / code | KE J | Z | max overlap mm |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| n | cores | code | loop s | M p-steps/s/core | demcal / code | KE J | Z | max overlap mm | 99.9 % overlap mm |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ours = by.get(("demcal", r["n"], r["cores"]))
         ratio = f"{ours['psteps_per_s_core'] / r['psteps_per_s_core']:.2f}" if ours and r["code"] != "demcal" else "—"
         lines.append(f"| {r['n']} | {r['cores']} | {r['code']} | {r['loop_s']:.1f} | {r['psteps_per_s_core'] / 1e6:.3f} | {ratio} | "
-                     f"{r['kinetic_energy_J']:.3e} | {r['coordination']:.3f} | {r['max_overlap_mm']:.4f} |")
+                     f"{r['kinetic_energy_J']:.3e} | {r['coordination']:.3f} | {r['max_overlap_mm']:.4f} | {r.get('p999_overlap_mm', float('nan')):.4f} |")
     extra = []
     for n in args.n:
         one, two = by.get(("demcal", n, 1)), by.get(("demcal", n, 2))
@@ -372,7 +378,12 @@ def report(rows: list[dict], args: argparse.Namespace) -> None:
         lg = by.get(("liggghts", n, 1))
         if one and lg:
             extra.append(f"cross-check at n = {n}: coordination demcal/LIGGGHTS {one['coordination'] / lg['coordination']:.3f}, "
-                         f"max overlap demcal/LIGGGHTS {one['max_overlap_mm'] / lg['max_overlap_mm']:.3f}")
+                         f"max overlap demcal/LIGGGHTS {one['max_overlap_mm'] / lg['max_overlap_mm']:.3f}, "
+                         f"99.9 % quantile of the overlaps demcal/LIGGGHTS {one['p999_overlap_mm'] / lg['p999_overlap_mm']:.3f}")
+        lm = by.get(("lammps", n, 1))
+        if lg and lm:
+            extra.append(f"the peers against each other at n = {n}: max overlap LAMMPS/LIGGGHTS {lm['max_overlap_mm'] / lg['max_overlap_mm']:.3f}, "
+                         f"99.9 % quantile LAMMPS/LIGGGHTS {lm['p999_overlap_mm'] / lg['p999_overlap_mm']:.3f}")
     text = "\n".join(lines + [""] + extra)
     print("\n" + text)
     (args.out / "peers.md").write_text(text + "\n")
