@@ -105,13 +105,20 @@ def cross_check(x: np.ndarray, r: np.ndarray, v: np.ndarray, w: np.ndarray) -> d
     from scipy.spatial import cKDTree
 
     m = RHO * 4.0 / 3.0 * math.pi * r ** 3
-    ke = float(0.5 * np.sum(m * np.sum(v * v, axis=1)) + 0.5 * np.sum(0.4 * m * r * r * np.sum(w * w, axis=1)))
+    ke_each = 0.5 * m * np.sum(v * v, axis=1) + 0.5 * 0.4 * m * r * r * np.sum(w * w, axis=1)
+    ke = float(ke_each.sum())
     pairs = cKDTree(x).query_pairs(2.0 * r.max(), output_type="ndarray")
     d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
     ov = r[pairs[:, 0]] + r[pairs[:, 1]] - d
     touching = ov > 0
+    top = int(np.argmax(ke_each)) if len(x) else 0
     return {
         "kinetic_energy_J": ke,
+        # A settled bed's energy can sit in one sphere: a sphere held between two neighbours and
+        # spinning about the line through both contacts meets no resistance (a point contact
+        # has no twisting friction, and the rolling models act on the rolling part only).
+        "ke_top_share": float(ke_each[top] / ke) if ke > 0 else 0.0,
+        "ke_top_spin_rad_s": float(np.linalg.norm(w[top])) if len(x) else 0.0,
         "coordination": float(2.0 * touching.sum() / len(x)),
         "max_overlap_mm": float(1e3 * ov[touching].max()) if touching.any() else 0.0,
         "median_overlap_mm": float(1e3 * np.median(ov[touching])) if touching.any() else 0.0,
@@ -375,6 +382,9 @@ def report(rows: list[dict], args: argparse.Namespace) -> None:
         if one and "memory_by_part" in one:
             extra.append(f"demcal memory by part at n = {n} (bytes per particle): "
                          + ", ".join(f"{k} {v / n:.0f}" for k, v in one["memory_by_part"].items()))
+        for r in (x for x in rows if x["n"] == n and x.get("ke_top_share", 0.0) > 0.5):
+            extra.append(f"{r['code']} at n = {n}, {r['cores']} core(s): {100 * r['ke_top_share']:.1f} % of the final KE is one sphere "
+                         f"(spinning at {r['ke_top_spin_rad_s']:.0f} rad/s)")
         lg = by.get(("liggghts", n, 1))
         if one and lg:
             extra.append(f"cross-check at n = {n}: coordination demcal/LIGGGHTS {one['coordination'] / lg['coordination']:.3f}, "
