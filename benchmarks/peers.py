@@ -356,6 +356,11 @@ def main() -> None:
     report(rows, args)
 
 
+def _ratio(a: float, b: float) -> str:
+    """a/b to three decimals, or "n/a" when b is zero (a short run whose bed has no contacts yet)."""
+    return f"{a / b:.3f}" if b else "n/a"
+
+
 def report(rows: list[dict], args: argparse.Namespace) -> None:
     by = {(r["code"], r["n"], r["cores"]): r for r in rows}
     lines = ["| n | cores | code | loop s | M p-steps/s/core | demcal / code | KE J | Z | max overlap mm | 99.9 % overlap mm |",
@@ -387,13 +392,13 @@ def report(rows: list[dict], args: argparse.Namespace) -> None:
                          f"(spinning at {r['ke_top_spin_rad_s']:.0f} rad/s)")
         lg = by.get(("liggghts", n, 1))
         if one and lg:
-            extra.append(f"cross-check at n = {n}: coordination demcal/LIGGGHTS {one['coordination'] / lg['coordination']:.3f}, "
-                         f"max overlap demcal/LIGGGHTS {one['max_overlap_mm'] / lg['max_overlap_mm']:.3f}, "
-                         f"99.9 % quantile of the overlaps demcal/LIGGGHTS {one['p999_overlap_mm'] / lg['p999_overlap_mm']:.3f}")
+            extra.append(f"cross-check at n = {n}: coordination demcal/LIGGGHTS {_ratio(one['coordination'], lg['coordination'])}, "
+                         f"max overlap demcal/LIGGGHTS {_ratio(one['max_overlap_mm'], lg['max_overlap_mm'])}, "
+                         f"99.9 % quantile of the overlaps demcal/LIGGGHTS {_ratio(one['p999_overlap_mm'], lg['p999_overlap_mm'])}")
         lm = by.get(("lammps", n, 1))
         if lg and lm:
-            extra.append(f"the peers against each other at n = {n}: max overlap LAMMPS/LIGGGHTS {lm['max_overlap_mm'] / lg['max_overlap_mm']:.3f}, "
-                         f"99.9 % quantile LAMMPS/LIGGGHTS {lm['p999_overlap_mm'] / lg['p999_overlap_mm']:.3f}")
+            extra.append(f"the peers against each other at n = {n}: max overlap LAMMPS/LIGGGHTS {_ratio(lm['max_overlap_mm'], lg['max_overlap_mm'])}, "
+                         f"99.9 % quantile LAMMPS/LIGGGHTS {_ratio(lm['p999_overlap_mm'], lg['p999_overlap_mm'])}")
     text = "\n".join(lines + [""] + extra)
     print("\n" + text)
     (args.out / "peers.md").write_text(text + "\n")

@@ -61,3 +61,21 @@ def test_kinetic_energy_and_the_sphere_that_holds_it():
     assert out["kinetic_energy_J"] == pytest.approx(translational + rotational, rel=1e-12)
     assert out["ke_top_share"] == pytest.approx(rotational / (translational + rotational), rel=1e-12)
     assert out["ke_top_spin_rad_s"] == pytest.approx(100.0, rel=1e-12)
+
+
+def test_report_of_a_bed_without_contacts_says_n_a(tmp_path):
+    """A short run (spheres still falling) has no overlaps: the ratios are "n/a", not a crash."""
+    import argparse
+
+    pos = _chain([])
+    pos = np.vstack([pos, [1.0, 0.0, 0.0]])  # two spheres far apart
+    r = np.full(2, R)
+    z = np.zeros_like(pos)
+    check = peers.cross_check(pos, r, z, z)
+    assert check["coordination"] == 0.0 and check["max_overlap_mm"] == 0.0
+    timings = {k: 1.0 for k in ("pairs", "reduce", "neighbor", "walls", "integrate", "other")} | {"total": 6.0}
+    rows = [dict(check, code=c, n=2, cores=1, loop_s=1.0, psteps_per_s_core=2e4, memory_bytes=100, contacts=0,
+                 neighbor_builds=1, timings=timings, memory_by_part={"particle_state": 100}) for c in ("demcal", "liggghts", "lammps")]
+    peers.report(rows, argparse.Namespace(n=[2], cores=[1], out=tmp_path))
+    text = (tmp_path / "peers.md").read_text()
+    assert "max overlap demcal/LIGGGHTS n/a" in text and "99.9 % quantile LAMMPS/LIGGGHTS n/a" in text
