@@ -111,21 +111,22 @@ def cross_check(x: np.ndarray, r: np.ndarray, v: np.ndarray, w: np.ndarray) -> d
     d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
     ov = r[pairs[:, 0]] + r[pairs[:, 1]] - d
     touching = ov > 0
-    top = int(np.argmax(ke_each)) if len(x) else 0
+    ov_mm = 1e3 * ov[touching]
+    top = int(np.argmax(ke_each))
     return {
         "kinetic_energy_J": ke,
         # A settled bed's energy can sit in one sphere: a sphere held between two neighbours and
         # spinning about the line through both contacts meets no resistance (a point contact
         # has no twisting friction, and the rolling models act on the rolling part only).
         "ke_top_share": float(ke_each[top] / ke) if ke > 0 else 0.0,
-        "ke_top_spin_rad_s": float(np.linalg.norm(w[top])) if len(x) else 0.0,
+        "ke_top_spin_rad_s": float(np.linalg.norm(w[top])),
         "coordination": float(2.0 * touching.sum() / len(x)),
-        "max_overlap_mm": float(1e3 * ov[touching].max()) if touching.any() else 0.0,
-        "median_overlap_mm": float(1e3 * np.median(ov[touching])) if touching.any() else 0.0,
+        "max_overlap_mm": float(ov_mm.max()) if ov_mm.size else 0.0,
+        "median_overlap_mm": float(np.median(ov_mm)) if ov_mm.size else 0.0,
         # The maximum is one contact of one chaotic packing; the upper quantiles show whether
         # the whole tail agrees (the peers differ from each other by 15 % in the maximum at 10k).
-        "p99_overlap_mm": float(1e3 * np.quantile(ov[touching], 0.99)) if touching.any() else 0.0,
-        "p999_overlap_mm": float(1e3 * np.quantile(ov[touching], 0.999)) if touching.any() else 0.0,
+        "p99_overlap_mm": float(np.quantile(ov_mm, 0.99)) if ov_mm.size else 0.0,
+        "p999_overlap_mm": float(np.quantile(ov_mm, 0.999)) if ov_mm.size else 0.0,
     }
 
 
@@ -369,7 +370,7 @@ def report(rows: list[dict], args: argparse.Namespace) -> None:
         ours = by.get(("demcal", r["n"], r["cores"]))
         ratio = f"{ours['psteps_per_s_core'] / r['psteps_per_s_core']:.2f}" if ours and r["code"] != "demcal" else "—"
         lines.append(f"| {r['n']} | {r['cores']} | {r['code']} | {r['loop_s']:.1f} | {r['psteps_per_s_core'] / 1e6:.3f} | {ratio} | "
-                     f"{r['kinetic_energy_J']:.3e} | {r['coordination']:.3f} | {r['max_overlap_mm']:.4f} | {r.get('p999_overlap_mm', float('nan')):.4f} |")
+                     f"{r['kinetic_energy_J']:.3e} | {r['coordination']:.3f} | {r['max_overlap_mm']:.4f} | {r['p999_overlap_mm']:.4f} |")
     extra = []
     for n in args.n:
         one, two = by.get(("demcal", n, 1)), by.get(("demcal", n, 2))
