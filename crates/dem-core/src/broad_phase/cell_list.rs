@@ -5,9 +5,11 @@
 //! than particles (a few particles spread far apart), the edge is enlarged.
 //!
 //! The pair search visits each pair of cells once (a half stencil: a cell and the 13 of its 26
-//! neighbours that come after it in the grid's order), reading the candidates' positions and
-//! radii from a copy in cell order, so each cell's candidates are contiguous in memory. Pairs
-//! come out grouped by their lower index, in index order: deterministic for any thread count.
+//! neighbours that come after it in the grid's order), cell by cell, so a cell's neighbour spans
+//! are found once for all its members; it reads the candidates' positions and radii from a copy
+//! in cell order, so each span's candidates are contiguous in memory, and tests them without a
+//! branch. Pairs come out grouped by their lower index, in index order: deterministic for any
+//! thread count.
 
 use crate::math::Vec3;
 use rayon::prelude::*;
@@ -35,7 +37,6 @@ pub struct CellList {
     /// Position and radius of `sorted[s]` at `s`: the cells' contents, contiguous.
     sorted_xr: Vec<[f64; 4]>,
     /// Where each particle is in `sorted`.
-    rank: Vec<u32>,
     /// Counting-sort offsets of the pairs by their lower index.
     group: Vec<u32>,
 }
@@ -43,7 +44,7 @@ pub struct CellList {
 impl CellList {
     /// Bytes held (capacities), for memory reports.
     pub fn bytes(&self) -> usize {
-        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4 + self.sorted_xr.capacity() * 32 + (self.rank.capacity() + self.group.capacity()) * 4
+        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4 + self.sorted_xr.capacity() * 32 + self.group.capacity() * 4
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
@@ -136,51 +137,50 @@ impl CellList {
             let x = &pos[a as usize];
             *xr = [x.x, x.y, x.z, radius[a as usize]];
         });
-        self.rank.clear();
-        self.rank.resize(n, 0);
-        for (s, &a) in sorted.iter().enumerate() {
-            self.rank[a as usize] = s as u32;
-        }
-        let (xr, cell_of, rank) = (&self.sorted_xr, &self.cell_of, &self.rank);
+        let xr = &self.sorted_xr;
         let [nx, ny, nz] = g.dims;
-        // Chunks of particles in index order, in parallel, each into its own buffer.
+        // Rows of cells (fixed y and z) in grid order, cut into runs of about CHUNK particles
+        // (a partition of the grid alone: the same for any thread count), each scanned into its
+        // own buffer, in parallel. A cell's neighbour spans are found once for all its members.
         const CHUNK: usize = 512;
-        let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
+        let rows = ny * nz;
+        let rows_per_chunk = (CHUNK * rows).div_ceil(n).max(1);
+        let chunks: Vec<Vec<(u32, u32)>> = (0..rows.div_ceil(rows_per_chunk))
             .into_par_iter()
             .map(|chunk| {
-                let mut found = Vec::new();
-                for a in chunk * CHUNK..((chunk + 1) * CHUNK).min(n) {
-                    let s = rank[a] as usize;
-                    let a = a as u32;
-                    let c = cell_of[a as usize] as usize;
-                    let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
-                    let [x, y, z, ra] = xr[s];
-                    let mut scan = |from: usize, to: usize| {
-                        for (t, b) in xr[from..to].iter().enumerate() {
-                            let (dx, dy, dz) = (x - b[0], y - b[1], z - b[2]);
-                            let rs = ra + b[3] + margin;
-                            if dx * dx + dy * dy + dz * dz < rs * rs {
-                                let b = sorted[from + t];
-                                found.push((a.min(b), a.max(b)));
+                let mut found: Vec<(u32, u32)> = Vec::new();
+                for r in chunk * rows_per_chunk..((chunk + 1) * rows_per_chunk).min(rows) {
+                    let (cy, cz) = (r % ny, r / ny);
+                    let row = r * nx;
+                    // Cells x−1..=x+1 of a row are contiguous in cell order: their members are
+                    // the span from cell `lo` to cell `hi` (exclusive) of that row.
+                    let span = |row: usize, lo: usize, hi: usize| start[row + lo] as usize..start[row + hi] as usize;
+                    for cx in 0..nx {
+                        let members = span(row, cx, cx + 1);
+                        if members.is_empty() {
+                            continue;
+                        }
+                        let (x0, x1) = (cx.saturating_sub(1), (cx + 2).min(nx));
+                        // The next row in y, then the three rows of the next layer in z (empty
+                        // spans at the grid's edges).
+                        let mut later = [0..0, 0..0, 0..0, 0..0];
+                        if cy + 1 < ny {
+                            later[0] = span(row + nx, x0, x1);
+                        }
+                        if cz + 1 < nz {
+                            for (k, y) in (cy.saturating_sub(1)..(cy + 2).min(ny)).enumerate() {
+                                later[1 + k] = span(((cz + 1) * ny + y) * nx, x0, x1);
                             }
                         }
-                    };
-                    // Cells x−1..=x+1 of row (y, z) are contiguous in cell order: the span from
-                    // cell `lo` to cell `hi` (exclusive) of a row.
-                    let span = |row: usize, lo: usize, hi: usize| (start[row + lo] as usize, start[row + hi] as usize);
-                    let (x0, x1) = (cx.saturating_sub(1), (cx + 2).min(nx));
-                    // The same row: the rest of a's cell and the next cell.
-                    let row = (cz * ny + cy) * nx;
-                    scan(s + 1, start[row + x1] as usize);
-                    // The next row in y, then the three rows of the next layer in z.
-                    if cy + 1 < ny {
-                        let (f, t) = span(row + nx, x0, x1);
-                        scan(f, t);
-                    }
-                    if cz + 1 < nz {
-                        for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
-                            let (f, t) = span(((cz + 1) * ny + y) * nx, x0, x1);
-                            scan(f, t);
+                        // The same row: the rest of a's cell and the next cell.
+                        let same_end = start[row + x1] as usize;
+                        for s in members {
+                            let a = sorted[s];
+                            let p = xr[s];
+                            scan(&xr[s + 1..same_end], &sorted[s + 1..same_end], &p, a, margin, &mut found);
+                            for t in &later {
+                                scan(&xr[t.clone()], &sorted[t.clone()], &p, a, margin, &mut found);
+                            }
                         }
                     }
                 }
@@ -210,6 +210,27 @@ impl CellList {
         // SAFETY: the loop above wrote each of the `total` slots once (the counts sum to it).
         unsafe { out.set_len(total) };
     }
+}
+
+/// Appends `(min(a, b), max(a, b))` for each candidate b (positions and radii `xr`, indices
+/// `ids`) closer to `p` than the two radii plus `margin`. Branch-free: every candidate is
+/// written, and the length advances only for a hit.
+#[inline(always)]
+fn scan(xr: &[[f64; 4]], ids: &[u32], p: &[f64; 4], a: u32, margin: f64, found: &mut Vec<(u32, u32)>) {
+    found.reserve(xr.len());
+    let mut len = found.len();
+    let out = found.spare_capacity_mut().as_mut_ptr();
+    let base = len;
+    for (b, &id) in xr.iter().zip(ids) {
+        let (dx, dy, dz) = (p[0] - b[0], p[1] - b[1], p[2] - b[2]);
+        let rs = p[3] + b[3] + margin;
+        let hit = dx * dx + dy * dy + dz * dz < rs * rs;
+        // SAFETY: at most `xr.len()` writes past the length, all within the reserved capacity.
+        unsafe { (*out.add(len - base)).write((a.min(id), a.max(id))) };
+        len += hit as usize;
+    }
+    // SAFETY: the first `len` elements are written (the old ones and the hits).
+    unsafe { found.set_len(len) };
 }
 
 #[cfg(test)]
