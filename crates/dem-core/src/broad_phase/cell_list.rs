@@ -237,40 +237,67 @@ fn scan(xr: &[[f64; 4]], ids: &[u32], p: &[f64; 4], a: u32, margin: f64, found: 
 mod tests {
     use super::*;
 
-    #[test]
-    fn matches_brute_force_on_a_polydisperse_cloud() {
-        // A deterministic pseudo-random cloud, diameters 1–3 mm.
-        let mut s: u64 = 12345;
-        let mut rnd = || {
+    /// A deterministic pseudo-random number generator on [0, 1).
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    /// The list of `pos`/`rad` within `margin` equals the brute-force one, each pair once, as
+    /// (lower, higher), grouped by the lower index in index order (what the force loop's order
+    /// relies on). Returns how many pairs it has.
+    fn check_against_brute_force(what: &str, pos: &[Vec3], rad: &[f64], margin: f64) -> usize {
+        let mut out = Vec::new();
+        CellList::default().pairs_within(pos, rad, margin, &mut out);
+        let listed = out.len();
+        assert!(out.iter().all(|&(a, b)| a < b), "{what}, margin {margin}: a pair not as (lower, higher)");
+        assert!(out.windows(2).all(|w| w[0].0 <= w[1].0), "{what}, margin {margin}: pairs not grouped by their lower index");
+        out.sort_unstable();
+        out.dedup();
+        assert_eq!(out.len(), listed, "{what}, margin {margin}: a pair listed twice");
+        let mut brute = Vec::new();
+        for a in 0..pos.len() {
+            for b in a + 1..pos.len() {
+                if (pos[a] - pos[b]).norm_squared() < (rad[a] + rad[b] + margin).powi(2) {
+                    brute.push((a as u32, b as u32));
+                }
+            }
+        }
+        assert_eq!(out, brute, "{what}, margin {margin}");
+        listed
+    }
+
+    #[test]
+    fn matches_brute_force_on_a_polydisperse_cloud() {
+        // Diameters 1–3 mm in a 5 cm cube. Touching pairs, then a Verlet list with a skin (the
+        // half stencil must find each pair once, from whichever of its cells comes first).
+        let mut rnd = uniform(12345);
         let n = 2000;
         let pos: Vec<Vec3> = (0..n).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 0.05).collect();
         let rad: Vec<f64> = (0..n).map(|_| 0.0005 + 0.001 * rnd()).collect();
-        // Touching pairs, then a Verlet list with a skin (the half stencil must find each pair
-        // once, from whichever of its cells comes first).
-        let mut cells = CellList::default();
         for margin in [0.0, 0.0008] {
-            let mut out = Vec::new();
-            cells.pairs_within(&pos, &rad, margin, &mut out);
-            let listed = out.len();
-            // Grouped by the lower index, in index order (what the force loop's order relies on).
-            assert!(out.iter().all(|&(a, b)| a < b), "margin {margin}: a pair not as (lower, higher)");
-            assert!(out.windows(2).all(|w| w[0].0 <= w[1].0), "margin {margin}: pairs not grouped by their lower index");
-            out.sort_unstable();
-            out.dedup();
-            assert_eq!(out.len(), listed, "margin {margin}: a pair listed twice");
-            let mut brute = Vec::new();
-            for a in 0..n {
-                for b in a + 1..n {
-                    if (pos[a] - pos[b]).norm_squared() < (rad[a] + rad[b] + margin).powi(2) {
-                        brute.push((a as u32, b as u32));
-                    }
-                }
+            assert!(check_against_brute_force("cube", &pos, &rad, margin) > 0);
+        }
+    }
+
+    #[test]
+    fn matches_brute_force_on_grids_one_cell_thick_and_sparse() {
+        let mut rnd = uniform(777);
+        let rad: Vec<f64> = (0..1500).map(|_| 0.0005 + 0.001 * rnd()).collect();
+        // A layer (one cell in z), a row (one cell in y and z), a column (one cell in x and y).
+        let layer: Vec<Vec3> = (0..1500).map(|_| Vec3::new(rnd() * 0.08, rnd() * 0.05, 0.01)).collect();
+        let row: Vec<Vec3> = (0..1500).map(|_| Vec3::new(rnd() * 1.5, 0.002 * rnd(), -0.3)).collect();
+        let column: Vec<Vec3> = (0..1500).map(|_| Vec3::new(0.001 * rnd(), 0.0, rnd())).collect();
+        // A few clusters kilometres apart: the grid would need far more cells than particles,
+        // so its edge is enlarged until it does not.
+        let sparse: Vec<Vec3> = (0..1500).map(|k| Vec3::new((k % 3) as f64 * 2000.0, 0.0, 0.0) + Vec3::new(rnd(), rnd(), rnd()) * 0.02).collect();
+        for (what, pos) in [("layer", &layer), ("row", &row), ("column", &column), ("sparse", &sparse)] {
+            for margin in [0.0, 0.0008] {
+                assert!(check_against_brute_force(what, pos, &rad, margin) > 0, "{what}: no pairs to check");
             }
-            assert!(!brute.is_empty());
-            assert_eq!(out, brute, "margin {margin}");
         }
     }
 }
