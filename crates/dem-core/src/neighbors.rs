@@ -170,6 +170,11 @@ pub(crate) struct NeighborList {
     pub prev_slot: Vec<u32>,
     /// Per pair: its slot in the evaluation in progress, or [`NONE`].
     pub slot: Vec<u32>,
+    /// Per pair: the distance between its centres in the evaluation in progress, from the
+    /// contact test; the contact law reads it instead of taking the root again (the root starts
+    /// the chain of dependent operations that a contact's time is made of).
+    #[serde(skip)]
+    pub dist: Vec<f64>,
     /// Per particle: bit w set when wall w was within the skin at the build.
     pub wall_mask: Vec<u64>,
     /// Positions at the build.
@@ -270,6 +275,8 @@ impl NeighborList {
         self.old_pairs = Vec::new();
         self.slot.clear();
         self.slot.resize(self.pairs.len(), NONE);
+        self.dist.clear();
+        self.dist.resize(self.pairs.len(), 0.0);
         // Each particle's first pair.
         self.first_pair.clear();
         self.first_pair.resize(n, NONE);
@@ -283,6 +290,7 @@ impl NeighborList {
         for v in [&mut self.prev_slot, &mut self.slot] {
             v.shrink_to(v.len() + v.len() / 20);
         }
+        self.dist.shrink_to(self.dist.len() + self.dist.len() / 20);
         self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 20);
         // Wall candidates: within the skin now.
         let skin = self.skin;
@@ -323,6 +331,7 @@ impl NeighborList {
         for v in [&mut self.first_pair, &mut self.prev_slot, &mut self.slot] {
             v.shrink_to_fit();
         }
+        self.dist.shrink_to_fit();
         self.wall_mask.shrink_to_fit();
         self.built_at.shrink_to_fit();
     }
@@ -332,6 +341,7 @@ impl NeighborList {
         self.pairs.capacity() * 8
             + self.old_pairs.capacity() * 8
             + (self.first_pair.capacity() + self.prev_slot.capacity() + self.slot.capacity()) * 4
+            + self.dist.capacity() * 8
             + self.wall_mask.capacity() * 8
             + self.built_at.capacity() * size_of::<Vec3>()
             + self.cells.bytes()

@@ -118,8 +118,13 @@ pub struct ContactRecord {
 /// when they do not touch.
 #[inline]
 fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, Vec3)> {
+    pair_geometry_at(xi, xj, ri, rj, (xi - xj).norm())
+}
+
+/// [`pair_geometry`] with the distance `dist` = |x_i − x_j| already taken (by the contact test).
+#[inline(always)]
+fn pair_geometry_at(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64, dist: f64) -> Option<(f64, Vec3, Vec3)> {
     let d = xi - xj;
-    let dist = d.norm();
     let overlap = ri + rj - dist;
     if overlap <= 0.0 || dist == 0.0 {
         return None;
@@ -1039,6 +1044,7 @@ struct Replay {
 /// What every piece of the pair loop reads.
 struct PieceInput<'a, H> {
     pairs: &'a [(u32, u32)],
+    dist: &'a [f64],
     contact_pair: &'a [u32],
     prev_slot: &'a [u32],
     prev_hist: &'a [H],
@@ -1092,13 +1098,17 @@ impl ForceContext<'_> {
         // Which pairs touch (a distance test), then their slots in list order: the list is cut
         // into a fixed number of pieces (the same for any thread count), each counts its
         // contacts, and each then numbers its own from its offset, all in parallel.
+        // The distances are kept for the contact law (see `NeighborList::dist`).
         let piece = pairs.len().div_ceil(TEST_PIECES).max(1);
         let mut counts = [0u32; TEST_PIECES];
-        list.slot.par_chunks_mut(piece).zip(pairs.par_chunks(piece)).zip(counts.par_iter_mut()).for_each(|((slots, prs), count)| {
-            for (slot, &(i, j)) in slots.iter_mut().zip(prs) {
+        list.dist.resize(pairs.len(), 0.0);
+        let tested = list.slot.par_chunks_mut(piece).zip(list.dist.par_chunks_mut(piece)).zip(pairs.par_chunks(piece));
+        tested.zip(counts.par_iter_mut()).for_each(|(((slots, dists), prs), count)| {
+            for ((slot, d), &(i, j)) in slots.iter_mut().zip(dists.iter_mut()).zip(prs) {
                 let (i, j) = (i as usize, j as usize);
                 // The same test as `pair_geometry`, so every slot is a contact.
                 let dist = (s.position[i] - s.position[j]).norm();
+                *d = dist;
                 let touching = p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0;
                 *slot = if touching { 0 } else { NONE };
                 *count += touching as u32;
@@ -1144,6 +1154,7 @@ impl ForceContext<'_> {
         let (force, torque) = sums;
         let input = PieceInput {
             pairs: &list.pairs,
+            dist: &list.dist,
             contact_pair,
             prev_slot: &list.prev_slot,
             prev_hist,
@@ -1203,7 +1214,7 @@ impl ForceContext<'_> {
             let slot = input.prev_slot[k];
             *h = if slot == NONE { Default::default() } else { input.prev_hist[slot as usize] };
             let (i, j) = input.pairs[k];
-            let (pf, e) = self.pair::<R, E>(i as usize, j as usize, &mut h.0, &mut h.1);
+            let (pf, e) = self.pair::<R, E>(i as usize, j as usize, input.dist[k], &mut h.0, &mut h.1);
             if K {
                 fs[o] = pf;
             }
@@ -1269,19 +1280,20 @@ impl ForceContext<'_> {
         self.params.get(a, b).expect("interaction checked in prepare")
     }
 
-    /// Contact of the touching particles at indices i, j (id i < id j), updating `history`;
-    /// and its energy terms when `E` (else zeros, computing nothing extra).
+    /// Contact of the touching particles at indices i, j (id i < id j), `dist` apart, updating
+    /// `history`; and its energy terms when `E` (else zeros, computing nothing extra).
     #[inline(always)]
     fn pair<R: RollingModel, const E: bool>(
         &self,
         i: usize,
         j: usize,
+        dist: f64,
         tangential: &mut TangentialHistory,
         rolling: &mut R::History,
     ) -> (PairForces, ContactEnergy) {
         let (p, s) = (self.parts, self.state);
         let (ri, rj) = (p.radius[i], p.radius[j]);
-        let Some((overlap, n, point)) = pair_geometry(&s.position[i], &s.position[j], ri, rj) else {
+        let Some((overlap, n, point)) = pair_geometry_at(&s.position[i], &s.position[j], ri, rj, dist) else {
             *tangential = TangentialHistory::default();
             *rolling = R::History::default();
             return Default::default();
