@@ -1,5 +1,6 @@
 //! The simulation: data sets, the force pipeline and the integrator loop.
 
+use crate::contact::lanes::{self, PairLanes, F2, LANES, V2};
 use crate::contact::rolling::{self, AnyRolling, Bodies, NoRolling, RollingKind, RollingModel, Stored};
 use crate::contact::tangential::mindlin::TangentialHistory;
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
@@ -1053,6 +1054,23 @@ struct PieceInput<'a, H> {
     torque: Disjoint<Vec3>,
 }
 
+impl<H> PieceInput<'_, H> {
+    /// Adds the forces `pf` of the contact of particles `(i, j)` to their sums, in the piece
+    /// whose first list index is `first_list`, or leaves them to the replay `rep`.
+    #[inline(always)]
+    fn add(&self, (i, j): (u32, u32), pf: &PairForces, first_list: u32, rep: &mut Vec<Replay>) {
+        for (k, j_side) in [(i, false), (j, true)] {
+            // SAFETY: a particle's sum is written only by the piece that owns it: the piece
+            // holding its first listed pair; the others leave it to the replay.
+            if self.first_pair[k as usize] >= first_list {
+                unsafe { pf.add_to(j_side, self.force.at(k as usize), self.torque.at(k as usize)) };
+            } else {
+                rep.push(Replay { particle: k, j_side, forces: *pf });
+            }
+        }
+    }
+}
+
 /// Read-only view the parallel force loop works on.
 struct ForceContext<'a> {
     parts: &'a ParticleSet,
@@ -1206,12 +1224,26 @@ impl ForceContext<'_> {
         rep: &mut Vec<Replay>,
     ) {
         rep.clear();
-        let owns = |k: u32| input.first_pair[k as usize] >= first_list;
-        for (o, h) in hs.iter_mut().enumerate() {
-            let c = start + o;
-            let k = input.contact_pair[c] as usize;
+        let add = |ij: (u32, u32), pf: &PairForces, rep: &mut Vec<Replay>| input.add(ij, pf, first_list, rep);
+        let mut o = 0;
+        while o < hs.len() {
+            // Two contacts side by side where their laws have a lane form (the same bits).
+            if !E && R::HAS_LANES && o + LANES <= hs.len() {
+                if let Some(pfs) = self.pair_lanes::<R>(input, start + o, &mut hs[o..o + LANES]) {
+                    for (l, pf) in pfs.iter().enumerate() {
+                        if K {
+                            fs[o + l] = *pf;
+                        }
+                        add(input.pairs[input.contact_pair[start + o + l] as usize], pf, rep);
+                    }
+                    o += LANES;
+                    continue;
+                }
+            }
+            let k = input.contact_pair[start + o] as usize;
             // A contact's histories from the accepted evaluation (fresh for a new contact).
             let slot = input.prev_slot[k];
+            let h = &mut hs[o];
             *h = if slot == NONE { Default::default() } else { input.prev_hist[slot as usize] };
             let (i, j) = input.pairs[k];
             let (pf, e) = self.pair::<R, E>(i as usize, j as usize, input.dist[k], &mut h.0, &mut h.1);
@@ -1221,16 +1253,43 @@ impl ForceContext<'_> {
             if E {
                 es[o] = e;
             }
-            // SAFETY: a particle's sum is written only by the piece that owns it (`owns`): the
-            // piece holding its first listed pair; the others leave it to the replay.
-            for (k, j_side) in [(i, false), (j, true)] {
-                if owns(k) {
-                    unsafe { pf.add_to(j_side, input.force.at(k as usize), input.torque.at(k as usize)) };
-                } else {
-                    rep.push(Replay { particle: k, j_side, forces: pf });
-                }
-            }
+            add((i, j), &pf, rep);
+            o += 1;
         }
+    }
+
+    /// The contacts `c..c + LANES` side by side ([`lanes::resolve2`]), their histories into
+    /// `hs`; `None` (touching nothing) if some contact's law has no lane form.
+    #[inline(always)]
+    fn pair_lanes<R: RollingModel>(
+        &self,
+        input: &PieceInput<'_, (TangentialHistory, R::History)>,
+        c: usize,
+        hs: &mut [(TangentialHistory, R::History)],
+    ) -> Option<[PairForces; LANES]> {
+        let (p, s) = (self.parts, self.state);
+        let ks: [usize; LANES] = std::array::from_fn(|l| input.contact_pair[c + l] as usize);
+        let [(a0, b0), (a1, b1)] = ks.map(|k| (input.pairs[k].0 as usize, input.pairs[k].1 as usize));
+        let params = [self.params(p.material[a0], p.material[b0]), self.params(p.material[a1], p.material[b1])];
+        let rp = lanes::lane_params::<R>(params)?;
+        // The accepted histories are read where they are and the new ones written in place:
+        // nothing is copied through the stack (see `lanes`).
+        let fresh = <(TangentialHistory, R::History)>::default();
+        let prev = ks.map(|k| match input.prev_slot[k] {
+            NONE => &fresh,
+            slot => &input.prev_hist[slot as usize],
+        });
+        let [h0, h1] = hs else { unreachable!("LANES histories") };
+        let pair = PairLanes {
+            position: [V2::pair(&s.position[a0], &s.position[a1]), V2::pair(&s.position[b0], &s.position[b1])],
+            velocity: [V2::pair(&s.velocity[a0], &s.velocity[a1]), V2::pair(&s.velocity[b0], &s.velocity[b1])],
+            angular_velocity: [V2::pair(&s.angular_velocity[a0], &s.angular_velocity[a1]), V2::pair(&s.angular_velocity[b0], &s.angular_velocity[b1])],
+            radius: [F2::pair(p.radius[a0], p.radius[a1]), F2::pair(p.radius[b0], p.radius[b1])],
+            mass: [F2::pair(p.mass[a0], p.mass[a1]), F2::pair(p.mass[b0], p.mass[b1])],
+            inertia: [F2::pair(p.inertia[a0], p.inertia[a1]), F2::pair(p.inertia[b0], p.inertia[b1])],
+        };
+        let out = lanes::resolve2::<R>(params, rp, &pair, [&prev[0].0, &prev[1].0], [&mut h0.0, &mut h1.0], [&prev[0].1, &prev[1].1], [&mut h0.1, &mut h1.1], self.dt);
+        Some(std::array::from_fn(|l| PairForces { force: out.force.lane(l), torque_i: out.torque_i.lane(l), torque_j: out.torque_j.lane(l) }))
     }
 
     /// The wall contacts of the current state with rolling model `R`, into `blocks` by particle

@@ -4,6 +4,7 @@
 //! overlap is δ = R_i + R_j − |x_i − x_j|, the relative velocity at the contact point is
 //! v = (v_i + ω_i × r_i) − (v_j + ω_j × r_j). Forces returned act on i; j receives the opposite.
 
+pub mod lanes;
 pub mod normal;
 pub mod rolling;
 pub mod tangential;

@@ -5,6 +5,7 @@
 //! M = M_k + M_d. Units: k_r N·m/rad, M_m N·m, C_r N·m·s/rad, ω_r rad/s, Δt s.
 
 use super::in_plane;
+use crate::contact::lanes::{self, F2, LANES, V2};
 use crate::math::Vec3;
 
 /// How the rolling stiffness k_r is computed.
@@ -29,6 +30,16 @@ impl RollingStiffness {
         match self {
             RollingStiffness::Seed => 2.0 * p.j_n * r * normal_load,
             RollingStiffness::Ai2011 => 2.25 * k_n * p.mu_r * p.mu_r * r * r,
+            RollingStiffness::Iwashita => s_t * r * r,
+        }
+    }
+
+    /// [`RollingStiffness::k_r`] of two contacts of the same parameters (the same bits).
+    #[inline(always)]
+    pub fn k_r2(&self, p: &EpsdParams, r: F2, normal_load: F2, k_n: F2, s_t: F2) -> F2 {
+        match self {
+            RollingStiffness::Seed => F2::splat(2.0 * p.j_n) * r * normal_load,
+            RollingStiffness::Ai2011 => F2::splat(2.25) * k_n * F2::splat(p.mu_r) * F2::splat(p.mu_r) * r * r,
             RollingStiffness::Iwashita => s_t * r * r,
         }
     }
@@ -68,6 +79,26 @@ pub fn update(h: &mut EpsdHistory, n: &Vec3, omega_r: &Vec3, k_r: f64, m_max: f6
         mk - omega_r * c_r
     };
     h.spring = mk;
+    torque
+}
+
+/// [`update`] of two springs side by side (the same bits in each lane; the root only if some
+/// lane's spring is fully mobilised).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn update2(prev: [&EpsdHistory; LANES], next: &mut [&mut EpsdHistory; LANES], n: &V2, omega_r: &V2, k_r: F2, m_max: F2, c_r: F2, dt: F2) -> V2 {
+    let spring = V2::pair(&prev[0].spring, &prev[1].spring);
+    let mut mk = lanes::rotate_into_plane(&spring, n) - omega_r.scale(k_r * dt);
+    let len2 = mk.norm_squared();
+    let capped = len2.ge(m_max * m_max);
+    let mut torque = mk - omega_r.scale(c_r);
+    if capped.any() {
+        let len = len2.sqrt();
+        mk = capped.select3(mk.scale(len.gt(F2::splat(0.0)).select(m_max / len, F2::splat(0.0))), mk);
+        torque = capped.select3(mk, torque);
+    }
+    let [a, b] = next;
+    mk.store(&mut a.spring, &mut b.spring);
     torque
 }
 

@@ -81,6 +81,7 @@ pub mod type_d;
 pub mod type_e;
 pub mod type_f;
 
+use crate::contact::lanes::{RollingLanes, LANES, V2};
 use crate::contact::tangential::mindlin::TangentialHistory;
 use crate::math::{rotate_into_plane, Vec3};
 pub use epsd::{EpsdHistory, EpsdParams, RollingStiffness};
@@ -319,6 +320,17 @@ pub trait RollingModel: Send + Sync {
     fn stored_energy(_p: &Self::Params, _c: &RollingInput, _h: &Self::History) -> f64 {
         0.0
     }
+    /// Whether the model has a lane form ([`RollingModel::torque_lanes`]); the force loop
+    /// evaluates the contacts of models without one one at a time.
+    const HAS_LANES: bool = false;
+    /// [`RollingModel::torque`] of two contacts side by side (see [`crate::contact::lanes`]),
+    /// giving the same bits in each lane: the torques on i and on j. The springs are read from
+    /// `prev` and written to `next` (the accepted and the new buffer: nothing read was just
+    /// stored, so the loads never wait on a store).
+    #[inline(always)]
+    fn torque_lanes(_p: [&Self::Params; LANES], _c: &RollingLanes, _prev: [&Self::History; LANES], _next: &mut [&mut Self::History; LANES]) -> (V2, V2) {
+        unreachable!("the force loop calls the lane form only of models that have one")
+    }
 }
 
 /// Parameters of model A, B or D: one coefficient μ_r.
@@ -437,6 +449,11 @@ impl RollingModel for NoRolling {
     #[inline(always)]
     fn torque(_: &(), _: &RollingInput, _: &mut ()) -> RollingTorque {
         RollingTorque::default()
+    }
+    const HAS_LANES: bool = true;
+    #[inline(always)]
+    fn torque_lanes(_: [&(); LANES], _: &RollingLanes, _: [&(); LANES], _: &mut [&mut (); LANES]) -> (V2, V2) {
+        (V2::zeros(), V2::zeros())
     }
 }
 
