@@ -1282,6 +1282,7 @@ impl ForceContext<'_> {
         let [h0, h1] = hs else { unreachable!("LANES histories") };
         let pair = PairLanes {
             position: [V2::pair(&s.position[a0], &s.position[a1]), V2::pair(&s.position[b0], &s.position[b1])],
+            dist: F2::pair(input.dist[ks[0]], input.dist[ks[1]]),
             velocity: [V2::pair(&s.velocity[a0], &s.velocity[a1]), V2::pair(&s.velocity[b0], &s.velocity[b1])],
             angular_velocity: [V2::pair(&s.angular_velocity[a0], &s.angular_velocity[a1]), V2::pair(&s.angular_velocity[b0], &s.angular_velocity[b1])],
             radius: [F2::pair(p.radius[a0], p.radius[a1]), F2::pair(p.radius[b0], p.radius[b1])],

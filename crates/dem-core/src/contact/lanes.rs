@@ -443,6 +443,8 @@ impl RollingLanes {
 pub struct PairLanes {
     /// x_i, x_j, m.
     pub position: [V2; 2],
+    /// |x_i − x_j|, m (the contact test's, so the chain does not start with a root).
+    pub dist: F2,
     /// v_i, v_j, m/s.
     pub velocity: [V2; 2],
     /// ω_i, ω_j, rad/s.
@@ -518,7 +520,7 @@ pub fn resolve2<R: RollingModel>(
     let ([xi, xj], [ri, rj]) = (c.position, c.radius);
     // Geometry (`pair_geometry`).
     let d = xi - xj;
-    let dist = d.norm_squared().sqrt();
+    let dist = c.dist;
     let overlap = ri + rj - dist;
     let touching = overlap.gt(F2::splat(0.0)).and(dist.eq(F2::splat(0.0)).not());
     let n = d.scale(F2::splat(1.0) / dist);
@@ -698,6 +700,7 @@ mod tests {
             let xj = xi - dir.scale((r + rj) * gap);
             let c = PairLanes {
                 position: [xi, xj],
+                dist: F2::from_fn(|l| (xi.lane(l) - xj.lane(l)).norm()),
                 velocity: [V2::from_fn(|_| rng.v(2.0)), V2::from_fn(|_| rng.v(2.0))],
                 angular_velocity: [V2::from_fn(|_| rng.v(100.0)), V2::from_fn(|_| rng.v(100.0))],
                 radius: [r, rj],
