@@ -1071,6 +1071,13 @@ impl<H> PieceInput<'_, H> {
     }
 }
 
+/// Whether the pair loop runs the copy of itself compiled for the processor's widest vector
+/// extension (AVX-512 or AVX; on by default). Every copy does the same IEEE operations in the
+/// same order (no fused multiply-adds are formed), so the bits do not depend on it; a test
+/// turns it off to check exactly that.
+#[doc(hidden)]
+pub static SIMD_DISPATCH: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
+
 /// Read-only view the parallel force loop works on.
 struct ForceContext<'a> {
     parts: &'a ParticleSet,
@@ -1192,20 +1199,85 @@ impl ForceContext<'_> {
         let hs: [_; MAX_PIECES] = cut(hist, bounds);
         let work = (0..pieces).into_par_iter().zip(fs).zip(hs).zip(replays.par_iter_mut());
         match (energy, keep) {
-            (None, true) => work.for_each(|(((c, fs), hs), rep)| self.pair_piece::<R, false, true>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
-            (None, false) => work.for_each(|(((c, fs), hs), rep)| self.pair_piece::<R, false, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
+            (None, true) => work.for_each(|(((c, fs), hs), rep)| self.run_piece::<R, false, true>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
+            (None, false) => work.for_each(|(((c, fs), hs), rep)| self.run_piece::<R, false, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
             (Some(e), keep) => {
                 e.clear();
                 e.resize(m, ContactEnergy::default());
                 let es: [_; MAX_PIECES] = cut(e, bounds);
                 let work = work.zip(es);
                 if keep {
-                    work.for_each(|((((c, fs), hs), rep), es)| self.pair_piece::<R, true, true>(&input, bounds[c], first_list[c], fs, hs, es, rep));
+                    work.for_each(|((((c, fs), hs), rep), es)| self.run_piece::<R, true, true>(&input, bounds[c], first_list[c], fs, hs, es, rep));
                 } else {
-                    work.for_each(|((((c, fs), hs), rep), es)| self.pair_piece::<R, true, false>(&input, bounds[c], first_list[c], fs, hs, es, rep));
+                    work.for_each(|((((c, fs), hs), rep), es)| self.run_piece::<R, true, false>(&input, bounds[c], first_list[c], fs, hs, es, rep));
                 }
             }
         }
+    }
+
+    /// [`ForceContext::pair_piece`], compiled for the widest vector extension the processor
+    /// has (see [`SIMD_DISPATCH`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn run_piece<R: RollingModel, const E: bool, const K: bool>(
+        &self,
+        input: &PieceInput<'_, (TangentialHistory, R::History)>,
+        start: usize,
+        first_list: u32,
+        fs: &mut [PairForces],
+        hs: &mut [(TangentialHistory, R::History)],
+        es: &mut [ContactEnergy],
+        rep: &mut Vec<Replay>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if SIMD_DISPATCH.load(std::sync::atomic::Ordering::Relaxed) {
+            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
+                // SAFETY: the processor has these extensions (checked just above).
+                unsafe { self.pair_piece_avx512::<R, E, K>(input, start, first_list, fs, hs, es, rep) };
+                return;
+            }
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: as above.
+                unsafe { self.pair_piece_avx::<R, E, K>(input, start, first_list, fs, hs, es, rep) };
+                return;
+            }
+        }
+        self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
+    }
+
+    /// [`ForceContext::pair_piece`] with AVX: three-operand instructions, fewer register copies.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn pair_piece_avx<R: RollingModel, const E: bool, const K: bool>(
+        &self,
+        input: &PieceInput<'_, (TangentialHistory, R::History)>,
+        start: usize,
+        first_list: u32,
+        fs: &mut [PairForces],
+        hs: &mut [(TangentialHistory, R::History)],
+        es: &mut [ContactEnergy],
+        rep: &mut Vec<Replay>,
+    ) {
+        self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
+    }
+
+    /// [`ForceContext::pair_piece`] with AVX-512 on 128-bit registers: 32 of them, so the two
+    /// lanes' chains spill less.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2,avx512f,avx512vl")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn pair_piece_avx512<R: RollingModel, const E: bool, const K: bool>(
+        &self,
+        input: &PieceInput<'_, (TangentialHistory, R::History)>,
+        start: usize,
+        first_list: u32,
+        fs: &mut [PairForces],
+        hs: &mut [(TangentialHistory, R::History)],
+        es: &mut [ContactEnergy],
+        rep: &mut Vec<Replay>,
+    ) {
+        self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
     }
 
     /// One piece of the pair loop: contacts `start..start + hs.len()`, whose list indices are

@@ -1,18 +1,24 @@
 //! The same inputs give bit-identical results for 1, 2 and 3 threads and for repeated runs
 //! (the pair loop cuts its contacts into a few pieces per thread, so each count cuts them
-//! differently).
+//! differently, and pairs them differently into its two-contact lanes), and for each compiled
+//! copy of the pair loop (the baseline and the AVX or AVX-512 ones the processor picks).
 
 mod common;
 use common::*;
+use dem_core::contact::rolling::{EpsdParams, RollingSpec, RollingStiffness};
 use dem_core::{Material, Simulation, Vec3};
 
 fn settle(threads: usize) -> Vec<Vec3> {
+    settle_with(threads, RollingSpec::None)
+}
+
+fn settle_with(threads: usize, rolling: RollingSpec) -> Vec<Vec3> {
     let mut sim = Simulation::new(2e-5, Vec3::new(0.0, 0.0, -9.81)).unwrap();
     sim.set_threads(Some(threads)).unwrap();
     let m = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
     let w = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
     for b in [m, w] {
-        sim.set_interaction(m, b, Law::hertz(0.5, 0.5).params()).unwrap();
+        sim.set_interaction(m, b, dem_core::InteractionParams { rolling, ..Law::hertz(0.5, 0.5).params() }).unwrap();
     }
     open_box(&mut sim, 0.1, w);
     // A jittered lattice of 1 000 polydisperse spheres.
@@ -40,4 +46,22 @@ fn one_two_and_three_threads_give_the_same_bits() {
     assert!(same(&one, &two), "1 and 2 threads differ");
     assert!(same(&one, &three), "1 and 3 threads differ");
     assert_eq!(two, again);
+}
+
+fn same_bits(u: &[Vec3], v: &[Vec3]) -> bool {
+    u.len() == v.len() && u.iter().zip(v).all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits() && a.z.to_bits() == b.z.to_bits())
+}
+
+#[test]
+fn every_compiled_copy_of_the_pair_loop_gives_the_same_bits() {
+    use std::sync::atomic::Ordering;
+    let c = RollingSpec::C(EpsdParams { mu_r: 0.05, eta_r: 0.3, j_n: 0.4, stiffness: RollingStiffness::Iwashita });
+    for rolling in [RollingSpec::None, c] {
+        dem_core::world::SIMD_DISPATCH.store(true, Ordering::Relaxed);
+        let widest = settle_with(2, rolling);
+        dem_core::world::SIMD_DISPATCH.store(false, Ordering::Relaxed);
+        let baseline = settle_with(2, rolling);
+        dem_core::world::SIMD_DISPATCH.store(true, Ordering::Relaxed);
+        assert!(same_bits(&widest, &baseline), "{rolling:?}: the vector copy and the baseline differ");
+    }
 }
