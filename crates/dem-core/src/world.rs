@@ -1071,6 +1071,29 @@ impl<H> PieceInput<'_, H> {
     }
 }
 
+/// A method `$name` that is [`ForceContext::pair_piece`] compiled with the target features
+/// `$features` (the caller checks that the processor has them).
+macro_rules! pair_piece_with {
+    ($name:ident, $features:literal, $doc:literal) => {
+        #[doc = $doc]
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $name<R: RollingModel, const E: bool, const K: bool>(
+            &self,
+            input: &PieceInput<'_, (TangentialHistory, R::History)>,
+            start: usize,
+            first_list: u32,
+            fs: &mut [PairForces],
+            hs: &mut [(TangentialHistory, R::History)],
+            es: &mut [ContactEnergy],
+            rep: &mut Vec<Replay>,
+        ) {
+            self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
+        }
+    };
+}
+
 /// Whether the pair loop runs the copy of itself compiled for the processor's widest vector
 /// extension (AVX-512 or AVX; on by default). Every copy does the same IEEE operations in the
 /// same order (no fused multiply-adds are formed), so the bits do not depend on it; a test
@@ -1245,40 +1268,12 @@ impl ForceContext<'_> {
         self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
     }
 
-    /// [`ForceContext::pair_piece`] with AVX: three-operand instructions, fewer register copies.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn pair_piece_avx<R: RollingModel, const E: bool, const K: bool>(
-        &self,
-        input: &PieceInput<'_, (TangentialHistory, R::History)>,
-        start: usize,
-        first_list: u32,
-        fs: &mut [PairForces],
-        hs: &mut [(TangentialHistory, R::History)],
-        es: &mut [ContactEnergy],
-        rep: &mut Vec<Replay>,
-    ) {
-        self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
-    }
-
-    /// [`ForceContext::pair_piece`] with AVX-512 on 128-bit registers: 32 of them, so the two
-    /// lanes' chains spill less.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx,avx2,avx512f,avx512vl")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn pair_piece_avx512<R: RollingModel, const E: bool, const K: bool>(
-        &self,
-        input: &PieceInput<'_, (TangentialHistory, R::History)>,
-        start: usize,
-        first_list: u32,
-        fs: &mut [PairForces],
-        hs: &mut [(TangentialHistory, R::History)],
-        es: &mut [ContactEnergy],
-        rep: &mut Vec<Replay>,
-    ) {
-        self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
-    }
+    pair_piece_with!(pair_piece_avx, "avx", "[`ForceContext::pair_piece`] with AVX: three-operand instructions, fewer register copies.");
+    pair_piece_with!(
+        pair_piece_avx512,
+        "avx,avx2,avx512f,avx512vl",
+        "[`ForceContext::pair_piece`] with AVX-512 on 128-bit registers: 32 of them, so the two lanes' chains spill less."
+    );
 
     /// One piece of the pair loop: contacts `start..start + hs.len()`, whose list indices are
     /// `>= first_list`, their forces written to `fs` when `K`; see

@@ -189,6 +189,17 @@ impl Neg for F2 {
     }
 }
 
+/// A comparison of each lane of `self` with `o`'s, as a mask.
+macro_rules! f2_cmp {
+    ($name:ident, $op:literal) => {
+        #[doc = concat!("Lanes where `self ", $op, " o`.")]
+        #[inline(always)]
+        pub fn $name(self, o: F2) -> M2 {
+            M2(simd::$name(self.0, o.0))
+        }
+    };
+}
+
 impl F2 {
     /// The same value in every lane.
     #[inline(always)]
@@ -216,26 +227,10 @@ impl F2 {
     pub fn sqrt(self) -> F2 {
         F2(simd::sqrt(self.0))
     }
-    /// Lanes where `self < o`.
-    #[inline(always)]
-    pub fn lt(self, o: F2) -> M2 {
-        M2(simd::lt(self.0, o.0))
-    }
-    /// Lanes where `self > o`.
-    #[inline(always)]
-    pub fn gt(self, o: F2) -> M2 {
-        M2(simd::gt(self.0, o.0))
-    }
-    /// Lanes where `self >= o`.
-    #[inline(always)]
-    pub fn ge(self, o: F2) -> M2 {
-        M2(simd::ge(self.0, o.0))
-    }
-    /// Lanes where `self == o`.
-    #[inline(always)]
-    pub fn eq(self, o: F2) -> M2 {
-        M2(simd::eq(self.0, o.0))
-    }
+    f2_cmp!(lt, "<");
+    f2_cmp!(gt, ">");
+    f2_cmp!(ge, ">=");
+    f2_cmp!(eq, "==");
     /// The larger of each lane and `o`'s (`o` where `self` is NaN, as `f64::max` with a number).
     #[inline(always)]
     pub fn max(self, o: F2) -> F2 {
