@@ -1,6 +1,6 @@
 //! The simulation: data sets, the force pipeline and the integrator loop.
 
-use crate::contact::lanes::{self, PairLanes, F2, LANES, V2};
+use crate::contact::lanes::{self, PairLanes, Simd, F, V, W};
 use crate::contact::rolling::{self, AnyRolling, Bodies, NoRolling, RollingKind, RollingModel, Stored};
 use crate::contact::tangential::mindlin::TangentialHistory;
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
@@ -1074,7 +1074,7 @@ impl<H> PieceInput<'_, H> {
 /// A method `$name` that is [`ForceContext::pair_piece`] compiled with the target features
 /// `$features` (the caller checks that the processor has them).
 macro_rules! pair_piece_with {
-    ($name:ident, $features:literal, $doc:literal) => {
+    ($name:ident, $features:literal, $lanes:literal, $doc:literal) => {
         #[doc = $doc]
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $features)]
@@ -1089,7 +1089,7 @@ macro_rules! pair_piece_with {
             es: &mut [ContactEnergy],
             rep: &mut Vec<Replay>,
         ) {
-            self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
+            self.pair_piece::<R, E, K, $lanes>(input, start, first_list, fs, hs, es, rep)
         }
     };
 }
@@ -1265,22 +1265,24 @@ impl ForceContext<'_> {
                 return;
             }
         }
-        self.pair_piece::<R, E, K>(input, start, first_list, fs, hs, es, rep)
+        self.pair_piece::<R, E, K, 2>(input, start, first_list, fs, hs, es, rep)
     }
 
-    pair_piece_with!(pair_piece_avx, "avx", "[`ForceContext::pair_piece`] with AVX: three-operand instructions, fewer register copies.");
+    pair_piece_with!(pair_piece_avx, "avx", 4, "[`ForceContext::pair_piece`] with AVX: four contacts per 256-bit register.");
     pair_piece_with!(
         pair_piece_avx512,
         "avx,avx2,avx512f,avx512vl",
-        "[`ForceContext::pair_piece`] with AVX-512 on 128-bit registers: 32 of them, so the two lanes' chains spill less."
+        4,
+        "[`ForceContext::pair_piece`] with AVX-512 on 256-bit registers: 32 of them, so the four lanes' chains spill less."
     );
 
     /// One piece of the pair loop: contacts `start..start + hs.len()`, whose list indices are
-    /// `>= first_list`, their forces written to `fs` when `K`; see
+    /// `>= first_list`, their forces written to `fs` when `K`, `LANES` contacts side by side
+    /// where they can be (4 only in a copy compiled for AVX); see
     /// [`ForceContext::evaluate_pairs`].
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn pair_piece<R: RollingModel, const E: bool, const K: bool>(
+    fn pair_piece<R: RollingModel, const E: bool, const K: bool, const LANES: usize>(
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         start: usize,
@@ -1291,19 +1293,31 @@ impl ForceContext<'_> {
         rep: &mut Vec<Replay>,
     ) {
         rep.clear();
-        let add = |ij: (u32, u32), pf: &PairForces, rep: &mut Vec<Replay>| input.add(ij, pf, first_list, rep);
         let mut o = 0;
-        while o < hs.len() {
-            // Two contacts side by side where their laws have a lane form (the same bits).
-            if !E && R::HAS_LANES && o + LANES <= hs.len() {
-                if let Some(pfs) = self.pair_lanes::<R>(input, start + o, &mut hs[o..o + LANES]) {
+        // Contacts side by side where their laws have a lane form (the same bits): `N` of them
+        // into `fs` and the sums, or false.
+        macro_rules! side_by_side {
+            ($n:literal) => {
+                if let Some(pfs) = self.pair_lanes::<R, $n>(input, start + o, &mut hs[o..o + $n]) {
                     for (l, pf) in pfs.iter().enumerate() {
                         if K {
                             fs[o + l] = *pf;
                         }
-                        add(input.pairs[input.contact_pair[start + o + l] as usize], pf, rep);
+                        input.add(input.pairs[input.contact_pair[start + o + l] as usize], pf, first_list, rep);
                     }
-                    o += LANES;
+                    o += $n;
+                    true
+                } else {
+                    false
+                }
+            };
+        }
+        while o < hs.len() {
+            if !E && R::HAS_LANES {
+                if LANES == 4 && o + 4 <= hs.len() && side_by_side!(4) {
+                    continue;
+                }
+                if o + 2 <= hs.len() && side_by_side!(2) {
                     continue;
                 }
             }
@@ -1320,43 +1334,63 @@ impl ForceContext<'_> {
             if E {
                 es[o] = e;
             }
-            add((i, j), &pf, rep);
+            input.add((i, j), &pf, first_list, rep);
             o += 1;
         }
     }
 
-    /// The contacts `c..c + LANES` side by side ([`lanes::resolve2`]), their histories into
-    /// `hs`; `None` (touching nothing) if some contact's law has no lane form.
+    /// The contacts `c..c + N` side by side ([`lanes::resolve`]), their histories into `hs`;
+    /// `None` (touching nothing) if some contact's law has no lane form.
     #[inline(always)]
-    fn pair_lanes<R: RollingModel>(
+    fn pair_lanes<R: RollingModel, const N: usize>(
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         c: usize,
         hs: &mut [(TangentialHistory, R::History)],
-    ) -> Option<[PairForces; LANES]> {
+    ) -> Option<[PairForces; N]>
+    where
+        W<N>: Simd<N>,
+    {
         let (p, s) = (self.parts, self.state);
-        let ks: [usize; LANES] = std::array::from_fn(|l| input.contact_pair[c + l] as usize);
-        let [(a0, b0), (a1, b1)] = ks.map(|k| (input.pairs[k].0 as usize, input.pairs[k].1 as usize));
-        let params = [self.params(p.material[a0], p.material[b0]), self.params(p.material[a1], p.material[b1])];
-        let rp = lanes::lane_params::<R>(params)?;
+        let ks: [usize; N] = std::array::from_fn(|l| input.contact_pair[c + l] as usize);
+        // (`from_fn` here, not `map`: `map` is not always inlined, and this runs per group.)
+        let a: [usize; N] = std::array::from_fn(|l| input.pairs[ks[l]].0 as usize);
+        let b: [usize; N] = std::array::from_fn(|l| input.pairs[ks[l]].1 as usize);
+        let params: [&PairParams; N] = std::array::from_fn(|l| self.params(p.material[a[l]], p.material[b[l]]));
+        let rp = lanes::lane_params::<R, N>(params)?;
         // The accepted histories are read where they are and the new ones written in place:
         // nothing is copied through the stack (see `lanes`).
         let fresh = <(TangentialHistory, R::History)>::default();
-        let prev = ks.map(|k| match input.prev_slot[k] {
+        let prev: [&(TangentialHistory, R::History); N] = std::array::from_fn(|l| match input.prev_slot[ks[l]] {
             NONE => &fresh,
             slot => &input.prev_hist[slot as usize],
         });
-        let [h0, h1] = hs else { unreachable!("LANES histories") };
+        let next: &mut [_; N] = hs.try_into().expect("N histories");
+        // (Functions, not closures: a closure called this often is not always inlined.)
+        #[inline(always)]
+        fn vec<const N: usize>(v: &[Vec3], ends: &[usize; N]) -> V<N>
+        where
+            W<N>: Simd<N>,
+        {
+            V::gather(std::array::from_fn(|l| &v[ends[l]]))
+        }
+        #[inline(always)]
+        fn num<const N: usize>(v: &[f64], ends: &[usize; N]) -> F<N>
+        where
+            W<N>: Simd<N>,
+        {
+            F::from_fn(|l| v[ends[l]])
+        }
         let pair = PairLanes {
-            position: [V2::pair(&s.position[a0], &s.position[a1]), V2::pair(&s.position[b0], &s.position[b1])],
-            dist: F2::pair(input.dist[ks[0]], input.dist[ks[1]]),
-            velocity: [V2::pair(&s.velocity[a0], &s.velocity[a1]), V2::pair(&s.velocity[b0], &s.velocity[b1])],
-            angular_velocity: [V2::pair(&s.angular_velocity[a0], &s.angular_velocity[a1]), V2::pair(&s.angular_velocity[b0], &s.angular_velocity[b1])],
-            radius: [F2::pair(p.radius[a0], p.radius[a1]), F2::pair(p.radius[b0], p.radius[b1])],
-            mass: [F2::pair(p.mass[a0], p.mass[a1]), F2::pair(p.mass[b0], p.mass[b1])],
-            inertia: [F2::pair(p.inertia[a0], p.inertia[a1]), F2::pair(p.inertia[b0], p.inertia[b1])],
+            position: [vec(s.position, &a), vec(s.position, &b)],
+            dist: num(input.dist, &ks),
+            velocity: [vec(s.velocity, &a), vec(s.velocity, &b)],
+            angular_velocity: [vec(s.angular_velocity, &a), vec(s.angular_velocity, &b)],
+            radius: [num(&p.radius, &a), num(&p.radius, &b)],
+            mass: [num(&p.mass, &a), num(&p.mass, &b)],
+            inertia: [num(&p.inertia, &a), num(&p.inertia, &b)],
         };
-        let out = lanes::resolve2::<R>(params, rp, &pair, [&prev[0].0, &prev[1].0], [&mut h0.0, &mut h1.0], [&prev[0].1, &prev[1].1], [&mut h0.1, &mut h1.1], self.dt);
+        let out = lanes::resolve::<R, N>(params, rp, &pair, prev, next.each_mut(), self.dt);
         Some(std::array::from_fn(|l| PairForces { force: out.force.lane(l), torque_i: out.torque_i.lane(l), torque_j: out.torque_j.lane(l) }))
     }
 

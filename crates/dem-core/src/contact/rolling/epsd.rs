@@ -5,7 +5,7 @@
 //! M = M_k + M_d. Units: k_r N·m/rad, M_m N·m, C_r N·m·s/rad, ω_r rad/s, Δt s.
 
 use super::in_plane;
-use crate::contact::lanes::{self, F2, LANES, V2};
+use crate::contact::lanes::{self, Simd, F, V, W};
 use crate::math::Vec3;
 
 /// How the rolling stiffness k_r is computed.
@@ -34,12 +34,15 @@ impl RollingStiffness {
         }
     }
 
-    /// [`RollingStiffness::k_r`] of two contacts of the same parameters (the same bits).
+    /// [`RollingStiffness::k_r`] of `N` contacts of the same parameters (the same bits).
     #[inline(always)]
-    pub fn k_r2(&self, p: &EpsdParams, r: F2, normal_load: F2, k_n: F2, s_t: F2) -> F2 {
+    pub fn k_r_lanes<const N: usize>(&self, p: &EpsdParams, r: F<N>, normal_load: F<N>, k_n: F<N>, s_t: F<N>) -> F<N>
+    where
+        W<N>: Simd<N>,
+    {
         match self {
-            RollingStiffness::Seed => F2::splat(2.0 * p.j_n) * r * normal_load,
-            RollingStiffness::Ai2011 => F2::splat(2.25) * k_n * F2::splat(p.mu_r) * F2::splat(p.mu_r) * r * r,
+            RollingStiffness::Seed => F::splat(2.0 * p.j_n) * r * normal_load,
+            RollingStiffness::Ai2011 => F::splat(2.25) * k_n * F::splat(p.mu_r) * F::splat(p.mu_r) * r * r,
             RollingStiffness::Iwashita => s_t * r * r,
         }
     }
@@ -82,23 +85,25 @@ pub fn update(h: &mut EpsdHistory, n: &Vec3, omega_r: &Vec3, k_r: f64, m_max: f6
     torque
 }
 
-/// [`update`] of two springs side by side (the same bits in each lane; the root only if some
+/// [`update`] of `N` springs side by side (the same bits in each lane; the root only if some
 /// lane's spring is fully mobilised).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn update2(prev: [&EpsdHistory; LANES], next: &mut [&mut EpsdHistory; LANES], n: &V2, omega_r: &V2, k_r: F2, m_max: F2, c_r: F2, dt: F2) -> V2 {
-    let spring = V2::pair(&prev[0].spring, &prev[1].spring);
+pub fn update_lanes<const N: usize>(prev: [&EpsdHistory; N], next: &mut [&mut EpsdHistory; N], n: &V<N>, omega_r: &V<N>, k_r: F<N>, m_max: F<N>, c_r: F<N>, dt: F<N>) -> V<N>
+where
+    W<N>: Simd<N>,
+{
+    let spring = V::gather(std::array::from_fn(|l| &prev[l].spring));
     let mut mk = lanes::rotate_into_plane(&spring, n) - omega_r.scale(k_r * dt);
     let len2 = mk.norm_squared();
     let capped = len2.ge(m_max * m_max);
     let mut torque = mk - omega_r.scale(c_r);
     if capped.any() {
         let len = len2.sqrt();
-        mk = capped.select3(mk.scale(len.gt(F2::splat(0.0)).select(m_max / len, F2::splat(0.0))), mk);
+        mk = capped.select3(mk.scale(len.gt(F::splat(0.0)).select(m_max / len, F::splat(0.0))), mk);
         torque = capped.select3(mk, torque);
     }
-    let [a, b] = next;
-    mk.store(&mut a.spring, &mut b.spring);
+    mk.store(next.each_mut().map(|h| &mut h.spring));
     torque
 }
 

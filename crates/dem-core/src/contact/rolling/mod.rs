@@ -81,7 +81,7 @@ pub mod type_d;
 pub mod type_e;
 pub mod type_f;
 
-use crate::contact::lanes::{RollingLanes, LANES, V2};
+use crate::contact::lanes::{RollingLanes, Simd, V, W};
 use crate::contact::tangential::mindlin::TangentialHistory;
 use crate::math::{rotate_into_plane, Vec3};
 pub use epsd::{EpsdHistory, EpsdParams, RollingStiffness};
@@ -323,12 +323,15 @@ pub trait RollingModel: Send + Sync {
     /// Whether the model has a lane form ([`RollingModel::torque_lanes`]); the force loop
     /// evaluates the contacts of models without one one at a time.
     const HAS_LANES: bool = false;
-    /// [`RollingModel::torque`] of two contacts side by side (see [`crate::contact::lanes`]),
+    /// [`RollingModel::torque`] of `N` contacts side by side (see [`crate::contact::lanes`]),
     /// giving the same bits in each lane: the torques on i and on j. The springs are read from
     /// `prev` and written to `next` (the accepted and the new buffer: nothing read was just
     /// stored, so the loads never wait on a store).
     #[inline(always)]
-    fn torque_lanes(_p: [&Self::Params; LANES], _c: &RollingLanes, _prev: [&Self::History; LANES], _next: &mut [&mut Self::History; LANES]) -> (V2, V2) {
+    fn torque_lanes<const N: usize>(_p: [&Self::Params; N], _c: &RollingLanes<N>, _prev: [&Self::History; N], _next: &mut [&mut Self::History; N]) -> (V<N>, V<N>)
+    where
+        W<N>: Simd<N>,
+    {
         unreachable!("the force loop calls the lane form only of models that have one")
     }
 }
@@ -452,8 +455,11 @@ impl RollingModel for NoRolling {
     }
     const HAS_LANES: bool = true;
     #[inline(always)]
-    fn torque_lanes(_: [&(); LANES], _: &RollingLanes, _: [&(); LANES], _: &mut [&mut (); LANES]) -> (V2, V2) {
-        (V2::zeros(), V2::zeros())
+    fn torque_lanes<const N: usize>(_: [&(); N], _: &RollingLanes<N>, _: [&(); N], _: &mut [&mut (); N]) -> (V<N>, V<N>)
+    where
+        W<N>: Simd<N>,
+    {
+        (V::zeros(), V::zeros())
     }
 }
 

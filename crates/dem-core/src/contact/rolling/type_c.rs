@@ -12,7 +12,7 @@
 
 use super::epsd::{self, EpsdHistory, EpsdParams};
 use super::{RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
-use crate::contact::lanes::{self, RollingLanes, F2, LANES, V2};
+use crate::contact::lanes::{self, RollingLanes, Simd, F, V, W};
 
 /// Marker of model C.
 #[derive(Debug, Clone, Copy)]
@@ -39,22 +39,25 @@ impl RollingModel for TypeC {
     }
     const HAS_LANES: bool = true;
     #[inline(always)]
-    fn torque_lanes(p: [&EpsdParams; LANES], c: &RollingLanes, prev: [&EpsdHistory; LANES], next: &mut [&mut EpsdHistory; LANES]) -> (V2, V2) {
+    fn torque_lanes<const N: usize>(p: [&EpsdParams; N], c: &RollingLanes<N>, prev: [&EpsdHistory; N], next: &mut [&mut EpsdHistory; N]) -> (V<N>, V<N>)
+    where
+        W<N>: Simd<N>,
+    {
         let one = lanes::uniform(p);
         let k_r = match one {
-            Some(q) => q.stiffness.k_r2(q, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness),
-            None => F2::from_fn(|l| p[l].stiffness.k_r(p[l], c.radius.lane(l), c.normal_load.lane(l), c.normal_stiffness.lane(l), c.tangential_stiffness.lane(l))),
+            Some(q) => q.stiffness.k_r_lanes(q, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness),
+            None => F::from_fn(|l| p[l].stiffness.k_r(p[l], c.radius.lane(l), c.normal_load.lane(l), c.normal_stiffness.lane(l), c.tangential_stiffness.lane(l))),
         };
         let eta_r = lanes::gather(p, one, |q| q.eta_r);
-        let no_dashpot = eta_r.eq(F2::splat(0.0));
+        let no_dashpot = eta_r.eq(F::splat(0.0));
         let c_r = if no_dashpot.not().any() {
-            let inv_i = F2::splat(1.0) / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + F2::splat(1.0) / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
-            no_dashpot.select(F2::splat(0.0), F2::splat(2.0) * eta_r * (k_r / inv_i).sqrt())
+            let inv_i = F::splat(1.0) / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + F::splat(1.0) / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
+            no_dashpot.select(F::splat(0.0), F::splat(2.0) * eta_r * (k_r / inv_i).sqrt())
         } else {
-            F2::splat(0.0)
+            F::splat(0.0)
         };
         let m_max = lanes::gather(p, one, |q| q.mu_r) * c.radius * c.normal_load;
-        let m = epsd::update2(prev, next, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt);
+        let m = epsd::update_lanes(prev, next, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt);
         (m, -m)
     }
 }
