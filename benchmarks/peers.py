@@ -295,6 +295,9 @@ def main() -> None:
     ap.add_argument("--cores", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--codes", nargs="+", default=["demcal", "liggghts", "lammps"], choices=["demcal", "liggghts", "lammps"])
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="rounds of every run (each round runs all codes and core counts once, in the same order); "
+                         "the table takes each run's fastest round, and lists every round's loop time")
     ap.add_argument("--no-install", action="store_true", help="do not apt-get missing peers")
     ap.add_argument("--out", type=Path, default=Path("out/peers"))
     ap.add_argument("--_child", type=Path, help=argparse.SUPPRESS)
@@ -322,38 +325,44 @@ def main() -> None:
         np.savez(work / "scene.npz", positions=scene.positions, height=scene.height)
         write_data(scene, work / "data.lmp")
         median_overlap = None
-        for code in args.codes:
+        best: dict[tuple[str, int], dict] = {}
+        for rnd, code, cores in ((rnd, code, cores) for rnd in range(max(args.repeat, 1)) for code in args.codes for cores in args.cores):
             if not exes.get(code):
                 continue
-            for cores in args.cores:
-                if code != "demcal" and cores > 1 and not shutil.which("mpirun"):
-                    continue
-                print(f"{code:8s} n={n} cores={cores} steps={args.steps} ...", flush=True)
-                try:
-                    if code == "demcal":
-                        r = run_demcal(work / "scene.npz", args.steps, cores, work)
-                        median_overlap = median_overlap or r["median_overlap_mm"] * 1e-3
+            if code != "demcal" and cores > 1 and not shutil.which("mpirun"):
+                continue
+            print(f"{code:8s} n={n} cores={cores} steps={args.steps} round {rnd + 1} ...", flush=True)
+            try:
+                if code == "demcal":
+                    r = run_demcal(work / "scene.npz", args.steps, cores, work)
+                    median_overlap = median_overlap or r["median_overlap_mm"] * 1e-3
+                else:
+                    wd = work / f"{code}_{cores}_{rnd + 1}"
+                    wd.mkdir()
+                    shutil.copy(work / "data.lmp", wd / "data.lmp")
+                    if code == "liggghts":
+                        deck = liggghts_deck(scene, args.steps)
                     else:
-                        wd = work / f"{code}_{cores}"
-                        wd.mkdir()
-                        shutil.copy(work / "data.lmp", wd / "data.lmp")
-                        if code == "liggghts":
-                            deck = liggghts_deck(scene, args.steps)
-                        else:
-                            # LAMMPS' sds rolling spring is constant: k_roll = k_t at demcal's median
-                            # overlap (k_r = k_roll R*^2, the Iwashita k_t R*^2 of a typical contact).
-                            k_roll = k_t_at(median_overlap or 1e-4)
-                            deck = lammps_deck(scene, args.steps, k_roll)
-                        r = run_peer(exes[code], deck, cores, wd)
-                except RuntimeError as e:
-                    print(f"  failed: {e}", flush=True)
-                    continue
-                r.update(code=code, n=n, cores=cores, steps=args.steps)
-                r["psteps_per_s_core"] = n * args.steps / r["loop_s"] / cores
-                rows.append(r)
-                print(f"  loop {r['loop_s']:.1f} s, {r['psteps_per_s_core'] / 1e6:.3f} M particle-steps/s/core, "
-                      f"KE {r['kinetic_energy_J']:.3e} J, Z {r['coordination']:.3f}, max overlap {r['max_overlap_mm']:.4f} mm "
-                      f"(99.9 % quantile {r['p999_overlap_mm']:.4f} mm)", flush=True)
+                        # LAMMPS' sds rolling spring is constant: k_roll = k_t at demcal's median
+                        # overlap (k_r = k_roll R*^2, the Iwashita k_t R*^2 of a typical contact).
+                        k_roll = k_t_at(median_overlap or 1e-4)
+                        deck = lammps_deck(scene, args.steps, k_roll)
+                    r = run_peer(exes[code], deck, cores, wd)
+            except RuntimeError as e:
+                print(f"  failed: {e}", flush=True)
+                continue
+            r.update(code=code, n=n, cores=cores, steps=args.steps)
+            r["psteps_per_s_core"] = n * args.steps / r["loop_s"] / cores
+            prev = best.get((code, cores))
+            r["loop_s_rounds"] = (prev["loop_s_rounds"] if prev else []) + [r["loop_s"]]
+            if prev is None or r["loop_s"] < prev["loop_s"]:
+                best[(code, cores)] = r
+            else:
+                prev["loop_s_rounds"] = r["loop_s_rounds"]
+            print(f"  loop {r['loop_s']:.1f} s, {r['psteps_per_s_core'] / 1e6:.3f} M particle-steps/s/core, "
+                  f"KE {r['kinetic_energy_J']:.3e} J, Z {r['coordination']:.3f}, max overlap {r['max_overlap_mm']:.4f} mm "
+                  f"(99.9 % quantile {r['p999_overlap_mm']:.4f} mm)", flush=True)
+        rows.extend(best[(code, cores)] for code in args.codes for cores in args.cores if (code, cores) in best)
     report(rows, args)
 
 
@@ -372,6 +381,9 @@ def report(rows: list[dict], args: argparse.Namespace) -> None:
         lines.append(f"| {r['n']} | {r['cores']} | {r['code']} | {r['loop_s']:.1f} | {r['psteps_per_s_core'] / 1e6:.3f} | {ratio} | "
                      f"{r['kinetic_energy_J']:.3e} | {r['coordination']:.3f} | {r['max_overlap_mm']:.4f} | {r['p999_overlap_mm']:.4f} |")
     extra = []
+    if getattr(args, "repeat", 1) > 1:
+        extra.append(f"loop s of each round ({args.repeat} rounds, each running every code and core count once; the table takes the fastest): "
+                     + "; ".join(f"{r['code']} n = {r['n']} {r['cores']}c " + " / ".join(f"{t:.1f}" for t in r["loop_s_rounds"]) for r in rows))
     for n in args.n:
         one, two = by.get(("demcal", n, 1)), by.get(("demcal", n, 2))
         if one and two:
