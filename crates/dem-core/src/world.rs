@@ -1144,41 +1144,50 @@ impl ForceContext<'_> {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
         // Which pairs touch (a distance test), then their slots in list order: the list is cut
-        // into a fixed number of pieces (the same for any thread count), each counts its
-        // contacts, and each then numbers its own from its offset, all in parallel.
+        // into a fixed number of pieces (the same for any thread count). Each piece, in
+        // parallel, tests its pairs, numbers its contacts from 0 in `list.slot` and writes their
+        // list indices, packed, from the piece's own start in `next.pair` (which has room for
+        // the whole list); then the pieces' runs move down to their offsets, one after another,
+        // and each piece adds its offset to its contacts' slots, in parallel again. Only the
+        // contacts are touched twice, not every listed pair.
         // The distances are kept for the contact law (see `NeighborList::dist`).
         let piece = pairs.len().div_ceil(TEST_PIECES).max(1);
         let mut counts = [0u32; TEST_PIECES];
         list.dist.resize(pairs.len(), 0.0);
-        let tested = list.slot.par_chunks_mut(piece).zip(list.dist.par_chunks_mut(piece)).zip(pairs.par_chunks(piece));
-        tested.zip(counts.par_iter_mut()).for_each(|(((slots, dists), prs), count)| {
-            for ((slot, d), &(i, j)) in slots.iter_mut().zip(dists.iter_mut()).zip(prs) {
+        next.pair.clear();
+        next.pair.resize(pairs.len(), 0);
+        let tested = list.slot.par_chunks_mut(piece).zip(list.dist.par_chunks_mut(piece)).zip(pairs.par_chunks(piece)).zip(next.pair.par_chunks_mut(piece));
+        tested.enumerate().zip(counts.par_iter_mut()).for_each(|((c, (((slots, dists), prs), out)), count)| {
+            let first = (c * piece) as u32;
+            let mut n = 0u32;
+            for (k, ((slot, d), &(i, j))) in slots.iter_mut().zip(dists.iter_mut()).zip(prs).enumerate() {
                 let (i, j) = (i as usize, j as usize);
                 // The same test as `pair_geometry`, so every slot is a contact.
                 let dist = (s.position[i] - s.position[j]).norm();
                 *d = dist;
                 let touching = p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0;
-                *slot = if touching { 0 } else { NONE };
-                *count += touching as u32;
+                *slot = if touching { n } else { NONE };
+                // Written either way (branch-free); kept only if touching. `n <= k`, in range.
+                out[n as usize] = first + k as u32;
+                n += touching as u32;
             }
+            *count = n;
         });
         let mut offsets = [0usize; TEST_PIECES + 1];
         for c in 0..TEST_PIECES {
             offsets[c + 1] = offsets[c] + counts[c] as usize;
         }
-        next.pair.clear();
-        next.pair.resize(offsets[TEST_PIECES], 0);
-        let outs: [&mut [u32]; TEST_PIECES] = cut(&mut next.pair, &offsets);
-        list.slot.par_chunks_mut(piece).enumerate().zip(outs).for_each(|((c, slots), out)| {
-            let mut next_out = out.iter_mut();
-            let first = (c * piece) as u32;
-            let mut n = offsets[c] as u32;
-            for (k, slot) in slots.iter_mut().enumerate() {
-                if *slot != NONE {
-                    *slot = n;
-                    n += 1;
-                    *next_out.next().expect("counted") = first + k as u32;
-                }
+        // Piece c's run moves from c·piece down to offsets[c] <= c·piece: in piece order, no
+        // run overwrites one not yet moved.
+        for c in 1..TEST_PIECES.min(pairs.len().div_ceil(piece)) {
+            next.pair.copy_within(c * piece..c * piece + counts[c] as usize, offsets[c]);
+        }
+        next.pair.truncate(offsets[TEST_PIECES]);
+        let contacts: [&[u32]; TEST_PIECES] = std::array::from_fn(|c| &next.pair[offsets[c]..offsets[c + 1]]);
+        list.slot.par_chunks_mut(piece).enumerate().for_each(|(c, slots)| {
+            let first = c * piece;
+            for &k in contacts[c] {
+                slots[k as usize - first] += offsets[c] as u32;
             }
         });
         let m = next.pair.len();
