@@ -1501,6 +1501,7 @@ impl ForceContext<'_> {
     /// History of a wall contact among the particle's accepted ones (`prev`): planes and boxes
     /// by their sub-contact id; meshes by matching the normal to its previous contacts with wall `w`, so the history follows a
     /// sphere from one triangle to its neighbour.
+    #[inline(always)]
     fn wall_history(prev: &[WallRecord], w: u32, sub: u8, normal: &Vec3, mesh: bool, taken: &mut [bool; 8]) -> (u8, ContactHistory) {
         if !mesh {
             return (sub, prev.iter().filter(|r| r.w == w).find(|r| r.sub == sub).map(|r| r.history).unwrap_or_default());
