@@ -184,10 +184,20 @@ pub(crate) struct NeighborList {
     skin: f64,
     #[serde(skip)]
     cells: CellList,
+    /// The accepted contacts grouped by their lower index, for a rebuild to carry their slots
+    /// over (kept between builds, so a build faults in no fresh pages).
     #[serde(skip)]
-    old_pairs: Vec<(u32, u32)>,
+    carry: Carry,
     /// Builds so far.
     pub builds: u64,
+}
+
+/// Scratch of [`NeighborList::rebuild`]: the accepted contacts as (higher index, slot), grouped
+/// by their lower index; the group of particle k is `partner[first[k]..first[k + 1]]`.
+#[derive(Debug, Default)]
+struct Carry {
+    first: Vec<u32>,
+    partner: Vec<(u32, u32)>,
 }
 
 impl NeighborList {
@@ -228,7 +238,37 @@ impl NeighborList {
         self.builds += 1;
         let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
         self.skin = if rmin.is_finite() { skin_fraction * rmin } else { 0.0 };
-        std::mem::swap(&mut self.pairs, &mut self.old_pairs);
+        // Carry the accepted contacts' slots over. Both lists are in the current particle
+        // indices, so a pair is keyed by its (lower, higher) index: the old contacts are
+        // grouped by their lower index (a counting sort), read off the old list before the new
+        // one takes its place, and each new pair looks among the few of its lower particle, in
+        // parallel, with no hashing.
+        let key = |(a, b): (u32, u32)| if a < b { (a, b) } else { (b, a) };
+        let Carry { first, partner } = &mut self.carry;
+        first.clear();
+        first.resize(n + 1, 0);
+        let old = &self.pairs;
+        for &p in cur.pair.iter().filter(|&&p| p != NONE) {
+            first[key(old[p as usize]).0 as usize + 1] += 1;
+        }
+        for k in 0..n {
+            first[k + 1] += first[k];
+        }
+        partner.clear();
+        partner.resize(first[n] as usize, (0, 0));
+        // Fill pointers: the starts, advanced past each entry (no second array), then shifted
+        // back by one group.
+        for (k, &p) in cur.pair.iter().enumerate().filter(|(_, &p)| p != NONE) {
+            let (lo, hi) = key(old[p as usize]);
+            let f = &mut first[lo as usize];
+            partner[*f as usize] = (hi, k as u32);
+            *f += 1;
+        }
+        for k in (1..=n).rev() {
+            first[k] = first[k - 1];
+        }
+        first[0] = 0;
+        // The new list, in the old one's memory.
         self.cells.pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
         let id = &parts.id;
         self.pairs.par_iter_mut().with_min_len(8192).for_each(|p| {
@@ -236,28 +276,7 @@ impl NeighborList {
                 *p = (p.1, p.0);
             }
         });
-        // Carry the accepted contacts' slots over. Both lists are in the current particle
-        // indices, so a pair is keyed by its (lower, higher) index: the old contacts are
-        // grouped by their lower index (a counting sort), and each new pair looks among the
-        // few of its lower particle, in parallel, with no hashing.
-        let key = |(a, b): (u32, u32)| if a < b { (a, b) } else { (b, a) };
-        let old = &self.old_pairs;
-        let mut first = vec![0u32; n + 1];
-        for &p in cur.pair.iter().filter(|&&p| p != NONE) {
-            first[key(old[p as usize]).0 as usize + 1] += 1;
-        }
-        for k in 0..n {
-            first[k + 1] += first[k];
-        }
-        let mut partner = vec![(0u32, 0u32); first[n] as usize];
-        {
-            let mut fill = first.clone();
-            for (k, &p) in cur.pair.iter().enumerate().filter(|(_, &p)| p != NONE) {
-                let (lo, hi) = key(old[p as usize]);
-                partner[fill[lo as usize] as usize] = (hi, k as u32);
-                fill[lo as usize] += 1;
-            }
-        }
+        let (first, partner) = (&self.carry.first, &self.carry.partner);
         self.pairs
             .par_iter()
             .with_min_len(4096)
@@ -271,8 +290,6 @@ impl NeighborList {
         for (k, &s) in self.prev_slot.iter().enumerate().filter(|(_, &s)| s != NONE) {
             cur.pair[s as usize] = k as u32;
         }
-        // The old list is needed only here: give its memory back until the next build.
-        self.old_pairs = Vec::new();
         self.slot.clear();
         self.slot.resize(self.pairs.len(), NONE);
         self.dist.clear();
@@ -339,7 +356,8 @@ impl NeighborList {
     /// Bytes held by the list (capacities), for the memory report.
     pub(crate) fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
-            + self.old_pairs.capacity() * 8
+            + self.carry.first.capacity() * 4
+            + self.carry.partner.capacity() * 8
             + (self.first_pair.capacity() + self.prev_slot.capacity() + self.slot.capacity()) * 4
             + self.dist.capacity() * 8
             + self.wall_mask.capacity() * 8

@@ -36,15 +36,20 @@ pub struct CellList {
     sorted: Vec<u32>,
     /// Position and radius of `sorted[s]` at `s`: the cells' contents, contiguous.
     sorted_xr: Vec<[f64; 4]>,
-    /// Where each particle is in `sorted`.
     /// Counting-sort offsets of the pairs by their lower index.
     group: Vec<u32>,
+    /// The pair search's buffers, one per run of rows (kept between builds: growing fresh
+    /// ones each build faulted in new pages).
+    chunks: Vec<Vec<(u32, u32)>>,
 }
 
 impl CellList {
     /// Bytes held (capacities), for memory reports.
     pub fn bytes(&self) -> usize {
-        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4 + self.sorted_xr.capacity() * 32 + self.group.capacity() * 4
+        (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4
+            + self.sorted_xr.capacity() * 32
+            + self.group.capacity() * 4
+            + self.chunks.iter().map(|c| c.capacity() * 8).sum::<usize>()
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
@@ -145,48 +150,52 @@ impl CellList {
         const CHUNK: usize = 512;
         let rows = ny * nz;
         let rows_per_chunk = (CHUNK * rows).div_ceil(n).max(1);
-        let chunks: Vec<Vec<(u32, u32)>> = (0..rows.div_ceil(rows_per_chunk))
-            .into_par_iter()
-            .map(|chunk| {
-                let mut found: Vec<(u32, u32)> = Vec::new();
-                for r in chunk * rows_per_chunk..((chunk + 1) * rows_per_chunk).min(rows) {
-                    let (cy, cz) = (r % ny, r / ny);
-                    let row = r * nx;
-                    // Cells x−1..=x+1 of a row are contiguous in cell order: their members are
-                    // the span from cell `lo` to cell `hi` (exclusive) of that row.
-                    let span = |row: usize, lo: usize, hi: usize| start[row + lo] as usize..start[row + hi] as usize;
-                    for cx in 0..nx {
-                        let members = span(row, cx, cx + 1);
-                        if members.is_empty() {
-                            continue;
+        let nchunks = rows.div_ceil(rows_per_chunk);
+        self.chunks.resize_with(nchunks, Vec::new);
+        self.chunks.truncate(nchunks);
+        self.chunks.par_iter_mut().enumerate().for_each(|(chunk, found)| {
+            found.clear();
+            for r in chunk * rows_per_chunk..((chunk + 1) * rows_per_chunk).min(rows) {
+                let (cy, cz) = (r % ny, r / ny);
+                let row = r * nx;
+                // Cells x−1..=x+1 of a row are contiguous in cell order: their members are
+                // the span from cell `lo` to cell `hi` (exclusive) of that row.
+                let span = |row: usize, lo: usize, hi: usize| start[row + lo] as usize..start[row + hi] as usize;
+                for cx in 0..nx {
+                    let members = span(row, cx, cx + 1);
+                    if members.is_empty() {
+                        continue;
+                    }
+                    let (x0, x1) = (cx.saturating_sub(1), (cx + 2).min(nx));
+                    // The next row in y, then the three rows of the next layer in z (empty
+                    // spans at the grid's edges).
+                    let mut later = [0..0, 0..0, 0..0, 0..0];
+                    if cy + 1 < ny {
+                        later[0] = span(row + nx, x0, x1);
+                    }
+                    if cz + 1 < nz {
+                        for (k, y) in (cy.saturating_sub(1)..(cy + 2).min(ny)).enumerate() {
+                            later[1 + k] = span(((cz + 1) * ny + y) * nx, x0, x1);
                         }
-                        let (x0, x1) = (cx.saturating_sub(1), (cx + 2).min(nx));
-                        // The next row in y, then the three rows of the next layer in z (empty
-                        // spans at the grid's edges).
-                        let mut later = [0..0, 0..0, 0..0, 0..0];
-                        if cy + 1 < ny {
-                            later[0] = span(row + nx, x0, x1);
-                        }
-                        if cz + 1 < nz {
-                            for (k, y) in (cy.saturating_sub(1)..(cy + 2).min(ny)).enumerate() {
-                                later[1 + k] = span(((cz + 1) * ny + y) * nx, x0, x1);
-                            }
-                        }
-                        // The same row: the rest of a's cell and the next cell.
-                        let same_end = start[row + x1] as usize;
-                        for s in members {
-                            let a = sorted[s];
-                            let p = xr[s];
-                            scan(&xr[s + 1..same_end], &sorted[s + 1..same_end], &p, a, margin, &mut found);
-                            for t in &later {
-                                scan(&xr[t.clone()], &sorted[t.clone()], &p, a, margin, &mut found);
-                            }
+                    }
+                    // The same row: the rest of a's cell and the next cell.
+                    let same_end = start[row + x1] as usize;
+                    for s in members {
+                        let a = sorted[s];
+                        let p = xr[s];
+                        scan(&xr[s + 1..same_end], &sorted[s + 1..same_end], &p, a, margin, found);
+                        for t in &later {
+                            scan(&xr[t.clone()], &sorted[t.clone()], &p, a, margin, found);
                         }
                     }
                 }
-                found
-            })
-            .collect();
+            }
+            // A buffer keeps its capacity between builds, but not the peak of a past one.
+            if found.capacity() > 2 * found.len() + 1024 {
+                found.shrink_to(found.len() + found.len() / 4);
+            }
+        });
+        let chunks = &self.chunks;
         // A pair is found from whichever of its particles comes first in the cell order; list
         // it under its lower index (a stable counting sort), the grouping the full stencil gave:
         // the force loop then meets each particle's pairs where its data is in memory order.
