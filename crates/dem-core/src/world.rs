@@ -202,6 +202,67 @@ pub struct Simulation {
     /// an earlier piece; see [`ForceContext::evaluate_pairs`].
     #[serde(skip)]
     replays: Vec<Vec<Replay>>,
+    /// Where the pair loop's pieces are cut (see [`PieceBalance`]).
+    #[serde(skip)]
+    balance: PieceBalance,
+}
+
+/// Where the pair loop's pieces are cut, as fractions of the contacts, moved after each
+/// evaluation toward equal time per piece (measured): contacts differ in cost (a sliding one
+/// takes a root and divisions more), so equal counts leave one thread waiting for the other.
+/// The cuts decide only who evaluates which contact, never a result (every particle's sum is
+/// taken in list order for any cut; see [`ForceContext::evaluate_pairs`]), so timing noise
+/// cannot change a bit.
+#[derive(Debug, Default, Clone)]
+struct PieceBalance {
+    /// Fractions 0 = c_0 < c_1 < … < c_p = 1 (empty until the first evaluation).
+    cuts: Vec<f64>,
+}
+
+impl PieceBalance {
+    /// The smallest share a piece may get, as a fraction of an equal share.
+    const MIN_SHARE: f64 = 0.25;
+    /// How far the cuts move toward the balanced ones per evaluation (damps timing noise).
+    const GAIN: f64 = 0.3;
+
+    /// The first contact of each piece (and `m` last) for `pieces` pieces of `m` contacts.
+    fn bounds(&mut self, pieces: usize, m: usize, out: &mut [usize]) {
+        if self.cuts.len() != pieces + 1 {
+            self.cuts.clear();
+            self.cuts.extend((0..=pieces).map(|c| c as f64 / pieces as f64));
+        }
+        out[0] = 0;
+        for c in 1..pieces {
+            out[c] = ((self.cuts[c] * m as f64) as usize).clamp(out[c - 1], m);
+        }
+        out[pieces] = m;
+    }
+
+    /// Moves the cuts toward those that would have given each piece the same time, taking the
+    /// cost per contact as uniform within each piece.
+    fn update(&mut self, times: &[f64]) {
+        let p = times.len();
+        let total: f64 = times.iter().sum();
+        if p < 2 || self.cuts.len() != p + 1 || !(total > 0.0 && total.is_finite()) {
+            return;
+        }
+        let mut balanced = [0.0; MAX_PIECES + 1];
+        let (mut c, mut before) = (0, 0.0);
+        for (k, b) in balanced.iter_mut().enumerate().take(p).skip(1) {
+            let target = total * k as f64 / p as f64;
+            while c + 1 < p && before + times[c] < target {
+                before += times[c];
+                c += 1;
+            }
+            let within = if times[c] > 0.0 { ((target - before) / times[c]).clamp(0.0, 1.0) } else { 0.5 };
+            *b = self.cuts[c] + within * (self.cuts[c + 1] - self.cuts[c]);
+        }
+        let least = Self::MIN_SHARE / p as f64;
+        for (k, &b) in balanced.iter().enumerate().take(p).skip(1) {
+            let moved = self.cuts[k] + Self::GAIN * (b - self.cuts[k]);
+            self.cuts[k] = moved.clamp(self.cuts[k - 1] + least, 1.0 - (p - k) as f64 * least);
+        }
+    }
 }
 
 /// Default of [`Simulation::set_skin`]: the skin is 0.2 of the smallest radius.
@@ -761,6 +822,7 @@ impl Simulation {
             pending_energy,
             timings,
             replays,
+            balance,
             skin,
             ..
         } = self;
@@ -796,7 +858,7 @@ impl Simulation {
             let cur = &*pair_contacts;
             with_model!(kind, R => {
                 let forces = if *pair_forces_off { None } else { Some(&mut *pair_forces) };
-                ctx.evaluate_pairs::<R>(list, cur, next, forces, energy, (force, torque), replays);
+                ctx.evaluate_pairs::<R>(list, cur, next, forces, energy, (force, torque), replays, balance);
                 lap.mark(&mut timings.pairs);
                 ctx.evaluate_walls::<R>(list, blocks);
                 lap.mark(&mut timings.walls);
@@ -1124,7 +1186,8 @@ impl ForceContext<'_> {
     /// their forces into `forces` (if kept) and added to the particles' (`sums`, which hold the
     /// weights).
     ///
-    /// The contacts are cut into pieces, a few per thread, each run by one thread. A particle's
+    /// The contacts are cut into pieces, a few per thread, each run by one thread; the cuts
+    /// follow the measured time per piece ([`PieceBalance`]). A particle's
     /// sum belongs to the piece holding its first listed pair: that piece adds to it directly, in
     /// list order; a later piece leaves its contacts with the particle in `replays`, which the
     /// caller adds afterwards, piece by piece. Every particle's sum is thus taken in list order
@@ -1140,6 +1203,7 @@ impl ForceContext<'_> {
         energy: Option<&mut Vec<ContactEnergy>>,
         sums: (&mut [Vec3], &mut [Vec3]),
         replays: &mut Vec<Vec<Replay>>,
+        balance: &mut PieceBalance,
     ) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
@@ -1197,9 +1261,7 @@ impl ForceContext<'_> {
         let prev_hist = <R::History as Stored>::get(&cur.history).map_or(&[][..], |v| v.as_slice());
         let pieces = (PIECES_PER_THREAD * rayon::current_num_threads()).clamp(1, MAX_PIECES).min(m.max(1));
         let mut bounds = [0usize; MAX_PIECES + 1];
-        for (c, b) in bounds.iter_mut().enumerate().take(pieces + 1) {
-            *b = c * m / pieces;
-        }
+        balance.bounds(pieces, m, &mut bounds);
         let bounds = &bounds[..=pieces];
         let contact_pair = &next.pair[..];
         // The first list index of each piece (0 for the first: it owns every particle it meets).
@@ -1229,22 +1291,32 @@ impl ForceContext<'_> {
             None => std::array::from_fn(|_| &mut [][..]),
         };
         let hs: [_; MAX_PIECES] = cut(hist, bounds);
-        let work = (0..pieces).into_par_iter().zip(fs).zip(hs).zip(replays.par_iter_mut());
+        // Each piece's time, for the next evaluation's cuts.
+        let mut times = [0.0f64; MAX_PIECES];
+        let work = (0..pieces).into_par_iter().zip(fs).zip(hs).zip(replays.par_iter_mut()).zip(times.par_iter_mut());
+        macro_rules! timed {
+            ($t:expr, $run:expr) => {{
+                let start = std::time::Instant::now();
+                $run;
+                *$t = start.elapsed().as_secs_f64();
+            }};
+        }
         match (energy, keep) {
-            (None, true) => work.for_each(|(((c, fs), hs), rep)| self.run_piece::<R, false, true>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
-            (None, false) => work.for_each(|(((c, fs), hs), rep)| self.run_piece::<R, false, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep)),
+            (None, true) => work.for_each(|((((c, fs), hs), rep), t)| timed!(t, self.run_piece::<R, false, true>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep))),
+            (None, false) => work.for_each(|((((c, fs), hs), rep), t)| timed!(t, self.run_piece::<R, false, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep))),
             (Some(e), keep) => {
                 e.clear();
                 e.resize(m, ContactEnergy::default());
                 let es: [_; MAX_PIECES] = cut(e, bounds);
                 let work = work.zip(es);
                 if keep {
-                    work.for_each(|((((c, fs), hs), rep), es)| self.run_piece::<R, true, true>(&input, bounds[c], first_list[c], fs, hs, es, rep));
+                    work.for_each(|(((((c, fs), hs), rep), t), es)| timed!(t, self.run_piece::<R, true, true>(&input, bounds[c], first_list[c], fs, hs, es, rep)));
                 } else {
-                    work.for_each(|((((c, fs), hs), rep), es)| self.run_piece::<R, true, false>(&input, bounds[c], first_list[c], fs, hs, es, rep));
+                    work.for_each(|(((((c, fs), hs), rep), t), es)| timed!(t, self.run_piece::<R, true, false>(&input, bounds[c], first_list[c], fs, hs, es, rep)));
                 }
             }
         }
+        balance.update(&times[..pieces]);
     }
 
     /// [`ForceContext::pair_piece`], compiled for the widest vector extension the processor
@@ -1585,5 +1657,53 @@ impl ForceContext<'_> {
                 block.records.push(WallRecord { a: a as u32, w: w as u32, sub, overlap: wc.overlap, normal: n, point, forces: WallForces::from_forces(&forces), history });
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PieceBalance;
+
+    /// Times of the pieces cut at `cuts` when a contact at fraction x of the list costs
+    /// `cost(x)` (integrated numerically).
+    fn times(cuts: &[f64], cost: impl Fn(f64) -> f64) -> Vec<f64> {
+        cuts.windows(2)
+            .map(|w| {
+                let n = 2000;
+                (0..n).map(|k| cost(w[0] + (k as f64 + 0.5) / n as f64 * (w[1] - w[0]))).sum::<f64>() * (w[1] - w[0]) / n as f64
+            })
+            .collect()
+    }
+
+    #[test]
+    fn piece_cuts_converge_to_equal_times() {
+        // Contacts of the first half cost three times those of the second (a sliding half), then
+        // a cost rising linearly, on 2 and on 5 pieces: within 40 evaluations every piece's time
+        // is within 1 % of the mean.
+        let step = |x: f64| if x < 0.5 { 3.0 } else { 1.0 };
+        let ramp = |x: f64| 1.0 + 4.0 * x;
+        for (pieces, cost) in [(2, &step as &dyn Fn(f64) -> f64), (5, &step), (2, &ramp), (5, &ramp)] {
+            let mut b = PieceBalance::default();
+            let mut bounds = [0usize; super::MAX_PIECES + 1];
+            b.bounds(pieces, 1_000_000, &mut bounds);
+            for _ in 0..40 {
+                let t = times(&b.cuts, cost);
+                b.update(&t);
+            }
+            let t = times(&b.cuts, cost);
+            let mean = t.iter().sum::<f64>() / pieces as f64;
+            assert!(t.iter().all(|x| (x / mean - 1.0).abs() < 0.01), "{pieces} pieces: times {t:?}");
+            // The bounds follow the cuts, in order, and cover the contacts.
+            b.bounds(pieces, 1_000_000, &mut bounds);
+            assert!(bounds[..=pieces].windows(2).all(|w| w[0] <= w[1]) && bounds[pieces] == 1_000_000);
+        }
+        // Equal costs leave equal cuts; no times (nothing measured) leave the cuts alone.
+        let mut b = PieceBalance::default();
+        let mut bounds = [0usize; super::MAX_PIECES + 1];
+        b.bounds(4, 100, &mut bounds);
+        b.update(&[1.0; 4]);
+        assert!(b.cuts.iter().enumerate().all(|(k, c)| (c - k as f64 / 4.0).abs() < 1e-12), "{:?}", b.cuts);
+        b.update(&[0.0; 4]);
+        assert_eq!(&bounds[..5], &[0, 25, 50, 75, 100]);
     }
 }
