@@ -395,11 +395,6 @@ where
     pub fn from_fn(f: impl FnMut(usize) -> f64) -> F<N> {
         F(W::<N>::set(std::array::from_fn(f)))
     }
-    /// Lane `l` is `v[l]`.
-    #[inline(always)]
-    pub fn of(v: [f64; N]) -> F<N> {
-        F(W::<N>::set(v))
-    }
     /// Lane `l`.
     #[inline(always)]
     pub fn lane(self, l: usize) -> f64 {
