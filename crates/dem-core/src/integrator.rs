@@ -16,12 +16,27 @@ pub struct HalfStep {
     pub fast: bool,
     /// Some position, velocity or angular velocity is not finite (find it with [`first_non_finite`]).
     pub non_finite: bool,
+    /// Some particle is farther than the limit from its reference position (see
+    /// [`HalfStepOptions::moved_from`]; false without one).
+    pub moved: bool,
 }
 
 impl HalfStep {
     fn or(self, o: HalfStep) -> HalfStep {
-        HalfStep { fast: self.fast || o.fast, non_finite: self.non_finite || o.non_finite }
+        HalfStep { fast: self.fast || o.fast, non_finite: self.non_finite || o.non_finite, moved: self.moved || o.moved }
     }
+}
+
+/// Work that [`first_half`] does in the same pass over the particles, for what the step does
+/// next (each would otherwise read the arrays again).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct HalfStepOptions<'a> {
+    /// Gravity g: each force read is replaced by the particle's weight m g and each torque by
+    /// zero, the start of the next force sums.
+    pub weights: Option<Vec3>,
+    /// Reference positions and a squared distance: [`HalfStep::moved`] tells whether some new
+    /// position is farther than that from its reference (the Verlet list's staleness test).
+    pub moved_from: Option<(&'a [Vec3], f64)>,
 }
 
 #[inline(always)]
@@ -29,27 +44,40 @@ fn finite(v: &Vec3) -> bool {
     v.x.is_finite() && v.y.is_finite() && v.z.is_finite()
 }
 
-/// v_{n+½} = v_n + F_n Δt/(2m), ω likewise, x_{n+1} = x_n + v_{n+½} Δt, into `next` (its
-/// forces and torques are left alone: the world hands the current ones over to be overwritten).
-pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64) -> HalfStep {
+/// v_{n+½} = v_n + F_n Δt/(2m), ω likewise, x_{n+1} = x_n + v_{n+½} Δt, into `next`. The forces
+/// and torques F_n are read from `next.force`/`next.torque` (the caller hands the current ones
+/// over, so they are kept once), and replaced as `opts` says.
+pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64, opts: HalfStepOptions<'_>) -> HalfStep {
     let cur = &p.state;
     let n = p.len();
     for buf in [&mut next.position, &mut next.velocity, &mut next.angular_velocity] {
         buf.resize(n, Default::default());
     }
+    assert!(next.force.len() == n && next.torque.len() == n, "first_half: {} forces and {} torques for {n} particles", next.force.len(), next.torque.len());
+    let reference = opts.moved_from.filter(|(x0, _)| x0.len() == n);
     let h = 0.5 * dt;
-    (next.velocity.par_iter_mut(), next.angular_velocity.par_iter_mut(), next.position.par_iter_mut())
+    let ParticleState { position, velocity, angular_velocity, force, torque } = next;
+    (velocity.par_iter_mut(), angular_velocity.par_iter_mut(), position.par_iter_mut(), force.par_iter_mut(), torque.par_iter_mut())
         .into_par_iter()
         .enumerate()
         .with_min_len(4096)
-        .fold(HalfStep::default, |acc, (k, (v, w, x))| {
-            *v = cur.velocity[k] + cur.force[k] * (h / p.mass[k]);
-            *w = cur.angular_velocity[k] + cur.torque[k] * (h / p.inertia[k]);
+        .fold(HalfStep::default, |acc, (k, (v, w, x, f, t))| {
+            *v = cur.velocity[k] + *f * (h / p.mass[k]);
+            *w = cur.angular_velocity[k] + *t * (h / p.inertia[k]);
+            if let Some(g) = opts.weights {
+                *f = g * p.mass[k];
+                *t = Vec3::zeros();
+            }
             let dx = *v * dt;
             *x = cur.position[k] + dx;
             let r = p.radius[k];
+            let moved = reference.is_some_and(|(x0, limit)| (*x - x0[k]).norm_squared() > limit);
             // A NaN fails both comparisons, so it is caught by the finiteness test alone.
-            HalfStep { fast: acc.fast || dx.norm_squared() > 0.25 * r * r, non_finite: acc.non_finite || !(finite(x) && finite(v) && finite(w)) }
+            HalfStep {
+                fast: acc.fast || dx.norm_squared() > 0.25 * r * r,
+                non_finite: acc.non_finite || !(finite(x) && finite(v) && finite(w)),
+                moved: acc.moved || moved,
+            }
         })
         .reduce(HalfStep::default, HalfStep::or)
 }
@@ -82,4 +110,51 @@ pub fn first_non_finite(s: &ParticleState) -> Option<(usize, &'static str)> {
             None
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::MaterialId;
+    use crate::particles::NewParticle;
+
+    /// Free flight over one first half: x = x0 + (v0 + F Δt/2m) Δt exactly as written, the
+    /// weights replace the forces read, and `moved` is set exactly when a particle passes the
+    /// limit from its reference (here 1 mm, passed by the second sphere only).
+    #[test]
+    fn first_half_kicks_drifts_and_does_the_fused_work() {
+        let mut p = ParticleSet::default();
+        for (x, v) in [(Vec3::zeros(), Vec3::new(1.0, 0.0, 0.0)), (Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 30.0, 0.0))] {
+            p.push(&NewParticle { position: x, radius: 0.01, velocity: v, angular_velocity: Vec3::zeros() }, 1000.0, MaterialId(0));
+        }
+        let dt = 1e-4;
+        let mut next = ParticleState {
+            force: vec![Vec3::new(0.0, 0.0, 2.0), Vec3::new(-1.0, 0.0, 0.0)],
+            torque: vec![Vec3::new(0.0, 1e-6, 0.0), Vec3::zeros()],
+            ..Default::default()
+        };
+        let (f0, t0) = (next.force.clone(), next.torque.clone());
+        let reference = p.state.position.clone();
+        let g = Vec3::new(0.0, 0.0, -9.81);
+        let opts = HalfStepOptions { weights: Some(g), moved_from: Some((&reference, 1e-3 * 1e-3)) };
+        let half = first_half(&p, &mut next, dt, opts);
+        assert_eq!(half, HalfStep { fast: false, non_finite: false, moved: true });
+        for k in 0..2 {
+            let v = p.state.velocity[k] + f0[k] * (0.5 * dt / p.mass[k]);
+            assert_eq!(next.velocity[k], v);
+            assert_eq!(next.position[k], p.state.position[k] + v * dt);
+            assert_eq!(next.angular_velocity[k], t0[k] * (0.5 * dt / p.inertia[k]));
+            assert_eq!(next.force[k], g * p.mass[k]);
+            assert_eq!(next.torque[k], Vec3::zeros());
+        }
+        // 0.1 mm of drift against a 1 mm limit: not moved; no weights asked, the forces stay.
+        let mut again = ParticleState { force: f0.clone(), torque: t0.clone(), ..Default::default() };
+        let slow = HalfStepOptions { weights: None, moved_from: Some((&reference[..1], 1e-6)) };
+        let mut one = ParticleSet::default();
+        one.push(&NewParticle { position: Vec3::zeros(), radius: 0.01, velocity: Vec3::new(1.0, 0.0, 0.0), angular_velocity: Vec3::zeros() }, 1000.0, MaterialId(0));
+        again.force.truncate(1);
+        again.torque.truncate(1);
+        assert!(!first_half(&one, &mut again, dt, slow).moved);
+        assert_eq!(again.force[0], f0[0]);
+    }
 }

@@ -29,9 +29,19 @@ use crate::particles::ParticleSet;
 use crate::walls::{Wall, WallContact};
 use nalgebra::Isometry3;
 use rayon::prelude::*;
+use std::sync::atomic::AtomicU32;
+use std::sync::atomic::Ordering::Relaxed;
 
 /// "No slot": the pair is not touching.
 pub(crate) const NONE: u32 = u32::MAX;
+
+/// `v` as atomics, for scatters and minima in parallel whose result does not depend on the
+/// order of the writes.
+fn as_atomic(v: &mut [u32]) -> &[AtomicU32] {
+    // SAFETY: `AtomicU32` has the size and alignment of `u32`, and the exclusive borrow keeps
+    // every other access out while the atomic view lives.
+    unsafe { &*(v as *mut [u32] as *const [AtomicU32]) }
+}
 
 /// Walls beyond this index are tested against every particle.
 const MASK_WALLS: usize = 64;
@@ -206,8 +216,18 @@ impl NeighborList {
         self.built_at.clear();
     }
 
-    /// Whether the list must be rebuilt for positions `pos` and `walls`.
-    pub(crate) fn is_stale(&self, pos: &[Vec3], walls: &[Wall]) -> bool {
+    /// The positions at the build and the squared displacement past which the list is stale,
+    /// for the integrator to test in its pass (see
+    /// [`crate::integrator::HalfStepOptions::moved_from`]); `None` before the first build.
+    pub(crate) fn moved_from(&self) -> Option<(&[Vec3], f64)> {
+        (!self.built_at.is_empty()).then_some((&self.built_at[..], 0.25 * self.skin * self.skin))
+    }
+
+    /// Whether the list must be rebuilt for positions `pos` and `walls`. `moved`, when known,
+    /// says whether some particle is farther than half the skin from where it was at the build
+    /// (the test of [`NeighborList::moved_from`], done by the integrator): this pass is then
+    /// skipped.
+    pub(crate) fn is_stale(&self, pos: &[Vec3], walls: &[Wall], moved: Option<bool>) -> bool {
         if self.built_at.len() != pos.len() || self.wall_pose.len() != walls.len() {
             return true;
         }
@@ -216,7 +236,7 @@ impl NeighborList {
             .iter()
             .zip(&self.wall_pose)
             .any(|(w, p0)| w.pose.rotation == p0.rotation && (w.pose.translation.vector - p0.translation.vector).norm_squared() > half2);
-        wall_moved || pos.par_iter().zip(self.built_at.par_iter()).with_min_len(4096).any(|(x, x0)| (x - x0).norm_squared() > half2)
+        wall_moved || moved.unwrap_or_else(|| pos.par_iter().zip(self.built_at.par_iter()).with_min_len(4096).any(|(x, x0)| (x - x0).norm_squared() > half2))
     }
 
     /// Walls whose candidate masks hold now: index < 64 and not rotated since the build.
@@ -286,23 +306,29 @@ impl NeighborList {
                 mine.iter().find(|e| e.0 == hi).map_or(NONE, |e| e.1)
             })
             .collect_into_vec(&mut self.prev_slot);
-        cur.pair.fill(NONE);
-        for (k, &s) in self.prev_slot.iter().enumerate().filter(|(_, &s)| s != NONE) {
-            cur.pair[s as usize] = k as u32;
-        }
-        self.slot.clear();
+        // Each accepted contact's new pair: a scatter to distinct slots (each slot is the
+        // previous one of at most one pair), in parallel.
+        let contact_pair = as_atomic(&mut cur.pair);
+        contact_pair.par_iter().with_min_len(8192).for_each(|c| c.store(NONE, Relaxed));
+        self.prev_slot.par_iter().enumerate().with_min_len(8192).filter(|(_, &s)| s != NONE).for_each(|(k, &s)| contact_pair[s as usize].store(k as u32, Relaxed));
+        // Every evaluation writes all of the slots and distances before reading them: only
+        // the length matters here.
         self.slot.resize(self.pairs.len(), NONE);
-        self.dist.clear();
         self.dist.resize(self.pairs.len(), 0.0);
-        // Each particle's first pair.
+        // Each particle's first pair: the least index of the pairs holding it, a minimum,
+        // the same whatever order the threads meet them in. A thread meets its pairs in
+        // ascending order, so it writes a particle's entry about once.
         self.first_pair.clear();
         self.first_pair.resize(n, NONE);
-        for (p, &(a, b)) in self.pairs.iter().enumerate() {
+        let first_pair = as_atomic(&mut self.first_pair);
+        self.pairs.par_iter().enumerate().with_min_len(8192).for_each(|(p, &(a, b))| {
             for k in [a, b] {
-                let f = &mut self.first_pair[k as usize];
-                *f = (*f).min(p as u32);
+                let f = &first_pair[k as usize];
+                if f.load(Relaxed) > p as u32 {
+                    f.fetch_min(p as u32, Relaxed);
+                }
             }
-        }
+        });
         // Little slack: these live until the next build.
         for v in [&mut self.prev_slot, &mut self.slot] {
             v.shrink_to(v.len() + v.len() / 20);

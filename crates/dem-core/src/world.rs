@@ -6,7 +6,7 @@ use crate::contact::tangential::mindlin::TangentialHistory;
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
 use crate::energy::{ContactEnergy, Energy, EnergyLedger};
 use crate::error::{positive, DemError, Result};
-use crate::integrator;
+use crate::integrator::{self, HalfStep, HalfStepOptions};
 use crate::interaction::{CompiledInteractions, InteractionParams, InteractionTable};
 use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
@@ -15,6 +15,7 @@ use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 use std::sync::{Arc, OnceLock};
 
 mod checkpoint;
@@ -768,7 +769,7 @@ impl Simulation {
             }
         }
         let mut state = std::mem::take(&mut self.particles.state);
-        let result = self.evaluate_forces(&mut state, 0.0, None);
+        let result = self.evaluate_forces(&mut state, 0.0, None, None);
         self.particles.state = state;
         result?;
         self.commit_contacts();
@@ -801,8 +802,10 @@ impl Simulation {
     /// contacts and histories are read only. With `kick = Some(dt)` the second half kick of
     /// velocity Verlet is applied in the same pass as each particle's force sum (see
     /// [`integrator::second_half_kick`]), and the result says whether every new velocity is
-    /// finite.
-    fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64, kick: Option<f64>) -> Result<bool> {
+    /// finite. `half` is what the step's first half did in its pass, when it did
+    /// ([`Simulation::step_in_pool`]): the weights are then in `state.force` already, and it
+    /// tested the list's staleness.
+    fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64, kick: Option<f64>, half: Option<HalfStep>) -> Result<bool> {
         let time = self.time + spring_dt;
         let Simulation {
             list,
@@ -828,17 +831,20 @@ impl Simulation {
         } = self;
         let mut lap = Lap::start();
         {
-            if list.is_stale(&state.position, walls) {
+            if list.is_stale(&state.position, walls, half.map(|h| h.moved)) {
                 list.rebuild(particles, &state.position, walls, pair_contacts, skin.unwrap_or(SKIN));
             }
             lap.mark(&mut timings.neighbor);
             let (g, mass, inertia) = (*gravity, &particles.mass, &particles.inertia);
             let ParticleState { position, velocity, angular_velocity, force, torque } = state;
-            // Every particle's sum starts from its weight (the pairs then add in list order).
-            force.par_iter_mut().zip(torque.par_iter_mut()).zip(mass.par_iter()).with_min_len(4096).for_each(|((f, t), &m)| {
+            // Every particle's sum starts from its weight (the pairs then add in list order),
+            // set here unless the first half of the step did it.
+            if half.is_none() {
+                force.par_iter_mut().zip(torque.par_iter_mut()).zip(mass.par_iter()).with_min_len(4096).for_each(|((f, t), &m)| {
                 *f = g * m;
                 *t = Vec3::zeros();
-            });
+                });
+            }
             let ctx = ForceContext {
                 parts: particles,
                 state: Kinematics { position, velocity, angular_velocity },
@@ -932,7 +938,13 @@ impl Simulation {
         let mut lap = Lap::start();
         let dt = self.dt;
         let mut next = std::mem::take(&mut self.next);
-        let half = integrator::first_half(&self.particles, &mut next, dt);
+        // The forces are kept once: the current ones go to `next`, where the first half reads
+        // them and puts the weights in their place, the start of the new evaluation's sums (a
+        // failed step re-derives the old ones in `recover`).
+        std::mem::swap(&mut next.force, &mut self.particles.state.force);
+        std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
+        let opts = HalfStepOptions { weights: Some(self.gravity), moved_from: self.list.moved_from() };
+        let half = integrator::first_half(&self.particles, &mut next, dt, opts);
         if half.fast && !self.fast_reported {
             self.report_fast_particle(&next);
         }
@@ -947,23 +959,21 @@ impl Simulation {
         let mut bad = half.non_finite;
         if !bad {
             lap.mark(&mut self.timings.integrate);
-            // The forces are kept once: the old ones, read by the half kick above, are
-            // overwritten by the new evaluation (a failed step re-derives them in `recover`).
-            std::mem::swap(&mut next.force, &mut self.particles.state.force);
-            std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
             // The second half kick is applied in the force evaluation's per-particle pass.
-            let evaluated = self.evaluate_forces(&mut next, dt, Some(dt));
+            let evaluated = self.evaluate_forces(&mut next, dt, Some(dt), Some(half));
             lap = Lap::start();
             bad = !matches!(evaluated, Ok(true));
-            if bad {
+            if let Err(e) = evaluated {
                 std::mem::swap(&mut next.force, &mut self.particles.state.force);
                 std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
-            }
-            if let Err(e) = evaluated {
                 self.next = next;
                 self.recover();
                 return Err(e);
             }
+        }
+        if bad {
+            std::mem::swap(&mut next.force, &mut self.particles.state.force);
+            std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
         }
         lap.mark(&mut self.timings.integrate);
         if let Some((k, quantity)) = bad.then(|| integrator::first_non_finite(&next)).flatten() {
@@ -991,7 +1001,7 @@ impl Simulation {
             w.pose = *p;
         }
         let mut state = std::mem::take(&mut self.particles.state);
-        let ok = self.evaluate_forces(&mut state, 0.0, None).is_ok();
+        let ok = self.evaluate_forces(&mut state, 0.0, None, None).is_ok();
         self.particles.state = state;
         self.pending_energy = None;
         if ok {
@@ -1218,9 +1228,12 @@ impl ForceContext<'_> {
         let piece = pairs.len().div_ceil(TEST_PIECES).max(1);
         let mut counts = [0u32; TEST_PIECES];
         list.dist.resize(pairs.len(), 0.0);
+        // `next.pair` needs room for the whole list but no zeros: its first `m` entries are
+        // written below before its length is set to `m`.
         next.pair.clear();
-        next.pair.resize(pairs.len(), 0);
-        let tested = list.slot.par_chunks_mut(piece).zip(list.dist.par_chunks_mut(piece)).zip(pairs.par_chunks(piece)).zip(next.pair.par_chunks_mut(piece));
+        reserve_headroom(&mut next.pair, pairs.len());
+        let room = &mut next.pair.spare_capacity_mut()[..pairs.len()];
+        let tested = list.slot.par_chunks_mut(piece).zip(list.dist.par_chunks_mut(piece)).zip(pairs.par_chunks(piece)).zip(room.par_chunks_mut(piece));
         tested.enumerate().zip(counts.par_iter_mut()).for_each(|((c, (((slots, dists), prs), out)), count)| {
             let first = (c * piece) as u32;
             let mut n = 0u32;
@@ -1232,7 +1245,7 @@ impl ForceContext<'_> {
                 let touching = p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0;
                 *slot = if touching { n } else { NONE };
                 // Written either way (branch-free); kept only if touching. `n <= k`, in range.
-                out[n as usize] = first + k as u32;
+                out[n as usize] = MaybeUninit::new(first + k as u32);
                 n += touching as u32;
             }
             *count = n;
@@ -1244,9 +1257,12 @@ impl ForceContext<'_> {
         // Piece c's run moves from c·piece down to offsets[c] <= c·piece: in piece order, no
         // run overwrites one not yet moved.
         for c in 1..TEST_PIECES.min(pairs.len().div_ceil(piece)) {
-            next.pair.copy_within(c * piece..c * piece + counts[c] as usize, offsets[c]);
+            room.copy_within(c * piece..c * piece + counts[c] as usize, offsets[c]);
         }
-        next.pair.truncate(offsets[TEST_PIECES]);
+        // SAFETY: entries 0..offsets[TEST_PIECES] are written: piece c wrote its entries
+        // 0..counts[c] from its start (each `n < count` was written when the count passed it),
+        // and they now lie at offsets[c]..offsets[c + 1].
+        unsafe { next.pair.set_len(offsets[TEST_PIECES]) };
         let contacts: [&[u32]; TEST_PIECES] = std::array::from_fn(|c| &next.pair[offsets[c]..offsets[c + 1]]);
         list.slot.par_chunks_mut(piece).enumerate().for_each(|(c, slots)| {
             let first = c * piece;
