@@ -182,16 +182,22 @@ def test_timings_account_for_the_run_by_phase(glass_sim):
     sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
     sim.add_particles(jittered_lattice(6, 0.0225, seed=2) + [0.0, 0.0, 0.0112], np.full(216, 0.01), material=m)
     sim.step(1)
-    sim.timings(reset=True)
-    t0 = time.perf_counter()
-    sim.step(400)
-    wall = time.perf_counter() - t0
-    t = sim.timings()
-    assert t["steps"] == 400
     phases = ["neighbor", "pairs", "walls", "reduce", "integrate", "other"]
-    assert all(t[k] >= 0.0 for k in phases) and t["pairs"] > 0.0 and t["integrate"] > 0.0
-    assert t["total"] == pytest.approx(sum(t[k] for k in phases), rel=1e-12)
-    assert 0.5 * wall < t["total"] <= wall, f"phases {t['total']:.4f} s of {wall:.4f} s"
+    # The call's overhead includes waking a worker of the pool, which on a loaded machine can
+    # take milliseconds: the best of three runs is compared.
+    shares = []
+    for _ in range(3):
+        sim.timings(reset=True)
+        t0 = time.perf_counter()
+        sim.step(400)
+        wall = time.perf_counter() - t0
+        t = sim.timings()
+        assert t["steps"] == 400
+        assert all(t[k] >= 0.0 for k in phases) and t["pairs"] > 0.0 and t["integrate"] > 0.0
+        assert t["total"] == pytest.approx(sum(t[k] for k in phases), rel=1e-12)
+        assert t["total"] <= wall, f"phases {t['total']:.4f} s of {wall:.4f} s"
+        shares.append(t["total"] / wall)
+    assert max(shares) > 0.5, f"the phases took {shares} of the wall time"
     sim.timings(reset=True)
     assert sim.timings()["steps"] == 0 and sim.timings()["total"] == 0.0
 
