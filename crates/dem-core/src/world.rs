@@ -1143,6 +1143,70 @@ impl<H> PieceInput<'_, H> {
     }
 }
 
+/// One piece of the contact test (see [`ForceContext::evaluate_pairs`]): the listed pairs
+/// `pairs`, whose list indices start at `first`, and where their results go.
+struct TestPiece<'a> {
+    pairs: &'a [(u32, u32)],
+    first: u32,
+    /// Per pair: its slot among the piece's contacts (numbered from 0), or [`NONE`].
+    slots: &'a mut [u32],
+    /// Per pair: the distance between the centres.
+    dists: &'a mut [f64],
+    /// The contacts' list indices, packed from the start (room for every pair).
+    out: &'a mut [MaybeUninit<u32>],
+}
+
+/// The contact test of `t`, `N` pairs side by side (then one by one): the same operations as
+/// `pair_geometry`'s, so the same bits and every slot a contact. Returns the number of contacts.
+#[inline(always)]
+fn test_piece<const N: usize>(position: &[Vec3], radius: &[f64], t: TestPiece<'_>) -> u32
+where
+    W<N>: Simd<N>,
+{
+    let mut n = 0u32;
+    // Written whether touching or not (branch-free), kept only if touching; `n <= k`, in range.
+    #[inline(always)]
+    fn record(t: &mut TestPiece<'_>, n: &mut u32, k: usize, dist: f64, touching: bool) {
+        t.dists[k] = dist;
+        t.slots[k] = if touching { *n } else { NONE };
+        t.out[*n as usize] = MaybeUninit::new(t.first + k as u32);
+        *n += touching as u32;
+    }
+    let mut t = t;
+    let whole = t.pairs.len() / N * N;
+    for k in (0..whole).step_by(N) {
+        let i: [usize; N] = std::array::from_fn(|l| t.pairs[k + l].0 as usize);
+        let j: [usize; N] = std::array::from_fn(|l| t.pairs[k + l].1 as usize);
+        let d = V::gather(std::array::from_fn(|l| &position[i[l]])) - V::gather(std::array::from_fn(|l| &position[j[l]]));
+        let dist = d.norm_squared().sqrt();
+        let reach = F::from_fn(|l| radius[i[l]]) + F::from_fn(|l| radius[j[l]]);
+        let touching = (reach - dist).gt(F::splat(0.0)).and(dist.eq(F::splat(0.0)).not());
+        for l in 0..N {
+            record(&mut t, &mut n, k + l, dist.lane(l), touching.lane(l));
+        }
+    }
+    for k in whole..t.pairs.len() {
+        let (i, j) = (t.pairs[k].0 as usize, t.pairs[k].1 as usize);
+        let dist = (position[i] - position[j]).norm();
+        record(&mut t, &mut n, k, dist, radius[i] + radius[j] - dist > 0.0 && dist != 0.0);
+    }
+    n
+}
+
+/// [`test_piece`] with the widest lanes the processor has (see [`SIMD_DISPATCH`]).
+fn test_contacts(position: &[Vec3], radius: &[f64], t: TestPiece<'_>) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if SIMD_DISPATCH.load(std::sync::atomic::Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx") {
+        #[target_feature(enable = "avx")]
+        unsafe fn avx(position: &[Vec3], radius: &[f64], t: TestPiece<'_>) -> u32 {
+            test_piece::<4>(position, radius, t)
+        }
+        // SAFETY: the processor has AVX (checked just above).
+        return unsafe { avx(position, radius, t) };
+    }
+    test_piece::<2>(position, radius, t)
+}
+
 /// A method `$name` that is [`ForceContext::pair_piece`] compiled with the target features
 /// `$features` (the caller checks that the processor has them).
 macro_rules! pair_piece_with {
@@ -1165,6 +1229,9 @@ macro_rules! pair_piece_with {
         }
     };
 }
+
+/// How many particles ahead the wall loop fetches a particle's state.
+const WALL_LOOKAHEAD: usize = 4;
 
 /// Whether the pair loop runs the copy of itself compiled for the processor's widest vector
 /// extension (AVX-512 or AVX; on by default). Every copy does the same IEEE operations in the
@@ -1235,20 +1302,8 @@ impl ForceContext<'_> {
         let room = &mut next.pair.spare_capacity_mut()[..pairs.len()];
         let tested = list.slot.par_chunks_mut(piece).zip(list.dist.par_chunks_mut(piece)).zip(pairs.par_chunks(piece)).zip(room.par_chunks_mut(piece));
         tested.enumerate().zip(counts.par_iter_mut()).for_each(|((c, (((slots, dists), prs), out)), count)| {
-            let first = (c * piece) as u32;
-            let mut n = 0u32;
-            for (k, ((slot, d), &(i, j))) in slots.iter_mut().zip(dists.iter_mut()).zip(prs).enumerate() {
-                let (i, j) = (i as usize, j as usize);
-                // The same test as `pair_geometry`, so every slot is a contact.
-                let dist = (s.position[i] - s.position[j]).norm();
-                *d = dist;
-                let touching = p.radius[i] + p.radius[j] - dist > 0.0 && dist != 0.0;
-                *slot = if touching { n } else { NONE };
-                // Written either way (branch-free); kept only if touching. `n <= k`, in range.
-                out[n as usize] = MaybeUninit::new(first + k as u32);
-                n += touching as u32;
-            }
-            *count = n;
+            let piece = TestPiece { pairs: prs, first: (c * piece) as u32, slots, dists, out };
+            *count = test_contacts(s.position, &p.radius, piece);
         });
         let mut offsets = [0usize; TEST_PIECES + 1];
         for c in 0..TEST_PIECES {
@@ -1515,10 +1570,19 @@ impl ForceContext<'_> {
             // particle's.
             let prev: &[WallRecord] = self.prev_walls.get(b).map_or(&[], |bl| &bl.records);
             let mut cursor = 0;
+            // The particles to test (under masks, the few near a wall, scattered through
+            // memory the pair loop has moved past): their data is fetched a few ahead.
+            let mut todo = [0u32; WALL_BLOCK];
+            let mut m = 0;
             for a in b * WALL_BLOCK..((b + 1) * WALL_BLOCK).min(n) {
-                if all_masked && mask[a] == 0 {
-                    continue;
+                todo[m] = a as u32;
+                m += (!all_masked || mask[a] != 0) as usize;
+            }
+            for t in 0..m {
+                if let Some(&ahead) = todo[..m].get(t + WALL_LOOKAHEAD) {
+                    self.prefetch(ahead as usize);
                 }
+                let a = todo[t] as usize;
                 while prev.get(cursor).is_some_and(|r| (r.a as usize) < a) {
                     cursor += 1;
                 }
@@ -1531,6 +1595,30 @@ impl ForceContext<'_> {
                 block.records.shrink_to(len + len / 4 + 8);
             }
         });
+    }
+
+    /// Asks the processor to start loading the state of particle `a` (a hint: no effect on
+    /// results).
+    #[inline(always)]
+    fn prefetch(&self, a: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let (p, s) = (self.parts, self.state);
+            let at = |v: &[Vec3]| v.as_ptr().wrapping_add(a) as *const i8;
+            for x in [at(s.position), at(s.velocity), at(s.angular_velocity)] {
+                // SAFETY: a prefetch never faults; `a` is in range anyway. A Vec3 may straddle
+                // two lines.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(x);
+                    _mm_prefetch::<_MM_HINT_T0>(x.wrapping_add(size_of::<Vec3>() - 1));
+                }
+            }
+            for v in [&p.radius, &p.mass, &p.inertia] {
+                // SAFETY: as above.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(v.as_ptr().wrapping_add(a) as *const i8) };
+            }
+        }
     }
 
     fn params(&self, a: MaterialId, b: MaterialId) -> &PairParams {
