@@ -57,27 +57,36 @@ pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64, opts: Half
     let reference = opts.moved_from.filter(|(x0, _)| x0.len() == n);
     let h = 0.5 * dt;
     let ParticleState { position, velocity, angular_velocity, force, torque } = next;
-    (velocity.par_iter_mut(), angular_velocity.par_iter_mut(), position.par_iter_mut(), force.par_iter_mut(), torque.par_iter_mut())
-        .into_par_iter()
+    // By blocks, each a plain loop (a closure per particle is not always inlined).
+    const BLOCK: usize = 4096;
+    let blocks = velocity.par_chunks_mut(BLOCK).zip(angular_velocity.par_chunks_mut(BLOCK)).zip(position.par_chunks_mut(BLOCK));
+    blocks
+        .zip(force.par_chunks_mut(BLOCK).zip(torque.par_chunks_mut(BLOCK)))
         .enumerate()
-        .with_min_len(4096)
-        .fold(HalfStep::default, |acc, (k, (v, w, x, f, t))| {
-            *v = cur.velocity[k] + *f * (h / p.mass[k]);
-            *w = cur.angular_velocity[k] + *t * (h / p.inertia[k]);
-            if let Some(g) = opts.weights {
-                *f = g * p.mass[k];
-                *t = Vec3::zeros();
+        .map(|(b, (((vs, ws), xs), (fs, ts)))| {
+            let r = b * BLOCK..b * BLOCK + vs.len();
+            let (v0, w0, x0) = (&cur.velocity[r.clone()], &cur.angular_velocity[r.clone()], &cur.position[r.clone()]);
+            let (mass, inertia, radius) = (&p.mass[r.clone()], &p.inertia[r.clone()], &p.radius[r.clone()]);
+            let built = reference.map(|(x, limit)| (&x[r.clone()], limit));
+            let mut acc = HalfStep::default();
+            for k in 0..vs.len() {
+                let (v, w, x) = (&mut vs[k], &mut ws[k], &mut xs[k]);
+                *v = v0[k] + fs[k] * (h / mass[k]);
+                *w = w0[k] + ts[k] * (h / inertia[k]);
+                if let Some(g) = opts.weights {
+                    fs[k] = g * mass[k];
+                    ts[k] = Vec3::zeros();
+                }
+                let dx = *v * dt;
+                *x = x0[k] + dx;
+                let r = radius[k];
+                let moved = built.is_some_and(|(b, limit)| (*x - b[k]).norm_squared() > limit);
+                // A NaN fails both comparisons, so it is caught by the finiteness test alone.
+                acc.fast |= dx.norm_squared() > 0.25 * r * r;
+                acc.non_finite |= !(finite(x) && finite(v) && finite(w));
+                acc.moved |= moved;
             }
-            let dx = *v * dt;
-            *x = cur.position[k] + dx;
-            let r = p.radius[k];
-            let moved = reference.is_some_and(|(x0, limit)| (*x - x0[k]).norm_squared() > limit);
-            // A NaN fails both comparisons, so it is caught by the finiteness test alone.
-            HalfStep {
-                fast: acc.fast || dx.norm_squared() > 0.25 * r * r,
-                non_finite: acc.non_finite || !(finite(x) && finite(v) && finite(w)),
-                moved: acc.moved || moved,
-            }
+            acc
         })
         .reduce(HalfStep::default, HalfStep::or)
 }

@@ -35,8 +35,7 @@ use std::sync::atomic::Ordering::Relaxed;
 /// "No slot": the pair is not touching.
 pub(crate) const NONE: u32 = u32::MAX;
 
-/// `v` as atomics, for scatters and minima in parallel whose result does not depend on the
-/// order of the writes.
+/// `v` as atomics, for scatters in parallel to distinct entries.
 fn as_atomic(v: &mut [u32]) -> &[AtomicU32] {
     // SAFETY: `AtomicU32` has the size and alignment of `u32`, and the exclusive borrow keeps
     // every other access out while the atomic view lives.
@@ -290,22 +289,18 @@ impl NeighborList {
         first[0] = 0;
         // The new list, in the old one's memory.
         self.cells.pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
+        // Each pair as (smaller id, larger id), and its old contact's slot, in one pass.
         let id = &parts.id;
-        self.pairs.par_iter_mut().with_min_len(8192).for_each(|p| {
+        let (first, partner) = (&self.carry.first, &self.carry.partner);
+        self.prev_slot.resize(self.pairs.len(), NONE);
+        self.pairs.par_iter_mut().zip(self.prev_slot.par_iter_mut()).with_min_len(4096).for_each(|(p, slot)| {
+            let (lo, hi) = key(*p);
             if id[p.1 as usize] < id[p.0 as usize] {
                 *p = (p.1, p.0);
             }
+            let mine = &partner[first[lo as usize] as usize..first[lo as usize + 1] as usize];
+            *slot = mine.iter().find(|e| e.0 == hi).map_or(NONE, |e| e.1);
         });
-        let (first, partner) = (&self.carry.first, &self.carry.partner);
-        self.pairs
-            .par_iter()
-            .with_min_len(4096)
-            .map(|&p| {
-                let (lo, hi) = key(p);
-                let mine = &partner[first[lo as usize] as usize..first[lo as usize + 1] as usize];
-                mine.iter().find(|e| e.0 == hi).map_or(NONE, |e| e.1)
-            })
-            .collect_into_vec(&mut self.prev_slot);
         // Each accepted contact's new pair: a scatter to distinct slots (each slot is the
         // previous one of at most one pair), in parallel.
         let contact_pair = as_atomic(&mut cur.pair);
@@ -315,20 +310,15 @@ impl NeighborList {
         // the length matters here.
         self.slot.resize(self.pairs.len(), NONE);
         self.dist.resize(self.pairs.len(), 0.0);
-        // Each particle's first pair: the least index of the pairs holding it, a minimum,
-        // the same whatever order the threads meet them in. A thread meets its pairs in
-        // ascending order, so it writes a particle's entry about once.
+        // Each particle's first pair.
         self.first_pair.clear();
         self.first_pair.resize(n, NONE);
-        let first_pair = as_atomic(&mut self.first_pair);
-        self.pairs.par_iter().enumerate().with_min_len(8192).for_each(|(p, &(a, b))| {
+        for (p, &(a, b)) in self.pairs.iter().enumerate() {
             for k in [a, b] {
-                let f = &first_pair[k as usize];
-                if f.load(Relaxed) > p as u32 {
-                    f.fetch_min(p as u32, Relaxed);
-                }
+                let f = &mut self.first_pair[k as usize];
+                *f = (*f).min(p as u32);
             }
-        });
+        }
         // Little slack: these live until the next build.
         for v in [&mut self.prev_slot, &mut self.slot] {
             v.shrink_to(v.len() + v.len() / 20);

@@ -24,7 +24,8 @@ struct Grid {
 impl Grid {
     #[inline(always)]
     fn coord(&self, x: &Vec3) -> [usize; 3] {
-        [0, 1, 2].map(|k| (((x[k] - self.lo[k]) * self.inv_h).min(1e12) as usize).min(self.dims[k] - 1))
+        // (`from_fn`, not `map`: `map` is not always inlined, and this runs per particle.)
+        std::array::from_fn(|k| (((x[k] - self.lo[k]) * self.inv_h).min(1e12) as usize).min(self.dims[k] - 1))
     }
 }
 
