@@ -193,20 +193,12 @@ pub(crate) struct NeighborList {
     skin: f64,
     #[serde(skip)]
     cells: CellList,
-    /// The accepted contacts grouped by their lower index, for a rebuild to carry their slots
-    /// over (kept between builds, so a build faults in no fresh pages).
+    /// The accepted contacts' (lower, higher) indices, read off the old list at a rebuild
+    /// (kept between builds, so a build faults in no fresh pages).
     #[serde(skip)]
-    carry: Carry,
+    carry: Vec<(u32, u32)>,
     /// Builds so far.
     pub builds: u64,
-}
-
-/// Scratch of [`NeighborList::rebuild`]: the accepted contacts as (higher index, slot), grouped
-/// by their lower index; the group of particle k is `partner[first[k]..first[k + 1]]`.
-#[derive(Debug, Default)]
-struct Carry {
-    first: Vec<u32>,
-    partner: Vec<(u32, u32)>,
 }
 
 impl NeighborList {
@@ -258,54 +250,39 @@ impl NeighborList {
         let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
         self.skin = if rmin.is_finite() { skin_fraction * rmin } else { 0.0 };
         // Carry the accepted contacts' slots over. Both lists are in the current particle
-        // indices, so a pair is keyed by its (lower, higher) index: the old contacts are
-        // grouped by their lower index (a counting sort), read off the old list before the new
-        // one takes its place, and each new pair looks among the few of its lower particle, in
+        // indices, so a pair is keyed by its (lower, higher) index: each old contact's key is
+        // read off the old list before the new one takes its place, then looked up among the
+        // few new pairs of its lower particle (the new list comes grouped by lower index), in
         // parallel, with no hashing.
         let key = |(a, b): (u32, u32)| if a < b { (a, b) } else { (b, a) };
-        let Carry { first, partner } = &mut self.carry;
-        first.clear();
-        first.resize(n + 1, 0);
         let old = &self.pairs;
-        for &p in cur.pair.iter().filter(|&&p| p != NONE) {
-            first[key(old[p as usize]).0 as usize + 1] += 1;
-        }
-        for k in 0..n {
-            first[k + 1] += first[k];
-        }
-        partner.clear();
-        partner.resize(first[n] as usize, (0, 0));
-        // Fill pointers: the starts, advanced past each entry (no second array), then shifted
-        // back by one group.
-        for (k, &p) in cur.pair.iter().enumerate().filter(|(_, &p)| p != NONE) {
-            let (lo, hi) = key(old[p as usize]);
-            let f = &mut first[lo as usize];
-            partner[*f as usize] = (hi, k as u32);
-            *f += 1;
-        }
-        for k in (1..=n).rev() {
-            first[k] = first[k - 1];
-        }
-        first[0] = 0;
+        cur.pair.par_iter().map(|&p| if p == NONE { (NONE, NONE) } else { key(old[p as usize]) }).with_min_len(8192).collect_into_vec(&mut self.carry);
         // The new list, in the old one's memory.
         self.cells.pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
-        // Each pair as (smaller id, larger id), and its old contact's slot, in one pass.
+        // Each pair as (smaller id, larger id); no old slot yet.
         let id = &parts.id;
-        let (first, partner) = (&self.carry.first, &self.carry.partner);
         self.prev_slot.resize(self.pairs.len(), NONE);
         self.pairs.par_iter_mut().zip(self.prev_slot.par_iter_mut()).with_min_len(4096).for_each(|(p, slot)| {
-            let (lo, hi) = key(*p);
             if id[p.1 as usize] < id[p.0 as usize] {
                 *p = (p.1, p.0);
             }
-            let mine = &partner[first[lo as usize] as usize..first[lo as usize + 1] as usize];
-            *slot = mine.iter().find(|e| e.0 == hi).map_or(NONE, |e| e.1);
+            *slot = NONE;
         });
-        // Each accepted contact's new pair: a scatter to distinct slots (each slot is the
-        // previous one of at most one pair), in parallel.
-        let contact_pair = as_atomic(&mut cur.pair);
-        contact_pair.par_iter().with_min_len(8192).for_each(|c| c.store(NONE, Relaxed));
-        self.prev_slot.par_iter().enumerate().with_min_len(8192).filter(|(_, &s)| s != NONE).for_each(|(k, &s)| contact_pair[s as usize].store(k as u32, Relaxed));
+        // Each accepted contact finds its new pair (or none: it left the list), which takes its
+        // slot: a scatter to distinct pairs.
+        let (pairs, cells) = (&self.pairs, &self.cells);
+        let prev_slot = as_atomic(&mut self.prev_slot);
+        cur.pair.par_iter_mut().zip(self.carry.par_iter()).enumerate().with_min_len(4096).for_each(|(s, (c, &(lo, hi)))| {
+            *c = NONE;
+            // (A list of fewer than two particles has no pairs, and no grouping to look in.)
+            if lo != NONE && !pairs.is_empty() {
+                let found = cells.lower_group(lo as usize).find(|&k| key(pairs[k]) == (lo, hi));
+                if let Some(k) = found {
+                    *c = k as u32;
+                    prev_slot[k].store(s as u32, Relaxed);
+                }
+            }
+        });
         // Every evaluation writes all of the slots and distances before reading them: only
         // the length matters here.
         self.slot.resize(self.pairs.len(), NONE);
@@ -372,8 +349,7 @@ impl NeighborList {
     /// Bytes held by the list (capacities), for the memory report.
     pub(crate) fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
-            + self.carry.first.capacity() * 4
-            + self.carry.partner.capacity() * 8
+            + self.carry.capacity() * 8
             + (self.first_pair.capacity() + self.prev_slot.capacity() + self.slot.capacity()) * 4
             + self.dist.capacity() * 8
             + self.wall_mask.capacity() * 8

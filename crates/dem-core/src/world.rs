@@ -1574,9 +1574,10 @@ impl ForceContext<'_> {
             // memory the pair loop has moved past): their data is fetched a few ahead.
             let mut todo = [0u32; WALL_BLOCK];
             let mut m = 0;
-            for a in b * WALL_BLOCK..((b + 1) * WALL_BLOCK).min(n) {
-                todo[m] = a as u32;
-                m += (!all_masked || mask[a] != 0) as usize;
+            let first = b * WALL_BLOCK;
+            for (o, &bits) in mask[first..(first + WALL_BLOCK).min(n)].iter().enumerate() {
+                todo[m] = (first + o) as u32;
+                m += (!all_masked || bits != 0) as usize;
             }
             for t in 0..m {
                 if let Some(&ahead) = todo[..m].get(t + WALL_LOOKAHEAD) {

@@ -222,6 +222,17 @@ impl CellList {
     }
 }
 
+impl CellList {
+    /// The indices in the last [`CellList::pairs_within`] output of the pairs whose lower
+    /// index is `k` (they are grouped by it).
+    pub(crate) fn lower_group(&self, k: usize) -> std::ops::Range<usize> {
+        // After the counting sort's fill, `group[k]` is where k's group ends.
+        let end = self.group[k] as usize;
+        let start = if k == 0 { 0 } else { self.group[k - 1] as usize };
+        start..end
+    }
+}
+
 /// Appends `(min(a, b), max(a, b))` for each candidate b (positions and radii `xr`, indices
 /// `ids`) closer to `p` than the two radii plus `margin`. Branch-free: every candidate is
 /// written, and the length advances only for a hit.
