@@ -33,6 +33,13 @@ impl ParticleState {
         self.position.is_empty()
     }
 
+    /// Exchanges the force and torque buffers with `other`'s (the step hands the forces between
+    /// its two states this way, so they are kept once).
+    pub(crate) fn swap_forces(&mut self, other: &mut ParticleState) {
+        std::mem::swap(&mut self.force, &mut other.force);
+        std::mem::swap(&mut self.torque, &mut other.torque);
+    }
+
     fn push(&mut self, x: Vec3, v: Vec3, w: Vec3) {
         self.position.push(x);
         self.velocity.push(v);

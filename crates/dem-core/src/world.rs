@@ -941,8 +941,7 @@ impl Simulation {
         // The forces are kept once: the current ones go to `next`, where the first half reads
         // them and puts the weights in their place, the start of the new evaluation's sums (a
         // failed step re-derives the old ones in `recover`).
-        std::mem::swap(&mut next.force, &mut self.particles.state.force);
-        std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
+        next.swap_forces(&mut self.particles.state);
         let opts = HalfStepOptions { weights: Some(self.gravity), moved_from: self.list.moved_from() };
         let half = integrator::first_half(&self.particles, &mut next, dt, opts);
         if half.fast && !self.fast_reported {
@@ -957,23 +956,22 @@ impl Simulation {
         // Positions are checked before the neighbour search sees them, velocities after the kick
         // (each half step reports; the culprit is looked up only then).
         let mut bad = half.non_finite;
+        let mut evaluated = None;
         if !bad {
             lap.mark(&mut self.timings.integrate);
             // The second half kick is applied in the force evaluation's per-particle pass.
-            let evaluated = self.evaluate_forces(&mut next, dt, Some(dt), Some(half));
+            evaluated = Some(self.evaluate_forces(&mut next, dt, Some(dt), Some(half)));
             lap = Lap::start();
-            bad = !matches!(evaluated, Ok(true));
-            if let Err(e) = evaluated {
-                std::mem::swap(&mut next.force, &mut self.particles.state.force);
-                std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
-                self.next = next;
-                self.recover();
-                return Err(e);
-            }
+            bad = !matches!(evaluated, Some(Ok(true)));
         }
+        // A failed step gives the force buffers back (`recover` re-derives their contents).
         if bad {
-            std::mem::swap(&mut next.force, &mut self.particles.state.force);
-            std::mem::swap(&mut next.torque, &mut self.particles.state.torque);
+            next.swap_forces(&mut self.particles.state);
+        }
+        if let Some(Err(e)) = evaluated {
+            self.next = next;
+            self.recover();
+            return Err(e);
         }
         lap.mark(&mut self.timings.integrate);
         if let Some((k, quantity)) = bad.then(|| integrator::first_non_finite(&next)).flatten() {

@@ -127,6 +127,15 @@ impl CellList {
         g
     }
 
+    /// The indices in the last [`CellList::pairs_within`] output of the pairs whose lower
+    /// index is `k` (they are grouped by it).
+    pub(crate) fn lower_group(&self, k: usize) -> std::ops::Range<usize> {
+        // After the counting sort's fill, `group[k]` is where k's group ends.
+        let end = self.group[k] as usize;
+        let start = if k == 0 { 0 } else { self.group[k - 1] as usize };
+        start..end
+    }
+
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b + `margin` (a Verlet list
     /// with skin `margin`), appending to `out` (cleared).
     pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) {
@@ -219,17 +228,6 @@ impl CellList {
         }
         // SAFETY: the loop above wrote each of the `total` slots once (the counts sum to it).
         unsafe { out.set_len(total) };
-    }
-}
-
-impl CellList {
-    /// The indices in the last [`CellList::pairs_within`] output of the pairs whose lower
-    /// index is `k` (they are grouped by it).
-    pub(crate) fn lower_group(&self, k: usize) -> std::ops::Range<usize> {
-        // After the counting sort's fill, `group[k]` is where k's group ends.
-        let end = self.group[k] as usize;
-        let start = if k == 0 { 0 } else { self.group[k - 1] as usize };
-        start..end
     }
 }
 
