@@ -6,12 +6,14 @@
 //! [`crate::Simulation::set_skin`]). It is rebuilt once a particle, or a
 //! translating wall, has moved more than half the skin since, so no contact can start unseen.
 //!
-//! Each evaluation compacts the touching pairs, in list order, into a [`PairContacts`]; every
-//! pair remembers the slot of its contact in the last accepted evaluation, so a contact finds
-//! its history by index, with no hashing, and a pair that is not touching costs nothing but its
-//! distance test. Histories follow the particle ids (the smaller id is `i`), so they survive a
-//! rebuild of the list: the rebuild finds each new pair's old contact among the few old
-//! contacts of its particle.
+//! Each evaluation compacts the touching pairs, in list order, into a [`PairContacts`]. The
+//! accepted evaluation's contacts are in list order too, so a contact finds its history by
+//! walking them alongside, with no hashing and nothing written per listed pair: a pair that is
+//! not touching costs nothing but its distance test. Histories follow the particle ids (the
+//! smaller id is `i`), so they survive a rebuild of the list: the rebuild finds each new pair's
+//! old contact among the few old contacts of its particle and notes its slot by the new pair
+//! ([`NeighborList::prev_slot`]), which is how the evaluations find histories until one is
+//! accepted.
 //!
 //! Each particle's force sum adds its contacts in list order, whichever thread computes them:
 //! the same bits for any thread count (see `ForceContext::evaluate_pairs` in the world; the list
@@ -175,13 +177,20 @@ pub(crate) struct NeighborList {
     /// Per particle: the lowest index of its pairs in `pairs` ([`NONE`] if it has none). The
     /// force loop's pieces use it to tell which piece owns the particle's force sum.
     pub first_pair: Vec<u32>,
-    /// Per pair: its slot in the last accepted [`PairContacts`], or [`NONE`].
+    /// Per pair: its slot in the last accepted [`PairContacts`], or [`NONE`]; written by a
+    /// rebuild and read while [`NeighborList::carried`] holds (otherwise the accepted contacts
+    /// are in list order and found alongside).
+    #[serde(skip)]
     pub prev_slot: Vec<u32>,
-    /// Per pair: its slot in the evaluation in progress, or [`NONE`].
-    pub slot: Vec<u32>,
-    /// Per pair: the distance between its centres in the evaluation in progress, from the
-    /// contact test; the contact law reads it instead of taking the root again (the root starts
-    /// the chain of dependent operations that a contact's time is made of).
+    /// Whether the list was rebuilt since the last accepted evaluation: its contacts are then
+    /// found through `prev_slot` (their order is the old list's). Checkpoints are taken between
+    /// steps, when it is false.
+    #[serde(skip)]
+    pub carried: bool,
+    /// The distances between the centres of the contacts of the evaluation in progress, from
+    /// the contact test, packed per piece of the test (room for a distance per pair); the
+    /// contact law reads them instead of taking the root again (the root starts the chain of
+    /// dependent operations that a contact's time is made of).
     #[serde(skip)]
     pub dist: Vec<f64>,
     /// Per particle: bit w set when wall w was within the skin at the build.
@@ -283,9 +292,8 @@ impl NeighborList {
                 }
             }
         });
-        // Every evaluation writes all of the slots and distances before reading them: only
-        // the length matters here.
-        self.slot.resize(self.pairs.len(), NONE);
+        self.carried = true;
+        // Every evaluation writes the distances before reading them: only the length matters.
         self.dist.resize(self.pairs.len(), 0.0);
         // Each particle's first pair.
         self.first_pair.clear();
@@ -297,9 +305,7 @@ impl NeighborList {
             }
         }
         // Little slack: these live until the next build.
-        for v in [&mut self.prev_slot, &mut self.slot] {
-            v.shrink_to(v.len() + v.len() / 20);
-        }
+        self.prev_slot.shrink_to(self.prev_slot.len() + self.prev_slot.len() / 20);
         self.dist.shrink_to(self.dist.len() + self.dist.len() / 20);
         self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 20);
         // Wall candidates: within the skin now.
@@ -338,7 +344,7 @@ impl NeighborList {
     /// Gives back unused capacity (after a checkpoint is read: serde grows vectors by doubling).
     pub(crate) fn shrink_to_fit(&mut self) {
         self.pairs.shrink_to_fit();
-        for v in [&mut self.first_pair, &mut self.prev_slot, &mut self.slot] {
+        for v in [&mut self.first_pair, &mut self.prev_slot] {
             v.shrink_to_fit();
         }
         self.dist.shrink_to_fit();
@@ -350,7 +356,7 @@ impl NeighborList {
     pub(crate) fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
             + self.carry.capacity() * 8
-            + (self.first_pair.capacity() + self.prev_slot.capacity() + self.slot.capacity()) * 4
+            + (self.first_pair.capacity() + self.prev_slot.capacity()) * 4
             + self.dist.capacity() * 8
             + self.wall_mask.capacity() * 8
             + self.built_at.capacity() * size_of::<Vec3>()

@@ -781,7 +781,8 @@ impl Simulation {
     fn commit_contacts(&mut self) {
         std::mem::swap(&mut self.pair_contacts, &mut self.next_pair_contacts);
         std::mem::swap(&mut self.wall_blocks, &mut self.next_wall_blocks);
-        std::mem::swap(&mut self.list.prev_slot, &mut self.list.slot);
+        // The accepted contacts are now in the list's order (see `crate::neighbors`).
+        self.list.carried = false;
         if let Some(e) = self.pending_energy.take() {
             self.ledger.commit(&e);
         }
@@ -1112,12 +1113,32 @@ struct Replay {
     forces: PairForces,
 }
 
+/// How the pair loop finds a contact's slot in the accepted evaluation (see `crate::neighbors`).
+#[derive(Clone, Copy)]
+enum Accepted<'a> {
+    /// The accepted contacts' list indices, ascending: found alongside.
+    InOrder(&'a [u32]),
+    /// Per listed pair, after a rebuild: its slot or [`NONE`].
+    BySlot(&'a [u32]),
+}
+
+/// Where a piece of the pair loop is in the inputs it walks in list order: the run of the
+/// contact test holding the contact, and the accepted contacts.
+struct Cursor {
+    run: usize,
+    accepted: usize,
+}
+
 /// What every piece of the pair loop reads.
 struct PieceInput<'a, H> {
     pairs: &'a [(u32, u32)],
+    /// The contacts' distances, the contact test's runs in place: run c starts at `c * piece`
+    /// and holds contacts `runs[c]..runs[c + 1]`.
     dist: &'a [f64],
+    runs: &'a [usize; TEST_PIECES + 1],
+    piece: usize,
     contact_pair: &'a [u32],
-    prev_slot: &'a [u32],
+    accepted: Accepted<'a>,
     prev_hist: &'a [H],
     first_pair: &'a [u32],
     force: Disjoint<Vec3>,
@@ -1125,6 +1146,70 @@ struct PieceInput<'a, H> {
 }
 
 impl<H> PieceInput<'_, H> {
+    /// The cursor of a piece whose first contact is `start`.
+    fn cursor(&self, start: usize) -> Cursor {
+        let run = self.runs.partition_point(|&o| o <= start).saturating_sub(1);
+        let accepted = match (self.accepted, self.contact_pair.get(start)) {
+            (Accepted::InOrder(prev), Some(&k)) => prev.partition_point(|&p| p < k),
+            _ => 0,
+        };
+        Cursor { run, accepted }
+    }
+
+    /// The distance of contact `o` (at or after the cursor's).
+    #[inline(always)]
+    fn dist(&self, at: &mut Cursor, o: usize) -> f64 {
+        while o >= self.runs[at.run + 1] {
+            at.run += 1;
+        }
+        self.dist[at.run * self.piece + o - self.runs[at.run]]
+    }
+
+    /// The slot in the accepted evaluation of the contact of listed pair `k` (at or after the
+    /// cursor's), or [`NONE`] for a new contact.
+    #[inline(always)]
+    fn accepted_slot(&self, at: &mut Cursor, k: u32) -> u32 {
+        match self.accepted {
+            Accepted::BySlot(slots) => slots[k as usize],
+            Accepted::InOrder(prev) => {
+                while prev.get(at.accepted).is_some_and(|&p| p < k) {
+                    at.accepted += 1;
+                }
+                if prev.get(at.accepted) == Some(&k) {
+                    at.accepted += 1;
+                    at.accepted as u32 - 1
+                } else {
+                    NONE
+                }
+            }
+        }
+    }
+
+    /// [`PieceInput::accepted_slot`] of `N` contacts in list order, `ks`; at once when they
+    /// are the next `N` accepted ones (most groups, in a bed that has settled).
+    #[inline(always)]
+    fn accepted_slots<const N: usize>(&self, at: &mut Cursor, ks: &[usize; N]) -> [u32; N] {
+        if let Accepted::InOrder(prev) = self.accepted {
+            let a = at.accepted;
+            if prev.get(a..a + N).is_some_and(|p| (0..N).all(|l| p[l] as usize == ks[l])) {
+                at.accepted += N;
+                return std::array::from_fn(|l| (a + l) as u32);
+            }
+        }
+        std::array::from_fn(|l| self.accepted_slot(at, ks[l] as u32))
+    }
+
+    /// [`PieceInput::dist`] of contacts `o..o + N`; at once when they are in one run.
+    #[inline(always)]
+    fn dists<const N: usize>(&self, at: &mut Cursor, o: usize) -> [f64; N] {
+        let (first, end) = (self.runs[at.run], self.runs[at.run + 1]);
+        if o >= first && o + N <= end {
+            let base = at.run * self.piece + o - first;
+            return std::array::from_fn(|l| self.dist[base + l]);
+        }
+        std::array::from_fn(|l| self.dist(at, o + l))
+    }
+
     /// Adds the forces `pf` of the contact of particles `(i, j)` to their sums, in the piece
     /// whose first list index is `first_list`, or leaves them to the replay `rep`.
     #[inline(always)]
@@ -1146,16 +1231,15 @@ impl<H> PieceInput<'_, H> {
 struct TestPiece<'a> {
     pairs: &'a [(u32, u32)],
     first: u32,
-    /// Per pair: its slot among the piece's contacts (numbered from 0), or [`NONE`].
-    slots: &'a mut [u32],
-    /// Per pair: the distance between the centres.
+    /// The contacts' distances between the centres, packed from the start (room for every pair).
     dists: &'a mut [f64],
-    /// The contacts' list indices, packed from the start (room for every pair).
+    /// The contacts' list indices, likewise.
     out: &'a mut [MaybeUninit<u32>],
 }
 
 /// The contact test of `t`, `N` pairs side by side (then one by one): the same operations as
-/// `pair_geometry`'s, so the same bits and every slot a contact. Returns the number of contacts.
+/// `pair_geometry`'s, so the same bits and every pair kept a contact. Returns the number of
+/// contacts.
 #[inline(always)]
 fn test_piece<const N: usize>(position: &[Vec3], radius: &[f64], t: TestPiece<'_>) -> u32
 where
@@ -1165,8 +1249,7 @@ where
     // Written whether touching or not (branch-free), kept only if touching; `n <= k`, in range.
     #[inline(always)]
     fn record(t: &mut TestPiece<'_>, n: &mut u32, k: usize, dist: f64, touching: bool) {
-        t.dists[k] = dist;
-        t.slots[k] = if touching { *n } else { NONE };
+        t.dists[*n as usize] = dist;
         t.out[*n as usize] = MaybeUninit::new(t.first + k as u32);
         *n += touching as u32;
     }
@@ -1257,7 +1340,7 @@ struct ForceContext<'a> {
 
 impl ForceContext<'_> {
     /// The particle-pair contacts of the current state with rolling model `R`: the touching
-    /// pairs of the list, compacted into `next` in list order (their slots into `list.slot`),
+    /// pairs of the list, compacted into `next` in list order,
     /// their forces into `forces` (if kept) and added to the particles' (`sums`, which hold the
     /// weights).
     ///
@@ -1282,14 +1365,13 @@ impl ForceContext<'_> {
     ) {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
-        // Which pairs touch (a distance test), then their slots in list order: the list is cut
-        // into a fixed number of pieces (the same for any thread count). Each piece, in
-        // parallel, tests its pairs, numbers its contacts from 0 in `list.slot` and writes their
-        // list indices, packed, from the piece's own start in `next.pair` (which has room for
-        // the whole list); then the pieces' runs move down to their offsets, one after another,
-        // and each piece adds its offset to its contacts' slots, in parallel again. Only the
-        // contacts are touched twice, not every listed pair.
-        // The distances are kept for the contact law (see `NeighborList::dist`).
+        // Which pairs touch (a distance test), in list order: the list is cut into a fixed
+        // number of pieces (the same for any thread count). Each piece, in parallel, tests its
+        // pairs and writes its contacts' list indices and distances, packed, from the piece's
+        // own start in `next.pair` (which has room for the whole list) and `list.dist`; then
+        // the pieces' runs of list indices move down to their offsets, one after another. The
+        // distances stay in their runs (`PieceInput::dist` finds them). Nothing is written per
+        // listed pair but its test's result.
         let piece = pairs.len().div_ceil(TEST_PIECES).max(1);
         let mut counts = [0u32; TEST_PIECES];
         list.dist.resize(pairs.len(), 0.0);
@@ -1298,31 +1380,24 @@ impl ForceContext<'_> {
         next.pair.clear();
         reserve_headroom(&mut next.pair, pairs.len());
         let room = &mut next.pair.spare_capacity_mut()[..pairs.len()];
-        let tested = list.slot.par_chunks_mut(piece).zip(list.dist.par_chunks_mut(piece)).zip(pairs.par_chunks(piece)).zip(room.par_chunks_mut(piece));
-        tested.enumerate().zip(counts.par_iter_mut()).for_each(|((c, (((slots, dists), prs), out)), count)| {
-            let piece = TestPiece { pairs: prs, first: (c * piece) as u32, slots, dists, out };
+        let tested = list.dist.par_chunks_mut(piece).zip(pairs.par_chunks(piece)).zip(room.par_chunks_mut(piece));
+        tested.enumerate().zip(counts.par_iter_mut()).for_each(|((c, ((dists, prs), out)), count)| {
+            let piece = TestPiece { pairs: prs, first: (c * piece) as u32, dists, out };
             *count = test_contacts(s.position, &p.radius, piece);
         });
-        let mut offsets = [0usize; TEST_PIECES + 1];
+        let mut runs = [0usize; TEST_PIECES + 1];
         for c in 0..TEST_PIECES {
-            offsets[c + 1] = offsets[c] + counts[c] as usize;
+            runs[c + 1] = runs[c] + counts[c] as usize;
         }
-        // Piece c's run moves from c·piece down to offsets[c] <= c·piece: in piece order, no
-        // run overwrites one not yet moved.
+        // Piece c's run moves from c·piece down to runs[c] <= c·piece: in piece order, no run
+        // overwrites one not yet moved.
         for c in 1..TEST_PIECES.min(pairs.len().div_ceil(piece)) {
-            room.copy_within(c * piece..c * piece + counts[c] as usize, offsets[c]);
+            room.copy_within(c * piece..c * piece + counts[c] as usize, runs[c]);
         }
-        // SAFETY: entries 0..offsets[TEST_PIECES] are written: piece c wrote its entries
+        // SAFETY: entries 0..runs[TEST_PIECES] are written: piece c wrote its entries
         // 0..counts[c] from its start (each `n < count` was written when the count passed it),
-        // and they now lie at offsets[c]..offsets[c + 1].
-        unsafe { next.pair.set_len(offsets[TEST_PIECES]) };
-        let contacts: [&[u32]; TEST_PIECES] = std::array::from_fn(|c| &next.pair[offsets[c]..offsets[c + 1]]);
-        list.slot.par_chunks_mut(piece).enumerate().for_each(|(c, slots)| {
-            let first = c * piece;
-            for &k in contacts[c] {
-                slots[k as usize - first] += offsets[c] as u32;
-            }
-        });
+        // and they now lie at runs[c]..runs[c + 1].
+        unsafe { next.pair.set_len(runs[TEST_PIECES]) };
         let m = next.pair.len();
         let hist = <R::History as Stored>::get_mut(&mut next.history);
         reserve_headroom(hist, m);
@@ -1343,8 +1418,10 @@ impl ForceContext<'_> {
         let input = PieceInput {
             pairs: &list.pairs,
             dist: &list.dist,
+            runs: &runs,
+            piece,
             contact_pair,
-            prev_slot: &list.prev_slot,
+            accepted: if list.carried { Accepted::BySlot(&list.prev_slot) } else { Accepted::InOrder(&cur.pair) },
             prev_hist,
             first_pair: &list.first_pair,
             force: Disjoint::new(force),
@@ -1444,11 +1521,12 @@ impl ForceContext<'_> {
     ) {
         rep.clear();
         let mut o = 0;
+        let mut at = input.cursor(start);
         // Contacts side by side where their laws have a lane form (the same bits): `N` of them
         // into `fs` and the sums, or false.
         macro_rules! side_by_side {
             ($n:literal) => {
-                if let Some(pfs) = self.pair_lanes::<R, $n>(input, start + o, &mut hs[o..o + $n]) {
+                if let Some(pfs) = self.pair_lanes::<R, $n>(input, start + o, &mut at, &mut hs[o..o + $n]) {
                     for (l, pf) in pfs.iter().enumerate() {
                         if K {
                             fs[o + l] = *pf;
@@ -1473,11 +1551,11 @@ impl ForceContext<'_> {
             }
             let k = input.contact_pair[start + o] as usize;
             // A contact's histories from the accepted evaluation (fresh for a new contact).
-            let slot = input.prev_slot[k];
+            let slot = input.accepted_slot(&mut at, k as u32);
             let h = &mut hs[o];
             *h = if slot == NONE { Default::default() } else { input.prev_hist[slot as usize] };
             let (i, j) = input.pairs[k];
-            let (pf, e) = self.pair::<R, E>(i as usize, j as usize, input.dist[k], &mut h.0, &mut h.1);
+            let (pf, e) = self.pair::<R, E>(i as usize, j as usize, input.dist(&mut at, start + o), &mut h.0, &mut h.1);
             if K {
                 fs[o] = pf;
             }
@@ -1496,6 +1574,7 @@ impl ForceContext<'_> {
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         c: usize,
+        at: &mut Cursor,
         hs: &mut [(TangentialHistory, R::History)],
     ) -> Option<[PairForces; N]>
     where
@@ -1511,7 +1590,9 @@ impl ForceContext<'_> {
         // The accepted histories are read where they are and the new ones written in place:
         // nothing is copied through the stack (see `lanes`).
         let fresh = <(TangentialHistory, R::History)>::default();
-        let prev: [&(TangentialHistory, R::History); N] = std::array::from_fn(|l| match input.prev_slot[ks[l]] {
+        // (The cursor moves only once the group is sure to be taken.)
+        let slots = input.accepted_slots(at, &ks);
+        let prev: [&(TangentialHistory, R::History); N] = std::array::from_fn(|l| match slots[l] {
             NONE => &fresh,
             slot => &input.prev_hist[slot as usize],
         });
@@ -1533,7 +1614,10 @@ impl ForceContext<'_> {
         }
         let pair = PairLanes {
             position: [vec(s.position, &a), vec(s.position, &b)],
-            dist: num(input.dist, &ks),
+            dist: {
+                let d = input.dists::<N>(at, c);
+                F::from_fn(|l| d[l])
+            },
             velocity: [vec(s.velocity, &a), vec(s.velocity, &b)],
             angular_velocity: [vec(s.angular_velocity, &a), vec(s.angular_velocity, &b)],
             radius: [num(&p.radius, &a), num(&p.radius, &b)],
