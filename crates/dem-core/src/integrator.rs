@@ -6,7 +6,9 @@
 
 use crate::particles::{ParticleSet, ParticleState};
 use crate::Vec3;
+use crate::team::{Disjoint, Team};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
 
 /// What a half step saw, for the checks that follow it (found in the same pass, so a step reads
 /// the state once per half).
@@ -19,12 +21,6 @@ pub struct HalfStep {
     /// Some particle is farther than the limit from its reference position (see
     /// [`HalfStepOptions::moved_from`]; false without one).
     pub moved: bool,
-}
-
-impl HalfStep {
-    fn or(self, o: HalfStep) -> HalfStep {
-        HalfStep { fast: self.fast || o.fast, non_finite: self.non_finite || o.non_finite, moved: self.moved || o.moved }
-    }
 }
 
 /// Work that [`first_half`] does in the same pass over the particles, for what the step does
@@ -48,6 +44,11 @@ fn finite(v: &Vec3) -> bool {
 /// and torques F_n are read from `next.force`/`next.torque` (the caller hands the current ones
 /// over, so they are kept once), and replaced as `opts` says.
 pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64, opts: HalfStepOptions<'_>) -> HalfStep {
+    first_half_on(&Team::default(), p, next, dt, opts)
+}
+
+/// [`first_half`] with its pieces run by `team`.
+pub(crate) fn first_half_on(team: &Team, p: &ParticleSet, next: &mut ParticleState, dt: f64, opts: HalfStepOptions<'_>) -> HalfStep {
     let cur = &p.state;
     let n = p.len();
     for buf in [&mut next.position, &mut next.velocity, &mut next.angular_velocity] {
@@ -57,38 +58,40 @@ pub fn first_half(p: &ParticleSet, next: &mut ParticleState, dt: f64, opts: Half
     let reference = opts.moved_from.filter(|(x0, _)| x0.len() == n);
     let h = 0.5 * dt;
     let ParticleState { position, velocity, angular_velocity, force, torque } = next;
+    let [vs, ws, xs, fs, ts] = [velocity, angular_velocity, position, force, torque].map(|v| Disjoint::new(v));
+    // What some piece saw, as bits of `HalfStep` (an OR needs no order).
+    let seen = AtomicU8::new(0);
     // By blocks, each a plain loop (a closure per particle is not always inlined).
-    const BLOCK: usize = 4096;
-    let blocks = velocity.par_chunks_mut(BLOCK).zip(angular_velocity.par_chunks_mut(BLOCK)).zip(position.par_chunks_mut(BLOCK));
-    blocks
-        .zip(force.par_chunks_mut(BLOCK).zip(torque.par_chunks_mut(BLOCK)))
-        .enumerate()
-        .map(|(b, (((vs, ws), xs), (fs, ts)))| {
-            let r = b * BLOCK..b * BLOCK + vs.len();
-            let (v0, w0, x0) = (&cur.velocity[r.clone()], &cur.angular_velocity[r.clone()], &cur.position[r.clone()]);
-            let (mass, inertia, radius) = (&p.mass[r.clone()], &p.inertia[r.clone()], &p.radius[r.clone()]);
-            let built = reference.map(|(x, limit)| (&x[r.clone()], limit));
-            let mut acc = HalfStep::default();
-            for k in 0..vs.len() {
-                let (v, w, x) = (&mut vs[k], &mut ws[k], &mut xs[k]);
-                *v = v0[k] + fs[k] * (h / mass[k]);
-                *w = w0[k] + ts[k] * (h / inertia[k]);
-                if let Some(g) = opts.weights {
-                    fs[k] = g * mass[k];
-                    ts[k] = Vec3::zeros();
-                }
-                let dx = *v * dt;
-                *x = x0[k] + dx;
-                let r = radius[k];
-                let moved = built.is_some_and(|(b, limit)| (*x - b[k]).norm_squared() > limit);
-                // A NaN fails both comparisons, so it is caught by the finiteness test alone.
-                acc.fast |= dx.norm_squared() > 0.25 * r * r;
-                acc.non_finite |= !(finite(x) && finite(v) && finite(w));
-                acc.moved |= moved;
+    const BLOCK: usize = 2048;
+    team.run(n.div_ceil(BLOCK), &|b| {
+        let r = b * BLOCK..(b * BLOCK + BLOCK).min(n);
+        // SAFETY: each piece touches its own block of particles only.
+        let (vs, ws, xs, fs, ts) = unsafe { (vs.slice(r.clone()), ws.slice(r.clone()), xs.slice(r.clone()), fs.slice(r.clone()), ts.slice(r.clone())) };
+        let (v0, w0, x0) = (&cur.velocity[r.clone()], &cur.angular_velocity[r.clone()], &cur.position[r.clone()]);
+        let (mass, inertia, radius) = (&p.mass[r.clone()], &p.inertia[r.clone()], &p.radius[r.clone()]);
+        let built = reference.map(|(x, limit)| (&x[r.clone()], limit));
+        let mut acc = HalfStep::default();
+        for k in 0..vs.len() {
+            let (v, w, x) = (&mut vs[k], &mut ws[k], &mut xs[k]);
+            *v = v0[k] + fs[k] * (h / mass[k]);
+            *w = w0[k] + ts[k] * (h / inertia[k]);
+            if let Some(g) = opts.weights {
+                fs[k] = g * mass[k];
+                ts[k] = Vec3::zeros();
             }
-            acc
-        })
-        .reduce(HalfStep::default, HalfStep::or)
+            let dx = *v * dt;
+            *x = x0[k] + dx;
+            let r = radius[k];
+            let moved = built.is_some_and(|(b, limit)| (*x - b[k]).norm_squared() > limit);
+            // A NaN fails both comparisons, so it is caught by the finiteness test alone.
+            acc.fast |= dx.norm_squared() > 0.25 * r * r;
+            acc.non_finite |= !(finite(x) && finite(v) && finite(w));
+            acc.moved |= moved;
+        }
+        seen.fetch_or(acc.fast as u8 | (acc.non_finite as u8) << 1 | (acc.moved as u8) << 2, Relaxed);
+    });
+    let seen = seen.into_inner();
+    HalfStep { fast: seen & 1 != 0, non_finite: seen & 2 != 0, moved: seen & 4 != 0 }
 }
 
 /// v_{n+1} = v_{n+½} + F_{n+1} Δt/(2m), ω likewise, in place, for one particle; whether the

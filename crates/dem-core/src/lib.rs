@@ -30,6 +30,7 @@ pub mod material;
 pub mod math;
 mod neighbors;
 pub mod particles;
+mod team;
 pub mod timestep;
 pub mod walls;
 pub mod world;

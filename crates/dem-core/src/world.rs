@@ -12,6 +12,7 @@ use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
 use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, WallBlock, WallForces, WallRecord, NONE, WALL_BLOCK};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
+use crate::team::{Disjoint, Team};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
 use rayon::prelude::*;
@@ -274,6 +275,9 @@ pub const SORT_EVERY: u64 = 1000;
 
 /// Fewer particles than this are never re-ordered (they fit in the caches in any order).
 const SORT_MIN_PARTICLES: usize = 2048;
+
+/// Blocks of [`WALL_BLOCK`] particles per piece of the wall pass and of the sums' pass.
+const BLOCKS_PER_PIECE: usize = 4;
 
 /// Pieces the pair list is cut into for the parallel contact test and numbering.
 const TEST_PIECES: usize = 64;
@@ -714,7 +718,7 @@ impl Simulation {
         if !self.track_energy {
             return Err(DemError::param("track_energy", false, "energy tracking is off: call set_energy_tracking(true) before the run"));
         }
-        self.prepare()?;
+        self.prepare(&Team::default())?;
         let (kt, kr) = self.particles.kinetic_energy();
         let p = &self.particles;
         let g = self.gravity;
@@ -734,7 +738,7 @@ impl Simulation {
 
     /// Checks that every material pair that can meet has an interaction, compiles the table,
     /// warns about the step, and evaluates the forces of the current state.
-    fn prepare(&mut self) -> Result<()> {
+    fn prepare(&mut self, team: &Team) -> Result<()> {
         if self.ready {
             return Ok(());
         }
@@ -769,7 +773,7 @@ impl Simulation {
             }
         }
         let mut state = std::mem::take(&mut self.particles.state);
-        let result = self.evaluate_forces(&mut state, 0.0, None, None);
+        let result = self.evaluate_forces(&mut state, 0.0, None, None, team);
         self.particles.state = state;
         result?;
         self.commit_contacts();
@@ -806,7 +810,7 @@ impl Simulation {
     /// finite. `half` is what the step's first half did in its pass, when it did
     /// ([`Simulation::step_in_pool`]): the weights are then in `state.force` already, and it
     /// tested the list's staleness.
-    fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64, kick: Option<f64>, half: Option<HalfStep>) -> Result<bool> {
+    fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64, kick: Option<f64>, half: Option<HalfStep>, team: &Team) -> Result<bool> {
         let time = self.time + spring_dt;
         let Simulation {
             list,
@@ -856,6 +860,7 @@ impl Simulation {
                 time,
                 masked: list.masked_walls(walls),
                 track_energy: *track_energy,
+                team,
             };
             // The rolling model is picked here, once; the loops below are generic over it.
             let (next, blocks) = (&mut *next_pair_contacts, &mut *next_wall_blocks);
@@ -883,15 +888,19 @@ impl Simulation {
             }
             // Then the walls (the wall records of a block are in particle order), then the kick.
             let blocks = &*next_wall_blocks;
-            let chunks = force.par_chunks_mut(WALL_BLOCK).zip(torque.par_chunks_mut(WALL_BLOCK)).zip(velocity.par_chunks_mut(WALL_BLOCK)).zip(angular_velocity.par_chunks_mut(WALL_BLOCK));
-            let finite = chunks
-                .enumerate()
-                .map(|(b, (((fs, ts), vs), ws))| {
+            let n = force.len();
+            let (fs, ts, vs, ws) = (Disjoint::new(force), Disjoint::new(torque), Disjoint::new(velocity), Disjoint::new(angular_velocity));
+            let all_finite = std::sync::atomic::AtomicBool::new(true);
+            team.run(n.div_ceil(WALL_BLOCK * BLOCKS_PER_PIECE), &|g| {
+                let mut finite = true;
+                for b in g * BLOCKS_PER_PIECE..((g + 1) * BLOCKS_PER_PIECE).min(n.div_ceil(WALL_BLOCK)) {
+                    let r = b * WALL_BLOCK..(b * WALL_BLOCK + WALL_BLOCK).min(n);
+                    // SAFETY: piece g alone touches the particles of its blocks.
+                    let (fs, ts, vs, ws) = unsafe { (fs.slice(r.clone()), ts.slice(r.clone()), vs.slice(r.clone()), ws.slice(r.clone())) };
                     let recs: &[WallRecord] = blocks.get(b).map_or(&[], |bl| &bl.records);
                     let mut cursor = 0;
-                    let mut finite = true;
                     for (o, (((fk, tk), vk), wk)) in fs.iter_mut().zip(ts.iter_mut()).zip(vs.iter_mut()).zip(ws.iter_mut()).enumerate() {
-                        let k = b * WALL_BLOCK + o;
+                        let k = r.start + o;
                         let (mut f, mut t) = (*fk, *tk);
                         while let Some(r) = recs.get(cursor).filter(|r| r.a as usize == k) {
                             f += r.forces.force;
@@ -904,9 +913,12 @@ impl Simulation {
                             finite &= integrator::second_half_kick(vk, wk, &f, &t, mass[k], inertia[k], dt);
                         }
                     }
-                    finite
-                })
-                .reduce(|| true, |a, b| a && b);
+                }
+                if !finite {
+                    all_finite.store(false, std::sync::atomic::Ordering::Relaxed);
+                }
+            });
+            let finite = all_finite.into_inner();
             lap.mark(&mut timings.reduce);
             Ok(finite)
         }
@@ -928,8 +940,8 @@ impl Simulation {
     }
 
     /// One step; runs on a worker of the pool (see [`Simulation::step_n`]).
-    fn step_in_pool(&mut self) -> Result<()> {
-        self.prepare()?;
+    fn step_in_pool(&mut self, team: &Team) -> Result<()> {
+        self.prepare(team)?;
         let every = self.sort_every();
         if every > 0 && self.steps > 0 && self.steps % every == 0 && self.particles.len() >= SORT_MIN_PARTICLES {
             let mut lap = Lap::start();
@@ -944,7 +956,7 @@ impl Simulation {
         // failed step re-derives the old ones in `recover`).
         next.swap_forces(&mut self.particles.state);
         let opts = HalfStepOptions { weights: Some(self.gravity), moved_from: self.list.moved_from() };
-        let half = integrator::first_half(&self.particles, &mut next, dt, opts);
+        let half = integrator::first_half_on(team, &self.particles, &mut next, dt, opts);
         if half.fast && !self.fast_reported {
             self.report_fast_particle(&next);
         }
@@ -961,7 +973,7 @@ impl Simulation {
         if !bad {
             lap.mark(&mut self.timings.integrate);
             // The second half kick is applied in the force evaluation's per-particle pass.
-            evaluated = Some(self.evaluate_forces(&mut next, dt, Some(dt), Some(half)));
+            evaluated = Some(self.evaluate_forces(&mut next, dt, Some(dt), Some(half), team));
             lap = Lap::start();
             bad = !matches!(evaluated, Some(Ok(true)));
         }
@@ -971,13 +983,13 @@ impl Simulation {
         }
         if let Some(Err(e)) = evaluated {
             self.next = next;
-            self.recover();
+            self.recover(team);
             return Err(e);
         }
         lap.mark(&mut self.timings.integrate);
         if let Some((k, quantity)) = bad.then(|| integrator::first_non_finite(&next)).flatten() {
             self.next = next;
-            self.recover();
+            self.recover(team);
             return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
         }
         std::mem::swap(&mut self.particles.state, &mut next);
@@ -995,12 +1007,12 @@ impl Simulation {
     /// the wall loads describe that state (positions and velocities are kept bit for bit; forces
     /// and histories are re-derived from them, which differs from the step's own evaluation by
     /// the half-step velocity the dashpots saw there). Nothing is booked in the energy ledger.
-    fn recover(&mut self) {
+    fn recover(&mut self, team: &Team) {
         for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
             w.pose = *p;
         }
         let mut state = std::mem::take(&mut self.particles.state);
-        let ok = self.evaluate_forces(&mut state, 0.0, None, None).is_ok();
+        let ok = self.evaluate_forces(&mut state, 0.0, None, None, team).is_ok();
         self.particles.state = state;
         self.pending_energy = None;
         if ok {
@@ -1036,10 +1048,13 @@ impl Simulation {
     pub fn step_n(&mut self, n: u64) -> Result<()> {
         let pool = self.pool();
         pool.install(|| {
-            for _ in 0..n {
-                self.step_in_pool()?;
-            }
-            Ok(())
+            // The pool's other threads stay on hand for the whole call (see `crate::team`).
+            Team::with_helpers(rayon::current_num_threads(), |team| {
+                for _ in 0..n {
+                    self.step_in_pool(team)?;
+                }
+                Ok(())
+            })
         })
     }
 
@@ -1064,44 +1079,6 @@ struct Kinematics<'a> {
     position: &'a [Vec3],
     velocity: &'a [Vec3],
     angular_velocity: &'a [Vec3],
-}
-
-/// Per-particle vectors written by several threads at indices that the force loop's ownership
-/// rule keeps apart (see [`ForceContext::evaluate_pairs`]): no locks, no atomics.
-struct Disjoint<T>(*mut T, usize);
-
-// SAFETY: shared between threads only while each index is written by one thread (the owner
-// rule of `evaluate_pairs`); T itself is sent between threads.
-unsafe impl<T: Send> Sync for Disjoint<T> {}
-
-impl<T> Disjoint<T> {
-    fn new(v: &mut [T]) -> Self {
-        Disjoint(v.as_mut_ptr(), v.len())
-    }
-
-    /// # Safety
-    /// No other thread may touch index `k` while the reference lives.
-    #[inline(always)]
-    #[allow(clippy::mut_from_ref)]
-    unsafe fn at(&self, k: usize) -> &mut T {
-        assert!(k < self.1, "index {k} out of {}", self.1);
-        // SAFETY: in bounds (checked); exclusive per the caller's contract.
-        unsafe { &mut *self.0.add(k) }
-    }
-}
-
-/// `v` cut at `bounds` (ascending, from 0, the last one `v.len()`) into `bounds.len() - 1`
-/// slices, the rest of the array empty.
-fn cut<'a, T, const N: usize>(v: &'a mut [T], bounds: &[usize]) -> [&'a mut [T]; N] {
-    let mut rest = v;
-    std::array::from_fn(|c| {
-        if c + 1 >= bounds.len() {
-            return &mut [][..];
-        }
-        let (mine, others) = std::mem::take(&mut rest).split_at_mut(bounds[c + 1] - bounds[c]);
-        rest = others;
-        mine
-    })
 }
 
 /// A contact's share of a particle's sums, left by a piece of the pair loop to the piece that
@@ -1336,6 +1313,8 @@ struct ForceContext<'a> {
     masked: u64,
     /// Whether to write the energy terms of each contact.
     track_energy: bool,
+    /// The threads the passes run on.
+    team: &'a Team,
 }
 
 impl ForceContext<'_> {
@@ -1380,11 +1359,15 @@ impl ForceContext<'_> {
         next.pair.clear();
         reserve_headroom(&mut next.pair, pairs.len());
         let room = &mut next.pair.spare_capacity_mut()[..pairs.len()];
-        let tested = list.dist.par_chunks_mut(piece).zip(pairs.par_chunks(piece)).zip(room.par_chunks_mut(piece));
-        tested.enumerate().zip(counts.par_iter_mut()).for_each(|((c, ((dists, prs), out)), count)| {
-            let piece = TestPiece { pairs: prs, first: (c * piece) as u32, dists, out };
-            *count = test_contacts(s.position, &p.radius, piece);
-        });
+        {
+            let (dists, outs, cs) = (Disjoint::new(&mut list.dist), Disjoint::new(&mut *room), Disjoint::new(&mut counts));
+            self.team.run(pairs.len().div_ceil(piece), &|c| {
+                let r = c * piece..(c * piece + piece).min(pairs.len());
+                // SAFETY: piece c alone touches the results of pairs `r` and count c.
+                let (dists, out, count) = unsafe { (dists.slice(r.clone()), outs.slice(r.clone()), cs.at(c)) };
+                *count = test_contacts(s.position, &p.radius, TestPiece { pairs: &pairs[r.clone()], first: r.start as u32, dists, out });
+            });
+        }
         let mut runs = [0usize; TEST_PIECES + 1];
         for c in 0..TEST_PIECES {
             runs[c + 1] = runs[c] + counts[c] as usize;
@@ -1428,39 +1411,46 @@ impl ForceContext<'_> {
             torque: Disjoint::new(torque),
         };
         let keep = forces.is_some();
-        let fs: [&mut [PairForces]; MAX_PIECES] = match forces {
+        // (Empty vectors stand for the outputs not asked for: no allocation.)
+        let (mut no_forces, mut no_energy) = (Vec::new(), Vec::new());
+        let fs = Disjoint::new(match forces {
             Some(f) => {
                 reserve_headroom(f, m);
                 f.resize(m, PairForces::default());
-                cut(f, bounds)
+                f
             }
-            None => std::array::from_fn(|_| &mut [][..]),
-        };
-        let hs: [_; MAX_PIECES] = cut(hist, bounds);
-        // Each piece's time, for the next evaluation's cuts.
-        let mut times = [0.0f64; MAX_PIECES];
-        let work = (0..pieces).into_par_iter().zip(fs).zip(hs).zip(replays.par_iter_mut()).zip(times.par_iter_mut());
-        macro_rules! timed {
-            ($t:expr, $run:expr) => {{
-                let start = std::time::Instant::now();
-                $run;
-                *$t = start.elapsed().as_secs_f64();
-            }};
-        }
-        match (energy, keep) {
-            (None, true) => work.for_each(|((((c, fs), hs), rep), t)| timed!(t, self.run_piece::<R, false, true>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep))),
-            (None, false) => work.for_each(|((((c, fs), hs), rep), t)| timed!(t, self.run_piece::<R, false, false>(&input, bounds[c], first_list[c], fs, hs, &mut [], rep))),
-            (Some(e), keep) => {
+            None => &mut no_forces,
+        });
+        let track = energy.is_some();
+        let es = Disjoint::new(match energy {
+            Some(e) => {
                 e.clear();
                 e.resize(m, ContactEnergy::default());
-                let es: [_; MAX_PIECES] = cut(e, bounds);
-                let work = work.zip(es);
-                if keep {
-                    work.for_each(|(((((c, fs), hs), rep), t), es)| timed!(t, self.run_piece::<R, true, true>(&input, bounds[c], first_list[c], fs, hs, es, rep)));
-                } else {
-                    work.for_each(|(((((c, fs), hs), rep), t), es)| timed!(t, self.run_piece::<R, true, false>(&input, bounds[c], first_list[c], fs, hs, es, rep)));
-                }
+                e
             }
+            None => &mut no_energy,
+        });
+        let hs = Disjoint::new(hist);
+        // Each piece's time, for the next evaluation's cuts.
+        let mut times = [0.0f64; MAX_PIECES];
+        let (reps, ts) = (Disjoint::new(replays), Disjoint::new(&mut times));
+        macro_rules! pass {
+            ($e:literal, $k:literal) => {
+                self.team.run(pieces, &|c| {
+                    let r = bounds[c]..bounds[c + 1];
+                    // SAFETY: piece c alone touches contacts `r`, replay c and time c.
+                    let (fs, hs, es, rep, t) = unsafe { (fs.slice(if $k { r.clone() } else { 0..0 }), hs.slice(r.clone()), es.slice(if $e { r.clone() } else { 0..0 }), reps.at(c), ts.at(c)) };
+                    let start = std::time::Instant::now();
+                    self.run_piece::<R, $e, $k>(&input, r.start, first_list[c], fs, hs, es, rep);
+                    *t = start.elapsed().as_secs_f64();
+                })
+            };
+        }
+        match (track, keep) {
+            (false, true) => pass!(false, true),
+            (false, false) => pass!(false, false),
+            (true, true) => pass!(true, true),
+            (true, false) => pass!(true, false),
         }
         balance.update(&times[..pieces]);
     }
@@ -1645,7 +1635,20 @@ impl ForceContext<'_> {
         // (most of a bed; `walls_of` is kept out of line so nothing of it runs for them).
         let every = if self.walls.len() >= 64 { u64::MAX } else { (1u64 << self.walls.len()) - 1 };
         let all_masked = self.walls.len() <= 64 && self.masked & every == every;
-        blocks.par_iter_mut().enumerate().for_each(|(b, block)| {
+        let nb = blocks.len();
+        let all = Disjoint::new(blocks);
+        self.team.run(nb.div_ceil(BLOCKS_PER_PIECE), &|g| {
+            for b in g * BLOCKS_PER_PIECE..(g * BLOCKS_PER_PIECE + BLOCKS_PER_PIECE).min(nb) {
+                // SAFETY: piece g alone touches its blocks.
+                self.wall_block::<R>(b, unsafe { all.at(b) }, mask, all_masked);
+            }
+        });
+    }
+
+    /// The wall contacts of the particles of block `b` (see [`ForceContext::evaluate_walls`]).
+    fn wall_block<R: RollingModel>(&self, b: usize, block: &mut WallBlock, mask: &[u64], all_masked: bool) {
+        let n = self.parts.len();
+        {
             block.records.clear();
             block.energy.clear();
             // The accepted records of the block are in particle order: a cursor finds each
@@ -1677,7 +1680,7 @@ impl ForceContext<'_> {
             if block.records.capacity() > len + len / 2 + 16 {
                 block.records.shrink_to(len + len / 4 + 8);
             }
-        });
+        }
     }
 
     /// Asks the processor to start loading the state of particle `a` (a hint: no effect on
