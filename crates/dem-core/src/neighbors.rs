@@ -164,6 +164,30 @@ pub(crate) struct WallBlock {
     /// Energy terms aligned with `records` (filled only while energy is tracked).
     #[serde(skip)]
     pub energy: Vec<crate::energy::ContactEnergy>,
+    /// The records' loads on their walls, summed in record order: (wall, force, torque about
+    /// the origin) for each wall the block touches, in order of first touch.
+    #[serde(skip)]
+    pub load: Vec<(u32, Vec3, Vec3)>,
+}
+
+impl WallBlock {
+    /// Sums the records' loads into `load` (see there).
+    pub(crate) fn sum_loads(&mut self) {
+        self.load.clear();
+        for r in &self.records {
+            let f = -r.forces.force;
+            let at = match self.load.iter().position(|l| l.0 == r.w) {
+                Some(at) => at,
+                None => {
+                    self.load.push((r.w, Vec3::zeros(), Vec3::zeros()));
+                    self.load.len() - 1
+                }
+            };
+            let l = &mut self.load[at];
+            l.1 += f;
+            l.2 += r.point.cross(&f);
+        }
+    }
 }
 
 /// Particles per block of wall contacts.

@@ -794,11 +794,11 @@ impl Simulation {
             w.force = Vec3::zeros();
             w.torque = Vec3::zeros();
         }
-        for r in self.wall_blocks.iter().flat_map(|b| &b.records) {
-            let f = -r.forces.force;
-            let wall = &mut self.walls[r.w as usize];
+        // Block by block, each block's sums taken in its pass (in record order).
+        for &(w, f, t) in self.wall_blocks.iter().flat_map(|b| &b.load) {
+            let wall = &mut self.walls[w as usize];
             wall.force += f;
-            wall.torque += r.point.cross(&f);
+            wall.torque += t;
         }
     }
 
@@ -1627,6 +1627,7 @@ impl ForceContext<'_> {
             blocks.iter_mut().for_each(|b| {
                 b.records.clear();
                 b.energy.clear();
+                b.load.clear();
             });
             return;
         }
@@ -1675,6 +1676,7 @@ impl ForceContext<'_> {
                 let mine = prev[cursor..].iter().take_while(|r| r.a as usize == a).count();
                 self.walls_of::<R>(a, mask[a], &prev[cursor..cursor + mine], block);
             }
+            block.sum_loads();
             // A block keeps its buffer between steps, but not the peak of a past flow through it.
             let len = block.records.len();
             if block.records.capacity() > len + len / 2 + 16 {
