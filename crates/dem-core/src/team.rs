@@ -71,8 +71,9 @@ impl Team {
         let epoch = (self.state.load(Relaxed) >> 32).wrapping_add(1) & 0xffff_ffff;
         self.state.store(epoch << 32 | (pieces as u64) << 16, Release);
         while self.take() {}
+        let mut idle = Idle::default();
         while self.done.load(Acquire) < pieces as u32 {
-            std::hint::spin_loop();
+            idle.wait();
         }
         self.open.store(false, Relaxed);
         let panic = self.panic.lock().map(|mut p| p.take()).unwrap_or(None);
@@ -108,13 +109,13 @@ impl Team {
 
     /// A helper's loop: takes pieces of passes (and rayon's jobs) until [`Team::stop`].
     pub(crate) fn help(&self) {
+        let mut idle = Idle::default();
         while !self.stop.load(Acquire) {
-            if self.take() {
+            if self.take() || rayon::yield_now() == Some(rayon::Yield::Executed) {
+                idle = Idle::default();
                 continue;
             }
-            if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                std::hint::spin_loop();
-            }
+            idle.wait();
         }
     }
 
@@ -143,6 +144,23 @@ impl Team {
             let _stop = Stop(&team);
             body(&team)
         })
+    }
+}
+
+/// A spinning wait that gives the core away now and then: with more threads than cores (asked
+/// for, or two simulations at once) the thread waited for may need this one's core.
+#[derive(Default)]
+struct Idle(u32);
+
+impl Idle {
+    #[inline(always)]
+    fn wait(&mut self) {
+        self.0 = self.0.wrapping_add(1);
+        if self.0 % 64 == 0 {
+            std::thread::yield_now();
+        } else {
+            std::hint::spin_loop();
+        }
     }
 }
 

@@ -262,7 +262,10 @@ impl PieceBalance {
         let least = Self::MIN_SHARE / p as f64;
         for (k, &b) in balanced.iter().enumerate().take(p).skip(1) {
             let moved = self.cuts[k] + Self::GAIN * (b - self.cuts[k]);
-            self.cuts[k] = moved.clamp(self.cuts[k - 1] + least, 1.0 - (p - k) as f64 * least);
+            // (The lower bound can pass the upper by a rounding when the pieces before are
+            // squeezed to their least: the upper one wins.)
+            let hi = 1.0 - (p - k) as f64 * least;
+            self.cuts[k] = moved.clamp((self.cuts[k - 1] + least).min(hi), hi);
         }
     }
 }
@@ -285,7 +288,8 @@ const TEST_PIECES: usize = 64;
 /// Pieces of the contact loop per thread, and at most (see [`ForceContext::evaluate_pairs`]).
 /// One per thread: every boundary between pieces sends about a layer of particles' contacts
 /// to the serial replay (peers scene, 10 000 spheres, 2 threads: one piece per thread 23.2 s,
-/// two 25.9 s, four 26.8 s, in one run).
+/// two 25.9 s, four 26.8 s, in one run; with the team's threads, settled 32 000 bed, two per
+/// thread gained in the pair loop what the longer replay lost, over four rounds).
 const PIECES_PER_THREAD: usize = 1;
 const MAX_PIECES: usize = 64;
 
@@ -1323,8 +1327,9 @@ impl ForceContext<'_> {
     /// their forces into `forces` (if kept) and added to the particles' (`sums`, which hold the
     /// weights).
     ///
-    /// The contacts are cut into pieces, a few per thread, each run by one thread; the cuts
-    /// follow the measured time per piece ([`PieceBalance`]). A particle's
+    /// The contacts are cut into pieces, one per thread, each run by whichever thread of the
+    /// team takes it (see `crate::team`); the cuts follow the measured time per piece
+    /// ([`PieceBalance`]). A particle's
     /// sum belongs to the piece holding its first listed pair: that piece adds to it directly, in
     /// list order; a later piece leaves its contacts with the particle in `replays`, which the
     /// caller adds afterwards, piece by piece. Every particle's sum is thus taken in list order
@@ -1897,5 +1902,17 @@ mod tests {
         assert!(b.cuts.iter().enumerate().all(|(k, c)| (c - k as f64 / 4.0).abs() < 1e-12), "{:?}", b.cuts);
         b.update(&[0.0; 4]);
         assert_eq!(&bounds[..5], &[0, 25, 50, 75, 100]);
+        // Times that squeeze the first pieces to their least share, again and again (a thread
+        // descheduled for long, three threads on two cores): the cuts stay ordered and in range.
+        for pieces in [2, 3, 5] {
+            let mut b = PieceBalance::default();
+            b.bounds(pieces, 1000, &mut bounds);
+            let mut t = vec![1e-6; pieces];
+            t[pieces - 1] = 10.0;
+            for _ in 0..200 {
+                b.update(&t);
+            }
+            assert!(b.cuts.windows(2).all(|w| w[0] <= w[1]) && b.cuts[0] == 0.0 && b.cuts[pieces] == 1.0, "{:?}", b.cuts);
+        }
     }
 }
