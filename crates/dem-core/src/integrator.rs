@@ -63,8 +63,7 @@ pub(crate) fn first_half_on(team: &Team, p: &ParticleSet, next: &mut ParticleSta
     let seen = AtomicU8::new(0);
     // By blocks, each a plain loop (a closure per particle is not always inlined).
     const BLOCK: usize = 2048;
-    team.run(n.div_ceil(BLOCK), &|b| {
-        let r = b * BLOCK..(b * BLOCK + BLOCK).min(n);
+    team.run_ranges(n, BLOCK, &|r| {
         // SAFETY: each piece touches its own block of particles only.
         let (vs, ws, xs, fs, ts) = unsafe { (vs.slice(r.clone()), ws.slice(r.clone()), xs.slice(r.clone()), fs.slice(r.clone()), ts.slice(r.clone())) };
         let (v0, w0, x0) = (&cur.velocity[r.clone()], &cur.angular_velocity[r.clone()], &cur.position[r.clone()]);

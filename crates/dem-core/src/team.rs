@@ -82,6 +82,12 @@ impl Team {
         }
     }
 
+    /// [`Team::run`] over `0..len` in pieces of `chunk` items: `work(range)` for each.
+    pub(crate) fn run_ranges(&self, len: usize, chunk: usize, work: &(dyn Fn(std::ops::Range<usize>) + Sync)) {
+        let chunk = chunk.max(1);
+        self.run(len.div_ceil(chunk), &|c| work(c * chunk..(c * chunk + chunk).min(len)));
+    }
+
     /// Takes the next piece of the open pass and runs it; false if none is left.
     fn take(&self) -> bool {
         let mut s = self.state.load(Acquire);

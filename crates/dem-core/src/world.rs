@@ -895,11 +895,11 @@ impl Simulation {
             let n = force.len();
             let (fs, ts, vs, ws) = (Disjoint::new(force), Disjoint::new(torque), Disjoint::new(velocity), Disjoint::new(angular_velocity));
             let all_finite = std::sync::atomic::AtomicBool::new(true);
-            team.run(n.div_ceil(WALL_BLOCK * BLOCKS_PER_PIECE), &|g| {
+            team.run_ranges(n.div_ceil(WALL_BLOCK), BLOCKS_PER_PIECE, &|piece| {
                 let mut finite = true;
-                for b in g * BLOCKS_PER_PIECE..((g + 1) * BLOCKS_PER_PIECE).min(n.div_ceil(WALL_BLOCK)) {
+                for b in piece {
                     let r = b * WALL_BLOCK..(b * WALL_BLOCK + WALL_BLOCK).min(n);
-                    // SAFETY: piece g alone touches the particles of its blocks.
+                    // SAFETY: each piece alone touches the particles of its blocks.
                     let (fs, ts, vs, ws) = unsafe { (fs.slice(r.clone()), ts.slice(r.clone()), vs.slice(r.clone()), ws.slice(r.clone())) };
                     let recs: &[WallRecord] = blocks.get(b).map_or(&[], |bl| &bl.records);
                     let mut cursor = 0;
@@ -1366,10 +1366,9 @@ impl ForceContext<'_> {
         let room = &mut next.pair.spare_capacity_mut()[..pairs.len()];
         {
             let (dists, outs, cs) = (Disjoint::new(&mut list.dist), Disjoint::new(&mut *room), Disjoint::new(&mut counts));
-            self.team.run(pairs.len().div_ceil(piece), &|c| {
-                let r = c * piece..(c * piece + piece).min(pairs.len());
-                // SAFETY: piece c alone touches the results of pairs `r` and count c.
-                let (dists, out, count) = unsafe { (dists.slice(r.clone()), outs.slice(r.clone()), cs.at(c)) };
+            self.team.run_ranges(pairs.len(), piece, &|r| {
+                // SAFETY: each piece alone touches the results of its pairs `r` and its count.
+                let (dists, out, count) = unsafe { (dists.slice(r.clone()), outs.slice(r.clone()), cs.at(r.start / piece)) };
                 *count = test_contacts(s.position, &p.radius, TestPiece { pairs: &pairs[r.clone()], first: r.start as u32, dists, out });
             });
         }
@@ -1643,9 +1642,9 @@ impl ForceContext<'_> {
         let all_masked = self.walls.len() <= 64 && self.masked & every == every;
         let nb = blocks.len();
         let all = Disjoint::new(blocks);
-        self.team.run(nb.div_ceil(BLOCKS_PER_PIECE), &|g| {
-            for b in g * BLOCKS_PER_PIECE..(g * BLOCKS_PER_PIECE + BLOCKS_PER_PIECE).min(nb) {
-                // SAFETY: piece g alone touches its blocks.
+        self.team.run_ranges(nb, BLOCKS_PER_PIECE, &|piece| {
+            for b in piece {
+                // SAFETY: each piece alone touches its blocks.
                 self.wall_block::<R>(b, unsafe { all.at(b) }, mask, all_masked);
             }
         });
