@@ -6,9 +6,14 @@
 //! waking it (or the thread waiting for it) took 20–30 µs each time on our two-core machine:
 //! a tenth of the step. [`Simulation::step_n`](crate::Simulation::step_n) therefore holds the
 //! pool's other workers in [`Team::help`] for the length of the call, each polling for the next
-//! pass, and [`Team::run`] hands a pass's pieces out one by one to whoever asks first (the
-//! caller too), so a thread that finishes early takes more. MPI codes spin the same way while
-//! they wait for messages.
+//! pass. MPI codes spin the same way while they wait for messages.
+//!
+//! [`Team::run`] cuts a pass's pieces into one share per thread, in order: thread t (the caller
+//! is 0) takes the pieces of share t first, front to back, then those left at the back of the
+//! other shares. Pieces are numbered in particle order in every pass, so a thread works on the
+//! same particles pass after pass and finds their data in its own cache (on two threads the
+//! contact test ran 1.3× faster than when the first thread to ask took the next piece), while
+//! a thread that finishes early still takes work off the others.
 //!
 //! Which thread runs a piece never changes a result: every pass writes each piece's results to
 //! its own place, and whatever is summed across pieces is summed in piece order afterwards.
@@ -26,11 +31,20 @@ struct Pass<'a> {
     work: &'a (dyn Fn(usize) + Sync),
 }
 
+/// One thread's share of the open pass: the pass's epoch (bits 32–63), the end (16–31) and the
+/// next piece (0–15) of the share. On a cache line of its own: its thread takes from the front
+/// while the others look at it only once theirs are done.
+#[derive(Default)]
+#[repr(align(128))]
+struct Share(AtomicU64);
+
 /// See the module documentation.
 #[derive(Default)]
 pub(crate) struct Team {
-    /// The open pass: epoch (bits 32–63), piece count (16–31), next piece to hand out (0–15).
-    state: AtomicU64,
+    /// One share per thread of the team (none without helpers).
+    shares: Vec<Share>,
+    /// The epoch of the last pass opened.
+    epoch: AtomicU32,
     /// The open pass's work; valid while it has pieces left to hand out.
     pass: AtomicPtr<Pass<'static>>,
     /// Pieces of the open pass finished.
@@ -68,9 +82,14 @@ impl Team {
         // under this pass's epoch, and this function returns only once every piece handed out
         // is done, so `pass` outlives every use.
         self.pass.store(&pass as *const Pass<'_> as *mut Pass<'static>, Relaxed);
-        let epoch = (self.state.load(Relaxed) >> 32).wrapping_add(1) & 0xffff_ffff;
-        self.state.store(epoch << 32 | (pieces as u64) << 16, Release);
-        while self.take() {}
+        let epoch = self.epoch.load(Relaxed).wrapping_add(1);
+        self.epoch.store(epoch, Relaxed);
+        let threads = self.shares.len();
+        for (t, share) in self.shares.iter().enumerate() {
+            let (front, end) = (t * pieces / threads, (t + 1) * pieces / threads);
+            share.0.store((epoch as u64) << 32 | (end as u64) << 16 | front as u64, Release);
+        }
+        while self.take(0) {}
         let mut idle = Idle::default();
         while self.done.load(Acquire) < pieces as u32 {
             idle.wait();
@@ -88,23 +107,17 @@ impl Team {
         self.run(len.div_ceil(chunk), &|c| work(c * chunk..(c * chunk + chunk).min(len)));
     }
 
-    /// Takes the next piece of the open pass and runs it; false if none is left.
-    fn take(&self) -> bool {
-        let mut s = self.state.load(Acquire);
-        loop {
-            let (pieces, next) = ((s >> 16) & 0xffff, s & 0xffff);
-            if next >= pieces {
-                return false;
-            }
-            match self.state.compare_exchange_weak(s, s + 1, AcqRel, Acquire) {
-                Ok(_) => break,
-                Err(now) => s = now,
-            }
-        }
-        // SAFETY: piece `next` of the pass of epoch `s >> 32` is handed out to this thread and
-        // not yet done, so that pass is open and its caller waits in `run` (see there).
+    /// Takes a piece of the open pass for thread `me` and runs it: the next of its own share,
+    /// else the last of another's (see the module documentation); false if none is left.
+    fn take(&self, me: usize) -> bool {
+        let threads = self.shares.len();
+        let Some(piece) = (0..threads).find_map(|k| self.claim((me + k) % threads, k > 0)) else {
+            return false;
+        };
+        // SAFETY: `piece` of the pass of the share's epoch is handed out to this thread and not
+        // yet done, so that pass is open and its caller waits in `run` (see there).
         let pass = unsafe { &*self.pass.load(Acquire) };
-        if let Err(p) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (pass.work)((s & 0xffff) as usize))) {
+        if let Err(p) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (pass.work)(piece))) {
             if let Ok(mut slot) = self.panic.lock() {
                 slot.get_or_insert(p);
             }
@@ -113,11 +126,29 @@ impl Team {
         true
     }
 
-    /// A helper's loop: takes pieces of passes (and rayon's jobs) until [`Team::stop`].
-    pub(crate) fn help(&self) {
+    /// Hands out the front piece of share `t` (or its back piece, `back`), if it has one left.
+    fn claim(&self, t: usize, back: bool) -> Option<usize> {
+        let share = &self.shares[t].0;
+        let mut s = share.load(Acquire);
+        loop {
+            let (end, front) = ((s >> 16) & 0xffff, s & 0xffff);
+            if front >= end {
+                return None;
+            }
+            let (next, piece) = if back { (s - (1 << 16), end - 1) } else { (s + 1, front) };
+            match share.compare_exchange_weak(s, next, AcqRel, Acquire) {
+                Ok(_) => return Some(piece as usize),
+                Err(now) => s = now,
+            }
+        }
+    }
+
+    /// The loop of helper `me` (1, 2, …): takes pieces of passes (and rayon's jobs) until
+    /// [`Team::stop`].
+    pub(crate) fn help(&self, me: usize) {
         let mut idle = Idle::default();
         while !self.stop.load(Acquire) {
-            if self.take() || rayon::yield_now() == Some(rayon::Yield::Executed) {
+            if self.take(me) || rayon::yield_now() == Some(rayon::Yield::Executed) {
                 idle = Idle::default();
                 continue;
             }
@@ -127,7 +158,7 @@ impl Team {
 
     /// Runs `body` with `threads - 1` helpers polling this team (on the current rayon pool).
     pub(crate) fn with_helpers<R: Send>(threads: usize, body: impl FnOnce(&Team) -> R + Send) -> R {
-        let team = Team::default();
+        let team = Team { shares: (0..threads.max(1)).map(|_| Share::default()).collect(), ..Team::default() };
         team.owner.store(rayon::current_thread_index().map_or(0, |t| t + 1), Relaxed);
         if threads <= 1 {
             return body(&team);
@@ -140,10 +171,11 @@ impl Team {
             }
         }
         rayon::scope(|sc| {
-            for _ in 1..threads {
-                sc.spawn(|_| {
+            for me in 1..threads {
+                let team = &team;
+                sc.spawn(move |_| {
                     team.helpers.fetch_add(1, AcqRel);
-                    team.help();
+                    team.help(me);
                     team.helpers.fetch_sub(1, AcqRel);
                 });
             }
@@ -208,13 +240,29 @@ impl<T> Disjoint<T> {
 mod tests {
     use super::*;
 
-    /// Every piece runs exactly once, on either thread, pass after pass, and a helper's panic
-    /// reaches the caller.
+    /// Every piece runs exactly once, on any thread, pass after pass (fewer pieces than
+    /// threads too, and shares taken over by other threads), and a helper's panic reaches the
+    /// caller.
     #[test]
     fn passes_run_every_piece_once_and_panics_reach_the_caller() {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        for threads in [2, 3] {
+            passes_on(threads);
+        }
+    }
+
+    fn passes_on(threads: usize) {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            Team::with_helpers(2, |team| {
+            Team::with_helpers(threads, |team| {
+                // The first share's pieces are slow: the other threads take them from its back.
+                let taken = AtomicU32::new(0);
+                team.run(40, &|k| {
+                    if k < 40 / threads {
+                        std::thread::sleep(std::time::Duration::from_micros(200));
+                    }
+                    taken.fetch_add(1, Relaxed);
+                });
+                assert_eq!(taken.load(Relaxed), 40);
                 for pieces in [0usize, 1, 2, 7, 1000] {
                     let runs: Vec<AtomicU32> = (0..pieces).map(|_| AtomicU32::new(0)).collect();
                     for _ in 0..50 {
@@ -222,7 +270,7 @@ mod tests {
                             runs[k].fetch_add(1, Relaxed);
                         });
                     }
-                    assert!(runs.iter().all(|r| r.load(Relaxed) == 50), "{pieces} pieces");
+                    assert!(runs.iter().all(|r| r.load(Relaxed) == 50), "{pieces} pieces on {threads} threads");
                 }
                 let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     team.run(64, &|k| {
