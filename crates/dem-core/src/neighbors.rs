@@ -217,6 +217,10 @@ pub(crate) struct NeighborList {
     /// dependent operations that a contact's time is made of).
     #[serde(skip)]
     pub dist: Vec<f64>,
+    /// The list indices of those contacts, likewise (the contact loop copies them, in order,
+    /// to the evaluation's [`PairContacts::pair`]).
+    #[serde(skip)]
+    pub ids: Vec<u32>,
     /// Per particle: bit w set when wall w was within the skin at the build.
     pub wall_mask: Vec<u64>,
     /// Positions at the build.
@@ -317,8 +321,10 @@ impl NeighborList {
             }
         });
         self.carried = true;
-        // Every evaluation writes the distances before reading them: only the length matters.
+        // Every evaluation writes the distances and indices before reading them: only the
+        // lengths matter.
         self.dist.resize(self.pairs.len(), 0.0);
+        self.ids.resize(self.pairs.len(), 0);
         // Each particle's first pair.
         self.first_pair.clear();
         self.first_pair.resize(n, NONE);
@@ -331,6 +337,7 @@ impl NeighborList {
         // Little slack: these live until the next build.
         self.prev_slot.shrink_to(self.prev_slot.len() + self.prev_slot.len() / 20);
         self.dist.shrink_to(self.dist.len() + self.dist.len() / 20);
+        self.ids.shrink_to(self.ids.len() + self.ids.len() / 20);
         self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 20);
         // Wall candidates: within the skin now.
         let skin = self.skin;
@@ -368,7 +375,7 @@ impl NeighborList {
     /// Gives back unused capacity (after a checkpoint is read: serde grows vectors by doubling).
     pub(crate) fn shrink_to_fit(&mut self) {
         self.pairs.shrink_to_fit();
-        for v in [&mut self.first_pair, &mut self.prev_slot] {
+        for v in [&mut self.first_pair, &mut self.prev_slot, &mut self.ids] {
             v.shrink_to_fit();
         }
         self.dist.shrink_to_fit();
@@ -380,7 +387,7 @@ impl NeighborList {
     pub(crate) fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
             + self.carry.capacity() * 8
-            + (self.first_pair.capacity() + self.prev_slot.capacity()) * 4
+            + (self.first_pair.capacity() + self.prev_slot.capacity() + self.ids.capacity()) * 4
             + self.dist.capacity() * 8
             + self.wall_mask.capacity() * 8
             + self.built_at.capacity() * size_of::<Vec3>()

@@ -1118,7 +1118,8 @@ struct PieceInput<'a, H> {
     dist: &'a [f64],
     runs: &'a [usize; TEST_PIECES + 1],
     piece: usize,
-    contact_pair: &'a [u32],
+    /// The contacts' list indices, in the runs like `dist`.
+    ids: &'a [u32],
     accepted: Accepted<'a>,
     prev_hist: &'a [H],
     first_pair: &'a [u32],
@@ -1127,11 +1128,38 @@ struct PieceInput<'a, H> {
 }
 
 impl<H> PieceInput<'_, H> {
-    /// The cursor of a piece whose first contact is `start`.
-    fn cursor(&self, start: usize) -> Cursor {
-        let run = self.runs.partition_point(|&o| o <= start).saturating_sub(1);
-        let accepted = match (self.accepted, self.contact_pair.get(start)) {
-            (Accepted::InOrder(prev), Some(&k)) => prev.partition_point(|&p| p < k),
+    /// The run holding contact `o`.
+    fn run_of(&self, o: usize) -> usize {
+        self.runs.partition_point(|&s| s <= o).saturating_sub(1)
+    }
+
+    /// The list index of contact `o` (< the number of contacts).
+    fn id(&self, o: usize) -> u32 {
+        let run = self.run_of(o);
+        self.ids[run * self.piece + o - self.runs[run]]
+    }
+
+    /// Writes the list indices of contacts `start..start + out.len()` to `out`, run by run.
+    fn copy_ids(&self, start: usize, out: &mut [MaybeUninit<u32>]) {
+        let (mut o, mut run) = (start, self.run_of(start));
+        let mut rest = out;
+        while !rest.is_empty() {
+            let take = (self.runs[run + 1] - o).min(rest.len());
+            let from = run * self.piece + o - self.runs[run];
+            let (now, later) = rest.split_at_mut(take);
+            for (d, &k) in now.iter_mut().zip(&self.ids[from..from + take]) {
+                d.write(k);
+            }
+            (rest, o, run) = (later, o + take, run + 1);
+        }
+    }
+
+    /// The cursor of a piece whose first contact is `start`, of list index `first` (none for
+    /// an empty piece).
+    fn cursor(&self, start: usize, first: Option<u32>) -> Cursor {
+        let run = self.run_of(start);
+        let accepted = match (self.accepted, first) {
+            (Accepted::InOrder(prev), Some(k)) => prev.partition_point(|&p| p < k),
             _ => 0,
         };
         Cursor { run, accepted }
@@ -1215,7 +1243,7 @@ struct TestPiece<'a> {
     /// The contacts' distances between the centres, packed from the start (room for every pair).
     dists: &'a mut [f64],
     /// The contacts' list indices, likewise.
-    out: &'a mut [MaybeUninit<u32>],
+    out: &'a mut [u32],
 }
 
 /// The contact test of `t`, `N` pairs side by side (then one by one): the same operations as
@@ -1231,7 +1259,7 @@ where
     #[inline(always)]
     fn record(t: &mut TestPiece<'_>, n: &mut u32, k: usize, dist: f64, touching: bool) {
         t.dists[*n as usize] = dist;
-        t.out[*n as usize] = MaybeUninit::new(t.first + k as u32);
+        t.out[*n as usize] = t.first + k as u32;
         *n += touching as u32;
     }
     let mut t = t;
@@ -1281,13 +1309,14 @@ macro_rules! pair_piece_with {
             &self,
             input: &PieceInput<'_, (TangentialHistory, R::History)>,
             start: usize,
+            ks: &[u32],
             first_list: u32,
             fs: &mut [PairForces],
             hs: &mut [(TangentialHistory, R::History)],
             es: &mut [ContactEnergy],
             rep: &mut Vec<Replay>,
         ) {
-            self.pair_piece::<R, E, K, $lanes>(input, start, first_list, fs, hs, es, rep)
+            self.pair_piece::<R, E, K, $lanes>(input, start, ks, first_list, fs, hs, es, rep)
         }
     };
 }
@@ -1352,20 +1381,16 @@ impl ForceContext<'_> {
         // Which pairs touch (a distance test), in list order: the list is cut into a fixed
         // number of pieces (the same for any thread count). Each piece, in parallel, tests its
         // pairs and writes its contacts' list indices and distances, packed, from the piece's
-        // own start in `next.pair` (which has room for the whole list) and `list.dist`; then
-        // the pieces' runs of list indices move down to their offsets, one after another. The
-        // distances stay in their runs (`PieceInput::dist` finds them). Nothing is written per
-        // listed pair but its test's result.
+        // own start in `list.ids` and `list.dist` (which have room for the whole list): runs
+        // that `PieceInput` reads through. Each piece of the pair loop then copies its
+        // contacts' list indices, in order, to their place in `next.pair`. Nothing is written
+        // per listed pair but its test's result.
         let piece = pairs.len().div_ceil(TEST_PIECES).max(1);
         let mut counts = [0u32; TEST_PIECES];
         list.dist.resize(pairs.len(), 0.0);
-        // `next.pair` needs room for the whole list but no zeros: its first `m` entries are
-        // written below before its length is set to `m`.
-        next.pair.clear();
-        reserve_headroom(&mut next.pair, pairs.len());
-        let room = &mut next.pair.spare_capacity_mut()[..pairs.len()];
+        list.ids.resize(pairs.len(), 0);
         {
-            let (dists, outs, cs) = (Disjoint::new(&mut list.dist), Disjoint::new(&mut *room), Disjoint::new(&mut counts));
+            let (dists, outs, cs) = (Disjoint::new(&mut list.dist), Disjoint::new(&mut list.ids), Disjoint::new(&mut counts));
             self.team.run_ranges(pairs.len(), piece, &|r| {
                 // SAFETY: each piece alone touches the results of its pairs `r` and its count.
                 let (dists, out, count) = unsafe { (dists.slice(r.clone()), outs.slice(r.clone()), cs.at(r.start / piece)) };
@@ -1376,16 +1401,10 @@ impl ForceContext<'_> {
         for c in 0..TEST_PIECES {
             runs[c + 1] = runs[c] + counts[c] as usize;
         }
-        // Piece c's run moves from c·piece down to runs[c] <= c·piece: in piece order, no run
-        // overwrites one not yet moved.
-        for c in 1..TEST_PIECES.min(pairs.len().div_ceil(piece)) {
-            room.copy_within(c * piece..c * piece + counts[c] as usize, runs[c]);
-        }
-        // SAFETY: entries 0..runs[TEST_PIECES] are written: piece c wrote its entries
-        // 0..counts[c] from its start (each `n < count` was written when the count passed it),
-        // and they now lie at runs[c]..runs[c + 1].
-        unsafe { next.pair.set_len(runs[TEST_PIECES]) };
-        let m = next.pair.len();
+        let m = runs[TEST_PIECES];
+        // `next.pair` gets no zeros: the pieces of the pair loop write its `m` entries.
+        next.pair.clear();
+        reserve_headroom(&mut next.pair, m);
         let hist = <R::History as Stored>::get_mut(&mut next.history);
         reserve_headroom(hist, m);
         hist.resize(m, Default::default());
@@ -1394,9 +1413,6 @@ impl ForceContext<'_> {
         let mut bounds = [0usize; MAX_PIECES + 1];
         balance.bounds(pieces, m, &mut bounds);
         let bounds = &bounds[..=pieces];
-        let contact_pair = &next.pair[..];
-        // The first list index of each piece (0 for the first: it owns every particle it meets).
-        let first_list: [u32; MAX_PIECES] = std::array::from_fn(|c| if c == 0 || c >= pieces { 0 } else { contact_pair[bounds[c]] });
         if replays.len() < pieces {
             replays.resize_with(pieces, Vec::new);
         }
@@ -1407,13 +1423,16 @@ impl ForceContext<'_> {
             dist: &list.dist,
             runs: &runs,
             piece,
-            contact_pair,
+            ids: &list.ids,
             accepted: if list.carried { Accepted::BySlot(&list.prev_slot) } else { Accepted::InOrder(&cur.pair) },
             prev_hist,
             first_pair: &list.first_pair,
             force: Disjoint::new(force),
             torque: Disjoint::new(torque),
         };
+        // The first list index of each piece (0 for the first: it owns every particle it meets).
+        let first_list: [u32; MAX_PIECES] = std::array::from_fn(|c| if c == 0 || c >= pieces { 0 } else { input.id(bounds[c]) });
+        let ids_out = Disjoint::new(&mut next.pair.spare_capacity_mut()[..m]);
         let keep = forces.is_some();
         // (Empty vectors stand for the outputs not asked for: no allocation.)
         let (mut no_forces, mut no_energy) = (Vec::new(), Vec::new());
@@ -1445,7 +1464,11 @@ impl ForceContext<'_> {
                     // SAFETY: piece c alone touches contacts `r`, replay c and time c.
                     let (fs, hs, es, rep, t) = unsafe { (fs.slice(if $k { r.clone() } else { 0..0 }), hs.slice(r.clone()), es.slice(if $e { r.clone() } else { 0..0 }), reps.at(c), ts.at(c)) };
                     let start = std::time::Instant::now();
-                    self.run_piece::<R, $e, $k>(&input, r.start, first_list[c], fs, hs, es, rep);
+                    // SAFETY: as above, for the list indices of contacts `r`, all written here.
+                    let ks = unsafe { ids_out.slice(r.clone()) };
+                    input.copy_ids(r.start, ks);
+                    let ks = unsafe { std::slice::from_raw_parts(ks.as_ptr() as *const u32, ks.len()) };
+                    self.run_piece::<R, $e, $k>(&input, r.start, ks, first_list[c], fs, hs, es, rep);
                     *t = start.elapsed().as_secs_f64();
                 })
             };
@@ -1456,6 +1479,9 @@ impl ForceContext<'_> {
             (true, true) => pass!(true, true),
             (true, false) => pass!(true, false),
         }
+        // SAFETY: the pieces cover contacts 0..m (`bounds` runs from 0 to m) and each wrote
+        // its contacts' list indices.
+        unsafe { next.pair.set_len(m) };
         balance.update(&times[..pieces]);
     }
 
@@ -1467,6 +1493,7 @@ impl ForceContext<'_> {
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         start: usize,
+        ks: &[u32],
         first_list: u32,
         fs: &mut [PairForces],
         hs: &mut [(TangentialHistory, R::History)],
@@ -1477,16 +1504,16 @@ impl ForceContext<'_> {
         if SIMD_DISPATCH.load(std::sync::atomic::Ordering::Relaxed) {
             if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
                 // SAFETY: the processor has these extensions (checked just above).
-                unsafe { self.pair_piece_avx512::<R, E, K>(input, start, first_list, fs, hs, es, rep) };
+                unsafe { self.pair_piece_avx512::<R, E, K>(input, start, ks, first_list, fs, hs, es, rep) };
                 return;
             }
             if std::arch::is_x86_feature_detected!("avx") {
                 // SAFETY: as above.
-                unsafe { self.pair_piece_avx::<R, E, K>(input, start, first_list, fs, hs, es, rep) };
+                unsafe { self.pair_piece_avx::<R, E, K>(input, start, ks, first_list, fs, hs, es, rep) };
                 return;
             }
         }
-        self.pair_piece::<R, E, K, 2>(input, start, first_list, fs, hs, es, rep)
+        self.pair_piece::<R, E, K, 2>(input, start, ks, first_list, fs, hs, es, rep)
     }
 
     pair_piece_with!(pair_piece_avx, "avx", 4, "[`ForceContext::pair_piece`] with AVX: four contacts per 256-bit register.");
@@ -1507,6 +1534,7 @@ impl ForceContext<'_> {
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         start: usize,
+        ks: &[u32],
         first_list: u32,
         fs: &mut [PairForces],
         hs: &mut [(TangentialHistory, R::History)],
@@ -1515,17 +1543,17 @@ impl ForceContext<'_> {
     ) {
         rep.clear();
         let mut o = 0;
-        let mut at = input.cursor(start);
+        let mut at = input.cursor(start, ks.first().copied());
         // Contacts side by side where their laws have a lane form (the same bits): `N` of them
         // into `fs` and the sums, or false.
         macro_rules! side_by_side {
             ($n:literal) => {
-                if let Some(pfs) = self.pair_lanes::<R, $n>(input, start + o, &mut at, &mut hs[o..o + $n]) {
+                if let Some(pfs) = self.pair_lanes::<R, $n>(input, start + o, &ks[o..o + $n], &mut at, &mut hs[o..o + $n]) {
                     for (l, pf) in pfs.iter().enumerate() {
                         if K {
                             fs[o + l] = *pf;
                         }
-                        input.add(input.pairs[input.contact_pair[start + o + l] as usize], pf, first_list, rep);
+                        input.add(input.pairs[ks[o + l] as usize], pf, first_list, rep);
                     }
                     o += $n;
                     true
@@ -1543,7 +1571,7 @@ impl ForceContext<'_> {
                     continue;
                 }
             }
-            let k = input.contact_pair[start + o] as usize;
+            let k = ks[o] as usize;
             // A contact's histories from the accepted evaluation (fresh for a new contact).
             let slot = input.accepted_slot(&mut at, k as u32);
             let h = &mut hs[o];
@@ -1568,6 +1596,7 @@ impl ForceContext<'_> {
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         c: usize,
+        ids: &[u32],
         at: &mut Cursor,
         hs: &mut [(TangentialHistory, R::History)],
     ) -> Option<[PairForces; N]>
@@ -1575,7 +1604,7 @@ impl ForceContext<'_> {
         W<N>: Simd<N>,
     {
         let (p, s) = (self.parts, self.state);
-        let ks: [usize; N] = std::array::from_fn(|l| input.contact_pair[c + l] as usize);
+        let ks: [usize; N] = std::array::from_fn(|l| ids[l] as usize);
         // (`from_fn` here, not `map`: `map` is not always inlined, and this runs per group.)
         let a: [usize; N] = std::array::from_fn(|l| input.pairs[ks[l]].0 as usize);
         let b: [usize; N] = std::array::from_fn(|l| input.pairs[ks[l]].1 as usize);
