@@ -203,7 +203,7 @@ pub struct Simulation {
     /// Per piece of the pair loop: its contacts' shares of particles whose force sums belong to
     /// an earlier piece; see [`ForceContext::evaluate_pairs`].
     #[serde(skip)]
-    replays: Vec<Vec<Replay>>,
+    replays: Vec<Replays>,
     /// Where the pair loop's pieces are cut (see [`PieceBalance`]).
     #[serde(skip)]
     balance: PieceBalance,
@@ -885,12 +885,10 @@ impl Simulation {
                 pair_energy.iter().chain(next_wall_blocks.iter().flat_map(|b| &b.energy)).for_each(|e| sum.add(e));
                 sum
             });
-            // The contacts whose particle's sum belongs to another piece of the force loop, in
-            // piece order: each particle's sum stays in list order.
-            for r in replays.iter().flatten() {
-                r.forces.add_to(r.j_side, &mut force[r.particle as usize], &mut torque[r.particle as usize]);
-            }
-            // Then the walls (the wall records of a block are in particle order), then the kick.
+            // Block by block: the contacts whose particle's sum belongs to another piece of the
+            // pair loop, in piece order (each particle's sum stays in list order), then the
+            // walls (the wall records of a block are in particle order), then the kick.
+            let replays = &*replays;
             let blocks = &*next_wall_blocks;
             let n = force.len();
             let (fs, ts, vs, ws) = (Disjoint::new(force), Disjoint::new(torque), Disjoint::new(velocity), Disjoint::new(angular_velocity));
@@ -901,6 +899,10 @@ impl Simulation {
                     let r = b * WALL_BLOCK..(b * WALL_BLOCK + WALL_BLOCK).min(n);
                     // SAFETY: each piece alone touches the particles of its blocks.
                     let (fs, ts, vs, ws) = unsafe { (fs.slice(r.clone()), ts.slice(r.clone()), vs.slice(r.clone()), ws.slice(r.clone())) };
+                    for rep in replays.iter().filter_map(|p| p.block.get(b)).flatten() {
+                        let k = rep.particle as usize - r.start;
+                        rep.forces.add_to(rep.j_side, &mut fs[k], &mut ts[k]);
+                    }
                     let recs: &[WallRecord] = blocks.get(b).map_or(&[], |bl| &bl.records);
                     let mut cursor = 0;
                     for (o, (((fk, tk), vk), wk)) in fs.iter_mut().zip(ts.iter_mut()).zip(vs.iter_mut()).zip(ws.iter_mut()).enumerate() {
@@ -1094,6 +1096,27 @@ struct Replay {
     forces: PairForces,
 }
 
+/// One piece's replays, by block of [`WALL_BLOCK`] particles, in list order within a block:
+/// the sums' pass adds a block's, in parallel with the others'.
+#[derive(Debug, Default)]
+struct Replays {
+    block: Vec<Vec<Replay>>,
+}
+
+impl Replays {
+    /// Empties the blocks (keeping their room), for `blocks` blocks.
+    fn reset(&mut self, blocks: usize) {
+        self.block.resize_with(blocks, Vec::new);
+        self.block.truncate(blocks);
+        self.block.iter_mut().for_each(Vec::clear);
+    }
+
+    #[inline(always)]
+    fn push(&mut self, r: Replay) {
+        self.block[r.particle as usize / WALL_BLOCK].push(r);
+    }
+}
+
 /// How the pair loop finds a contact's slot in the accepted evaluation (see `crate::neighbors`).
 #[derive(Clone, Copy)]
 enum Accepted<'a> {
@@ -1222,7 +1245,7 @@ impl<H> PieceInput<'_, H> {
     /// Adds the forces `pf` of the contact of particles `(i, j)` to their sums, in the piece
     /// whose first list index is `first_list`, or leaves them to the replay `rep`.
     #[inline(always)]
-    fn add(&self, (i, j): (u32, u32), pf: &PairForces, first_list: u32, rep: &mut Vec<Replay>) {
+    fn add(&self, (i, j): (u32, u32), pf: &PairForces, first_list: u32, rep: &mut Replays) {
         for (k, j_side) in [(i, false), (j, true)] {
             // SAFETY: a particle's sum is written only by the piece that owns it: the piece
             // holding its first listed pair; the others leave it to the replay.
@@ -1314,7 +1337,7 @@ macro_rules! pair_piece_with {
             fs: &mut [PairForces],
             hs: &mut [(TangentialHistory, R::History)],
             es: &mut [ContactEnergy],
-            rep: &mut Vec<Replay>,
+            rep: &mut Replays,
         ) {
             self.pair_piece::<R, E, K, $lanes>(input, start, ks, first_list, fs, hs, es, rep)
         }
@@ -1356,12 +1379,12 @@ impl ForceContext<'_> {
     /// their forces into `forces` (if kept) and added to the particles' (`sums`, which hold the
     /// weights).
     ///
-    /// The contacts are cut into pieces, one per thread, each run by whichever thread of the
-    /// team takes it (see `crate::team`); the cuts follow the measured time per piece
-    /// ([`PieceBalance`]). A particle's
-    /// sum belongs to the piece holding its first listed pair: that piece adds to it directly, in
-    /// list order; a later piece leaves its contacts with the particle in `replays`, which the
-    /// caller adds afterwards, piece by piece. Every particle's sum is thus taken in list order
+    /// The contacts are cut into pieces, one per thread, each run by a thread of the team (see
+    /// `crate::team`); the cuts follow the measured time per piece ([`PieceBalance`]). A
+    /// particle's sum belongs to the piece holding its first listed pair: that piece adds to it
+    /// directly, in list order; a later piece leaves its contacts with the particle in
+    /// `replays`, by block of particles, which the caller's sums' pass adds, block by block in
+    /// parallel, piece by piece within a block. Every particle's sum is thus taken in list order
     /// whatever the number of pieces: the same bits for any thread count, and no pass that
     /// gathers the forces back per particle.
     #[allow(clippy::too_many_arguments)]
@@ -1373,7 +1396,7 @@ impl ForceContext<'_> {
         forces: Option<&mut Vec<PairForces>>,
         energy: Option<&mut Vec<ContactEnergy>>,
         sums: (&mut [Vec3], &mut [Vec3]),
-        replays: &mut Vec<Vec<Replay>>,
+        replays: &mut Vec<Replays>,
         balance: &mut PieceBalance,
     ) {
         let (p, s) = (self.parts, self.state);
@@ -1414,9 +1437,11 @@ impl ForceContext<'_> {
         balance.bounds(pieces, m, &mut bounds);
         let bounds = &bounds[..=pieces];
         if replays.len() < pieces {
-            replays.resize_with(pieces, Vec::new);
+            replays.resize_with(pieces, Replays::default);
         }
         replays.truncate(pieces);
+        let blocks = p.len().div_ceil(WALL_BLOCK);
+        replays.iter_mut().for_each(|r| r.reset(blocks));
         let (force, torque) = sums;
         let input = PieceInput {
             pairs: &list.pairs,
@@ -1498,7 +1523,7 @@ impl ForceContext<'_> {
         fs: &mut [PairForces],
         hs: &mut [(TangentialHistory, R::History)],
         es: &mut [ContactEnergy],
-        rep: &mut Vec<Replay>,
+        rep: &mut Replays,
     ) {
         #[cfg(target_arch = "x86_64")]
         if SIMD_DISPATCH.load(std::sync::atomic::Ordering::Relaxed) {
@@ -1539,9 +1564,8 @@ impl ForceContext<'_> {
         fs: &mut [PairForces],
         hs: &mut [(TangentialHistory, R::History)],
         es: &mut [ContactEnergy],
-        rep: &mut Vec<Replay>,
+        rep: &mut Replays,
     ) {
-        rep.clear();
         let mut o = 0;
         let mut at = input.cursor(start, ks.first().copied());
         // Contacts side by side where their laws have a lane form (the same bits): `N` of them
