@@ -26,9 +26,26 @@ use std::sync::atomic::Ordering::{AcqRel, Acquire, Relaxed, Release};
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU32, AtomicU64, AtomicUsize};
 use std::sync::Mutex;
 
-/// One open pass's work (on the stack of [`Team::run`]'s caller).
+/// One open pass's work (on the stack of [`Team::run_both`]'s caller): `a` pieces of a first
+/// kind and `b` of a second.
 struct Pass<'a> {
     work: &'a (dyn Fn(usize) + Sync),
+    a: usize,
+    b: usize,
+}
+
+impl Pass<'_> {
+    /// The piece at place `q` of the pass, in share `t` of `threads`: share t holds the first
+    /// kind's pieces `t·a/threads..(t + 1)·a/threads`, then the second kind's likewise.
+    fn piece(&self, t: usize, q: usize, threads: usize) -> usize {
+        let (a0, a1, b0) = (t * self.a / threads, (t + 1) * self.a / threads, t * self.b / threads);
+        let o = q - (a0 + b0);
+        if o < a1 - a0 {
+            a0 + o
+        } else {
+            self.a + b0 + (o - (a1 - a0))
+        }
+    }
 }
 
 /// One thread's share of the open pass: the pass's epoch (bits 32–63), the end (16–31) and the
@@ -68,6 +85,16 @@ impl Team {
     /// Runs `work(piece)` for every piece `0..pieces`, each once, on whichever thread takes it;
     /// returns when all are done.
     pub(crate) fn run(&self, pieces: usize, work: &(dyn Fn(usize) + Sync)) {
+        self.run_both(pieces, 0, work)
+    }
+
+    /// [`Team::run`] of `a + b` pieces of two kinds, `0..a` and `a..a + b`, that do not depend
+    /// on each other: each thread's share holds its share of both, the first kind first. The
+    /// second kind's pieces thus fill in behind a thread's share of the first, and are what the
+    /// threads take over from each other: a pass of a few long pieces (the pair loop's, one per
+    /// thread) ends balanced by the short ones of an independent pass (the wall contacts').
+    pub(crate) fn run_both(&self, a: usize, b: usize, work: &(dyn Fn(usize) + Sync)) {
+        let pieces = a + b;
         assert!(pieces <= MAX_PASS_PIECES, "a pass of {pieces} pieces (at most {MAX_PASS_PIECES})");
         // Only the owner opens passes, one at a time: work run by a helper, or nested in a
         // pass, takes the plain road.
@@ -76,7 +103,7 @@ impl Team {
             (0..pieces).into_par_iter().for_each(work);
             return;
         }
-        let pass = Pass { work };
+        let pass = Pass { work, a, b };
         self.done.store(0, Relaxed);
         // SAFETY (of the helpers' use): the pointer is read only after a piece was handed out
         // under this pass's epoch, and this function returns only once every piece handed out
@@ -86,7 +113,7 @@ impl Team {
         self.epoch.store(epoch, Relaxed);
         let threads = self.shares.len();
         for (t, share) in self.shares.iter().enumerate() {
-            let (front, end) = (t * pieces / threads, (t + 1) * pieces / threads);
+            let (front, end) = (t * a / threads + t * b / threads, (t + 1) * a / threads + (t + 1) * b / threads);
             share.0.store((epoch as u64) << 32 | (end as u64) << 16 | front as u64, Release);
         }
         while self.take(0) {}
@@ -111,12 +138,16 @@ impl Team {
     /// else the last of another's (see the module documentation); false if none is left.
     fn take(&self, me: usize) -> bool {
         let threads = self.shares.len();
-        let Some(piece) = (0..threads).find_map(|k| self.claim((me + k) % threads, k > 0)) else {
+        let Some((t, q)) = (0..threads).find_map(|k| {
+            let t = (me + k) % threads;
+            self.claim(t, k > 0).map(|q| (t, q))
+        }) else {
             return false;
         };
-        // SAFETY: `piece` of the pass of the share's epoch is handed out to this thread and not
-        // yet done, so that pass is open and its caller waits in `run` (see there).
+        // SAFETY: place `q` of the pass of the share's epoch is handed out to this thread and not
+        // yet done, so that pass is open and its caller waits in `run_both` (see there).
         let pass = unsafe { &*self.pass.load(Acquire) };
+        let piece = pass.piece(t, q, threads);
         if let Err(p) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (pass.work)(piece))) {
             if let Ok(mut slot) = self.panic.lock() {
                 slot.get_or_insert(p);
@@ -263,6 +294,14 @@ mod tests {
                     taken.fetch_add(1, Relaxed);
                 });
                 assert_eq!(taken.load(Relaxed), 40);
+                // Two kinds in one pass: every piece of both, once.
+                for (a, b) in [(2usize, 37usize), (threads, 0), (0, 5), (1, 1), (5, 2)] {
+                    let runs: Vec<AtomicU32> = (0..a + b).map(|_| AtomicU32::new(0)).collect();
+                    team.run_both(a, b, &|k| {
+                        runs[k].fetch_add(1, Relaxed);
+                    });
+                    assert!(runs.iter().all(|r| r.load(Relaxed) == 1), "{a} + {b} pieces on {threads} threads");
+                }
                 for pieces in [0usize, 1, 2, 7, 1000] {
                     let runs: Vec<AtomicU32> = (0..pieces).map(|_| AtomicU32::new(0)).collect();
                     for _ in 0..50 {

@@ -874,10 +874,15 @@ impl Simulation {
             let cur = &*pair_contacts;
             with_model!(kind, R => {
                 let forces = if *pair_forces_off { None } else { Some(&mut *pair_forces) };
-                ctx.evaluate_pairs::<R>(list, cur, next, forces, energy, (force, torque), replays, balance);
+                // The wall contacts' pieces run in the pair loop's pass (see `Team::run_both`).
+                let mask = std::mem::take(&mut list.wall_mask);
+                let walls_time = ctx.evaluate_walls::<R, _>(&mask, blocks, |pieces, work| {
+                    ctx.evaluate_pairs::<R>(list, cur, next, forces, energy, (force, torque), replays, balance, (pieces, work))
+                });
+                list.wall_mask = mask;
                 lap.mark(&mut timings.pairs);
-                ctx.evaluate_walls::<R>(list, blocks);
-                lap.mark(&mut timings.walls);
+                timings.pairs -= walls_time;
+                timings.walls += walls_time;
             });
             // Energy sums in a fixed order: pairs in list order, then wall contacts by block.
             *pending_energy = track_energy.then(|| {
@@ -1387,6 +1392,12 @@ impl ForceContext<'_> {
     /// parallel, piece by piece within a block. Every particle's sum is thus taken in list order
     /// whatever the number of pieces: the same bits for any thread count, and no pass that
     /// gathers the forces back per particle.
+    ///
+    /// `walls` is an independent pass's `wall_pieces` pieces (the wall contacts'), run in the
+    /// same pass behind the pair pieces ([`Team::run_both`]): a thread whose pair piece ends
+    /// early takes wall pieces, which balances the pass better than the measured cuts can
+    /// (a piece's time varies from step to step). Returns the part of the pass's time that the
+    /// wall pieces took, in proportion to their pieces' times.
     #[allow(clippy::too_many_arguments)]
     fn evaluate_pairs<R: RollingModel>(
         &self,
@@ -1398,7 +1409,8 @@ impl ForceContext<'_> {
         sums: (&mut [Vec3], &mut [Vec3]),
         replays: &mut Vec<Replays>,
         balance: &mut PieceBalance,
-    ) {
+        (wall_pieces, walls): (usize, &(dyn Fn(usize) + Sync)),
+    ) -> f64 {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
         // Which pairs touch (a distance test), in list order: the list is cut into a fixed
@@ -1482,9 +1494,17 @@ impl ForceContext<'_> {
         // Each piece's time, for the next evaluation's cuts.
         let mut times = [0.0f64; MAX_PIECES];
         let (reps, ts) = (Disjoint::new(replays), Disjoint::new(&mut times));
+        let walls_ns = std::sync::atomic::AtomicU64::new(0);
+        let pass_start = std::time::Instant::now();
         macro_rules! pass {
             ($e:literal, $k:literal) => {
-                self.team.run(pieces, &|c| {
+                self.team.run_both(pieces, wall_pieces, &|c| {
+                    if c >= pieces {
+                        let start = std::time::Instant::now();
+                        walls(c - pieces);
+                        walls_ns.fetch_add(start.elapsed().as_nanos() as u64, std::sync::atomic::Ordering::Relaxed);
+                        return;
+                    }
                     let r = bounds[c]..bounds[c + 1];
                     // SAFETY: piece c alone touches contacts `r`, replay c and time c.
                     let (fs, hs, es, rep, t) = unsafe { (fs.slice(if $k { r.clone() } else { 0..0 }), hs.slice(r.clone()), es.slice(if $e { r.clone() } else { 0..0 }), reps.at(c), ts.at(c)) };
@@ -1508,6 +1528,14 @@ impl ForceContext<'_> {
         // its contacts' list indices.
         unsafe { next.pair.set_len(m) };
         balance.update(&times[..pieces]);
+        // The pass's time, shared between the pairs and the walls as their pieces' times are.
+        let (pair_time, walls_time) = (times[..pieces].iter().sum::<f64>(), walls_ns.into_inner() as f64 * 1e-9);
+        let shared = pass_start.elapsed().as_secs_f64();
+        if pair_time + walls_time > 0.0 {
+            shared * walls_time / (pair_time + walls_time)
+        } else {
+            0.0
+        }
     }
 
     /// [`ForceContext::pair_piece`], compiled for the widest vector extension the processor
@@ -1677,7 +1705,10 @@ impl ForceContext<'_> {
 
     /// The wall contacts of the current state with rolling model `R`, into `blocks` by particle
     /// and wall.
-    fn evaluate_walls<R: RollingModel>(&self, list: &NeighborList, blocks: &mut Vec<WallBlock>) {
+    ///
+    /// Their pieces are handed to `pass(pieces, work)`, which runs them (with the pair loop's:
+    /// see [`ForceContext::evaluate_pairs`]); its result is returned.
+    fn evaluate_walls<R: RollingModel, T>(&self, mask: &[u64], blocks: &mut Vec<WallBlock>, pass: impl FnOnce(usize, &(dyn Fn(usize) + Sync)) -> T) -> T {
         let n = self.parts.len();
         blocks.resize_with(n.div_ceil(WALL_BLOCK), WallBlock::default);
         if self.walls.is_empty() {
@@ -1686,21 +1717,20 @@ impl ForceContext<'_> {
                 b.energy.clear();
                 b.load.clear();
             });
-            return;
+            return pass(0, &|_| {});
         }
-        let mask = &list.wall_mask;
         // Particles whose every wall is masked and not a candidate are skipped on one test
         // (most of a bed; `walls_of` is kept out of line so nothing of it runs for them).
         let every = if self.walls.len() >= 64 { u64::MAX } else { (1u64 << self.walls.len()) - 1 };
         let all_masked = self.walls.len() <= 64 && self.masked & every == every;
         let nb = blocks.len();
         let all = Disjoint::new(blocks);
-        self.team.run_ranges(nb, BLOCKS_PER_PIECE, &|piece| {
-            for b in piece {
+        pass(nb.div_ceil(BLOCKS_PER_PIECE), &|piece| {
+            for b in piece * BLOCKS_PER_PIECE..(piece * BLOCKS_PER_PIECE + BLOCKS_PER_PIECE).min(nb) {
                 // SAFETY: each piece alone touches its blocks.
                 self.wall_block::<R>(b, unsafe { all.at(b) }, mask, all_masked);
             }
-        });
+        })
     }
 
     /// The wall contacts of the particles of block `b` (see [`ForceContext::evaluate_walls`]).
