@@ -295,7 +295,9 @@ impl NeighborList {
         let old = &self.pairs;
         cur.pair.par_iter().map(|&p| if p == NONE { (NONE, NONE) } else { key(old[p as usize]) }).with_min_len(8192).collect_into_vec(&mut self.carry);
         // The new list, in the old one's memory.
-        self.cells.pairs_within(pos, &parts.radius, self.skin, &mut self.pairs);
+        // (With each particle's first pair, which the force loop's pieces use to tell which
+        // piece owns the particle's force sum.)
+        self.cells.pairs_within_first(pos, &parts.radius, self.skin, &mut self.pairs, Some(&mut self.first_pair));
         // Each pair as (smaller id, larger id); no old slot yet.
         let id = &parts.id;
         self.prev_slot.resize(self.pairs.len(), NONE);
@@ -325,15 +327,6 @@ impl NeighborList {
         // lengths matter.
         self.dist.resize(self.pairs.len(), 0.0);
         self.ids.resize(self.pairs.len(), 0);
-        // Each particle's first pair.
-        self.first_pair.clear();
-        self.first_pair.resize(n, NONE);
-        for (p, &(a, b)) in self.pairs.iter().enumerate() {
-            for k in [a, b] {
-                let f = &mut self.first_pair[k as usize];
-                *f = (*f).min(p as u32);
-            }
-        }
         // Little slack: these live until the next build.
         self.prev_slot.shrink_to(self.prev_slot.len() + self.prev_slot.len() / 20);
         self.dist.shrink_to(self.dist.len() + self.dist.len() / 20);

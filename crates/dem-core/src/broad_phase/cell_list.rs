@@ -139,7 +139,18 @@ impl CellList {
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b + `margin` (a Verlet list
     /// with skin `margin`), appending to `out` (cleared).
     pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) {
+        self.pairs_within_first(pos, radius, margin, out, None)
+    }
+
+    /// [`CellList::pairs_within`], also writing each particle's lowest index in `out` (or
+    /// `u32::MAX`) to `first`, when given, in the same pass.
+    pub(crate) fn pairs_within_first(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>, first: Option<&mut Vec<u32>>) {
         out.clear();
+        let first = first.map(|f| {
+            f.clear();
+            f.resize(pos.len(), u32::MAX);
+            f
+        });
         let n = pos.len();
         if n < 2 {
             return;
@@ -221,10 +232,25 @@ impl CellList {
         let total = group[n] as usize;
         out.reserve_exact(total);
         let dst = out.spare_capacity_mut();
-        for &(lo, hi) in chunks.iter().flatten() {
-            let at = &mut group[lo as usize];
-            dst[*at as usize].write((lo, hi));
-            *at += 1;
+        match first {
+            None => {
+                for &(lo, hi) in chunks.iter().flatten() {
+                    let at = &mut group[lo as usize];
+                    dst[*at as usize].write((lo, hi));
+                    *at += 1;
+                }
+            }
+            Some(first) => {
+                for &(lo, hi) in chunks.iter().flatten() {
+                    let at = &mut group[lo as usize];
+                    dst[*at as usize].write((lo, hi));
+                    for k in [lo, hi] {
+                        let f = &mut first[k as usize];
+                        *f = (*f).min(*at);
+                    }
+                    *at += 1;
+                }
+            }
         }
         // SAFETY: the loop above wrote each of the `total` slots once (the counts sum to it).
         unsafe { out.set_len(total) };
@@ -269,8 +295,11 @@ mod tests {
     /// (lower, higher), grouped by the lower index in index order (what the force loop's order
     /// relies on). Returns how many pairs it has.
     fn check_against_brute_force(what: &str, pos: &[Vec3], rad: &[f64], margin: f64) -> usize {
-        let mut out = Vec::new();
-        CellList::default().pairs_within(pos, rad, margin, &mut out);
+        let (mut out, mut first) = (Vec::new(), Vec::new());
+        CellList::default().pairs_within_first(pos, rad, margin, &mut out, Some(&mut first));
+        // Each particle's first pair, as the force loop's ownership needs it.
+        let lowest: Vec<u32> = (0..pos.len() as u32).map(|k| out.iter().position(|&(a, b)| a == k || b == k).map_or(u32::MAX, |p| p as u32)).collect();
+        assert_eq!(first, lowest, "{what}, margin {margin}: first pairs");
         let listed = out.len();
         assert!(out.iter().all(|&(a, b)| a < b), "{what}, margin {margin}: a pair not as (lower, higher)");
         assert!(out.windows(2).all(|w| w[0].0 <= w[1].0), "{what}, margin {margin}: pairs not grouped by their lower index");
