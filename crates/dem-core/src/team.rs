@@ -1,8 +1,9 @@
 //! The threads of a run held for its length: a step's passes hand out their pieces to threads
 //! that spin between passes instead of sleeping.
 //!
-//! A step makes five parallel passes over the particles and contacts, about 2 ms in all for
-//! 32 000 spheres on two threads. Between rayon's parallel loops an idle worker soon sleeps, and
+//! A step makes four parallel passes over the particles and contacts (the first half step, the
+//! contact test, the pair loop with the wall contacts, the sums with the second half kick),
+//! about 2 ms in all for 32 000 spheres on two threads. Between rayon's parallel loops an idle worker soon sleeps, and
 //! waking it (or the thread waiting for it) took 20–30 µs each time on our two-core machine:
 //! a tenth of the step. [`Simulation::step_n`](crate::Simulation::step_n) therefore holds the
 //! pool's other workers in [`Team::help`] for the length of the call, each polling for the next

@@ -286,10 +286,10 @@ const BLOCKS_PER_PIECE: usize = 4;
 const TEST_PIECES: usize = 64;
 
 /// Pieces of the contact loop per thread, and at most (see [`ForceContext::evaluate_pairs`]).
-/// One per thread: every boundary between pieces sends about a layer of particles' contacts
-/// to the serial replay (peers scene, 10 000 spheres, 2 threads: one piece per thread 23.2 s,
-/// two 25.9 s, four 26.8 s, in one run; with the team's threads, settled 32 000 bed, two per
-/// thread gained in the pair loop what the longer replay lost, over four rounds).
+/// One per thread: every boundary between pieces makes about a layer of particles' contacts
+/// replays, pushed by the pair loop and added in the sums' pass (settled 10 000 bed, 2 threads,
+/// 3000 steps, 3 rounds: one piece per thread 1.75–1.93 s, two 1.83–1.95 s, four 2.01–2.04 s;
+/// the wall pieces that run behind the pair pieces do the balancing that more pieces would).
 const PIECES_PER_THREAD: usize = 1;
 const MAX_PIECES: usize = 64;
 
