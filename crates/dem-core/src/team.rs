@@ -79,6 +79,12 @@ pub(crate) struct Team {
     panic: Mutex<Option<Box<dyn Any + Send>>>,
 }
 
+/// Piece `c` of `0..len` cut in pieces of `chunk` items (the last one shorter).
+#[inline(always)]
+pub(crate) fn piece_range(c: usize, chunk: usize, len: usize) -> std::ops::Range<usize> {
+    (c * chunk).min(len)..(c * chunk + chunk).min(len)
+}
+
 /// Most pieces a pass can have.
 pub(crate) const MAX_PASS_PIECES: usize = u16::MAX as usize;
 
@@ -132,7 +138,7 @@ impl Team {
     /// [`Team::run`] over `0..len` in pieces of `chunk` items: `work(range)` for each.
     pub(crate) fn run_ranges(&self, len: usize, chunk: usize, work: &(dyn Fn(std::ops::Range<usize>) + Sync)) {
         let chunk = chunk.max(1);
-        self.run(len.div_ceil(chunk), &|c| work(c * chunk..(c * chunk + chunk).min(len)));
+        self.run(len.div_ceil(chunk), &|c| work(piece_range(c, chunk, len)));
     }
 
     /// Takes a piece of the open pass for thread `me` and runs it: the next of its own share,

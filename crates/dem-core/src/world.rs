@@ -12,7 +12,7 @@ use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
 use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, WallBlock, WallForces, WallRecord, NONE, WALL_BLOCK};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
-use crate::team::{Disjoint, Team};
+use crate::team::{piece_range, Disjoint, Team};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
 use rayon::prelude::*;
@@ -875,6 +875,8 @@ impl Simulation {
             with_model!(kind, R => {
                 let forces = if *pair_forces_off { None } else { Some(&mut *pair_forces) };
                 // The wall contacts' pieces run in the pair loop's pass (see `Team::run_both`).
+                // (The candidate masks are lent to the walls for it, out of the list that the
+                // pair loop writes to.)
                 let mask = std::mem::take(&mut list.wall_mask);
                 let walls_time = ctx.evaluate_walls::<R, _>(&mask, blocks, |pieces, work| {
                     ctx.evaluate_pairs::<R>(list, cur, next, forces, energy, (force, torque), replays, balance, (pieces, work))
@@ -901,7 +903,7 @@ impl Simulation {
             team.run_ranges(n.div_ceil(WALL_BLOCK), BLOCKS_PER_PIECE, &|piece| {
                 let mut finite = true;
                 for b in piece {
-                    let r = b * WALL_BLOCK..(b * WALL_BLOCK + WALL_BLOCK).min(n);
+                    let r = piece_range(b, WALL_BLOCK, n);
                     // SAFETY: each piece alone touches the particles of its blocks.
                     let (fs, ts, vs, ws) = unsafe { (fs.slice(r.clone()), ts.slice(r.clone()), vs.slice(r.clone()), ws.slice(r.clone())) };
                     for rep in replays.iter().filter_map(|p| p.block.get(b)).flatten() {
@@ -1726,7 +1728,7 @@ impl ForceContext<'_> {
         let nb = blocks.len();
         let all = Disjoint::new(blocks);
         pass(nb.div_ceil(BLOCKS_PER_PIECE), &|piece| {
-            for b in piece * BLOCKS_PER_PIECE..(piece * BLOCKS_PER_PIECE + BLOCKS_PER_PIECE).min(nb) {
+            for b in piece_range(piece, BLOCKS_PER_PIECE, nb) {
                 // SAFETY: each piece alone touches its blocks.
                 self.wall_block::<R>(b, unsafe { all.at(b) }, mask, all_masked);
             }
@@ -1736,39 +1738,37 @@ impl ForceContext<'_> {
     /// The wall contacts of the particles of block `b` (see [`ForceContext::evaluate_walls`]).
     fn wall_block<R: RollingModel>(&self, b: usize, block: &mut WallBlock, mask: &[u64], all_masked: bool) {
         let n = self.parts.len();
-        {
-            block.records.clear();
-            block.energy.clear();
-            // The accepted records of the block are in particle order: a cursor finds each
-            // particle's.
-            let prev: &[WallRecord] = self.prev_walls.get(b).map_or(&[], |bl| &bl.records);
-            let mut cursor = 0;
-            // The particles to test (under masks, the few near a wall, scattered through
-            // memory the pair loop has moved past): their data is fetched a few ahead.
-            let mut todo = [0u32; WALL_BLOCK];
-            let mut m = 0;
-            let first = b * WALL_BLOCK;
-            for (o, &bits) in mask[first..(first + WALL_BLOCK).min(n)].iter().enumerate() {
-                todo[m] = (first + o) as u32;
-                m += (!all_masked || bits != 0) as usize;
+        block.records.clear();
+        block.energy.clear();
+        // The accepted records of the block are in particle order: a cursor finds each
+        // particle's.
+        let prev: &[WallRecord] = self.prev_walls.get(b).map_or(&[], |bl| &bl.records);
+        let mut cursor = 0;
+        // The particles to test (under masks, the few near a wall, scattered through
+        // memory the pair loop has moved past): their data is fetched a few ahead.
+        let mut todo = [0u32; WALL_BLOCK];
+        let mut m = 0;
+        let particles = piece_range(b, WALL_BLOCK, n);
+        for (o, &bits) in mask[particles.clone()].iter().enumerate() {
+            todo[m] = (particles.start + o) as u32;
+            m += (!all_masked || bits != 0) as usize;
+        }
+        for t in 0..m {
+            if let Some(&ahead) = todo[..m].get(t + WALL_LOOKAHEAD) {
+                self.prefetch(ahead as usize);
             }
-            for t in 0..m {
-                if let Some(&ahead) = todo[..m].get(t + WALL_LOOKAHEAD) {
-                    self.prefetch(ahead as usize);
-                }
-                let a = todo[t] as usize;
-                while prev.get(cursor).is_some_and(|r| (r.a as usize) < a) {
-                    cursor += 1;
-                }
-                let mine = prev[cursor..].iter().take_while(|r| r.a as usize == a).count();
-                self.walls_of::<R>(a, mask[a], &prev[cursor..cursor + mine], block);
+            let a = todo[t] as usize;
+            while prev.get(cursor).is_some_and(|r| (r.a as usize) < a) {
+                cursor += 1;
             }
-            block.sum_loads();
-            // A block keeps its buffer between steps, but not the peak of a past flow through it.
-            let len = block.records.len();
-            if block.records.capacity() > len + len / 2 + 16 {
-                block.records.shrink_to(len + len / 4 + 8);
-            }
+            let mine = prev[cursor..].iter().take_while(|r| r.a as usize == a).count();
+            self.walls_of::<R>(a, mask[a], &prev[cursor..cursor + mine], block);
+        }
+        block.sum_loads();
+        // A block keeps its buffer between steps, but not the peak of a past flow through it.
+        let len = block.records.len();
+        if block.records.capacity() > len + len / 2 + 16 {
+            block.records.shrink_to(len + len / 4 + 8);
         }
     }
 

@@ -146,11 +146,11 @@ impl CellList {
     /// `u32::MAX`) to `first`, when given, in the same pass.
     pub(crate) fn pairs_within_first(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>, first: Option<&mut Vec<u32>>) {
         out.clear();
-        let first = first.map(|f| {
+        let mut first = first;
+        if let Some(f) = first.as_deref_mut() {
             f.clear();
             f.resize(pos.len(), u32::MAX);
-            f
-        });
+        }
         let n = pos.len();
         if n < 2 {
             return;
@@ -232,25 +232,16 @@ impl CellList {
         let total = group[n] as usize;
         out.reserve_exact(total);
         let dst = out.spare_capacity_mut();
-        match first {
-            None => {
-                for &(lo, hi) in chunks.iter().flatten() {
-                    let at = &mut group[lo as usize];
-                    dst[*at as usize].write((lo, hi));
-                    *at += 1;
+        for &(lo, hi) in chunks.iter().flatten() {
+            let at = &mut group[lo as usize];
+            dst[*at as usize].write((lo, hi));
+            if let Some(first) = first.as_deref_mut() {
+                for k in [lo, hi] {
+                    let f = &mut first[k as usize];
+                    *f = (*f).min(*at);
                 }
             }
-            Some(first) => {
-                for &(lo, hi) in chunks.iter().flatten() {
-                    let at = &mut group[lo as usize];
-                    dst[*at as usize].write((lo, hi));
-                    for k in [lo, hi] {
-                        let f = &mut first[k as usize];
-                        *f = (*f).min(*at);
-                    }
-                    *at += 1;
-                }
-            }
+            *at += 1;
         }
         // SAFETY: the loop above wrote each of the `total` slots once (the counts sum to it).
         unsafe { out.set_len(total) };
