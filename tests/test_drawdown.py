@@ -60,11 +60,11 @@ def test_one_seed_reproduces_bit_for_bit(small_runs):
 
 
 @pytest.mark.parametrize("kw, name", [
-    (dict(outlet_width=2.0), "outlet_width"),
+    (dict(rig={"preset": "seed", "outlet": {"width": 2.0}}), "rig.outlet.width"),
     (dict(n_particles=10**7), "n_particles"),
     (dict(t_open=5.0, t_max=4.0), "t_open"),
     (dict(scale=0.0), "scale"),
-    (dict(width=-1.0), "width"),
+    (dict(rig={"preset": "seed", "upper": {"width": -1.0}}), "rig.upper.width"),
     (dict(mu_s=-0.1), "mu_s"),
 ])
 def test_bad_scene_input_is_refused_before_running(kw, name):

@@ -25,7 +25,7 @@ def test_available_lists_every_model_with_units_and_defaults():
 
 def test_model_objects_carry_their_parameters():
     m = demcal.rolling.model("C", mu_r=0.1, stiffness="iwashita", eta_r=0.0)
-    assert m.key == "C" and m.params == {"mu_r": 0.1, "eta_r": 0.0, "stiffness": "iwashita"}
+    assert m.key == "C" and m.params == {"mu_r": 0.1, "eta_r": 0.0, "stiffness": "iwashita", "mu_r_unit": "1"}
     assert m == demcal.rolling.model("C", mu_r=0.1, stiffness="iwashita", eta_r=0.0)
     assert "C" in repr(m)
 

@@ -3,7 +3,7 @@
 # seed's lab scatter: see docs/results/calibration_recovery.md. Not the lab's numbers: the quick
 # scene's boxes are smaller, so its masses are too.
 scene: drawdown
-scene_options: {quick: true}
+scene_options: {quick: true, convention: per-radius}   # the targets were made with mu_r per radius
 parameters:
   mu_r: {min: 0.0, max: 0.002, resolution: 0.0001}
   mu_s: {min: 0.3, max: 1.0, resolution: 0.05}

@@ -30,7 +30,10 @@ def _drawdown(args: argparse.Namespace) -> int:
     from demcal.scenes import DrawDown
     from demcal.vtk import VtkWriter
 
-    kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads)
+    from demcal.errors import ParameterError
+
+    kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads, rig=args.rig,
+                    convention=args.convention, mu_r_unit=args.mu_r_unit)
     if args.quick:
         kw.update(DrawDown.QUICK)
     if args.scale is not None:
@@ -40,7 +43,11 @@ def _drawdown(args: argparse.Namespace) -> int:
     if args.t_max is not None:
         kw["t_max"] = args.t_max
     warnings.simplefilter("ignore", demcal_errors().TimeStepWarning)
-    scene = DrawDown(**kw)
+    try:
+        scene = DrawDown(**kw)
+    except ParameterError as e:
+        print(f"demcal drawdown: error: {e}", file=sys.stderr)
+        return 2
     out = Path(args.out)
     vtk = VtkWriter(out / "vtk") if not args.no_vtk else None
     result = scene.run(progress=not args.no_progress, vtk=vtk)
@@ -114,10 +121,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--only", nargs="+", metavar="NAME", help="benchmarks to run (default: all)")
     p.set_defaults(func=_verify)
     d = sub.add_parser("drawdown", help="run the draw-down test (SPEC §8) and measure its four criteria")
-    d.add_argument("--mu-r", type=float, default=0.0007, help="rolling friction (default 0.0007, the seed's calibrated value)")
+    d.add_argument("--mu-r", type=float, default=0.0007, help="rolling friction (default 0.0007 m, the seed's calibrated value)")
     d.add_argument("--mu-s", type=float, default=0.75, help="sliding friction (default 0.75)")
     d.add_argument("--rolling", default="C-modified", help="rolling model key (default C-modified)")
-    d.add_argument("--n-particles", type=int, default=None, help="particle count (default 32370 x scale^2)")
+    d.add_argument("--rig", default="seed", help="rig: a preset (seed, magdeburg, magdeburg-closed, seed-filled) or a YAML file "
+                   "(docs/drawdown.md; default seed)")
+    d.add_argument("--convention", default="seed", choices=["seed", "per-radius"],
+                   help="how mu_r is read: seed = a length, cap mu_r F_N (default; the seed's reading, docs/drawdown.md), "
+                   "per-radius = dimensionless, cap mu_r R F_N")
+    d.add_argument("--mu-r-unit", default=None, choices=["1", "m", "s/m", "s"],
+                   help="what mu_r is, overriding the convention: 1 = per radius (cap mu_r R F_N), m = a length (cap mu_r F_N)")
+    d.add_argument("--n-particles", type=int, default=None, help="particle count (default: the rig's fill, 32370 for seed, x scale^2)")
     d.add_argument("--scale", type=float, default=None, help="shrink the box width and heights (default 1, seed-sized)")
     d.add_argument("--seed", type=int, default=0, help="random seed of the PSD sampling and filling")
     d.add_argument("--t-max", type=float, default=None, help="longest simulated time, s (default 40)")

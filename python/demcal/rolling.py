@@ -11,6 +11,11 @@ Units: μ_r is dimensionless except for model ``B`` (viscous), where it is in s/
 ``A``, ``B``, ``C``, ``E`` and ``F`` scale the cap with R* (R/2 for equal spheres), as LIGGGHTS,
 LAMMPS and EDEM Type C do; ``C-modified`` and ``D`` use each particle's own radius R, so for
 equal spheres the same μ_r gives twice the torque. See ``docs/rolling_models.md``.
+
+``mu_r_unit="m"`` (``"s"`` for ``B``) reads μ_r as a length, the torque arm itself, as the seed
+paper's group-D equation has it: the cap becomes μ_r F_N in every model (the product μ_r·R of
+the default reading is replaced by μ_r), so ``model("C-modified", mu_r=0.0007, mu_r_unit="m")``
+caps each pellet's torque at 0.7 mm × F_N whatever its size.
 """
 
 from __future__ import annotations
@@ -30,7 +35,8 @@ def model(key: str, **params: Any) -> RollingModel:
 
     ``key`` is one of :data:`KEYS`; ``params`` are the model's coefficients (``mu_r`` and, where
     the model has them, ``eta_r``, ``j_n``, ``stiffness`` = ``"seed" | "ai2011" | "iwashita"``,
-    ``k_roll``, ``gamma_roll``). Anything else raises :class:`demcal.ParameterError` listing the
+    ``k_roll``, ``gamma_roll``, and ``mu_r_unit`` = ``"1" | "m"``, ``"s/m" | "s"`` for ``B``).
+    Anything else raises :class:`demcal.ParameterError` listing the
     valid choices.
     """
     return rolling_model(key, params)

@@ -7,6 +7,7 @@
 
 mod common;
 use common::*;
+use dem_core::contact::rolling::MuUnit;
 use dem_core::contact::rolling::{EpsdParams, RollingStiffness};
 use dem_core::world::Partner;
 use dem_core::{InteractionParams, Material, NormalModel, RollingSpec, Simulation, Vec3};
@@ -16,7 +17,7 @@ fn bed() -> Simulation {
     let mut sim = Simulation::new(2e-5, Vec3::new(0.0, 0.0, -9.81)).unwrap();
     let m = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
     let w = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
-    let rolling = RollingSpec::C(EpsdParams { mu_r: 0.1, eta_r: 0.3, j_n: 0.4, stiffness: RollingStiffness::Seed });
+    let rolling = RollingSpec::C(EpsdParams { mu_r: 0.1, eta_r: 0.3, j_n: 0.4, stiffness: RollingStiffness::Seed, unit: MuUnit::PerRadius });
     for b in [m, w] {
         sim.set_interaction(m, b, InteractionParams::new(0.5, 0.5, NormalModel::Hertz, false, rolling).unwrap()).unwrap();
     }

@@ -7,13 +7,14 @@
 
 mod common;
 use common::*;
+use dem_core::contact::rolling::MuUnit;
 use dem_core::contact::rolling::{EpsdParams, RollingStiffness};
 use dem_core::{InteractionParams, Material, NormalModel, RollingSpec, Simulation, Vec3};
 
 fn run(with_flyer: bool, steps: u64) -> (Simulation, Vec<Vec3>) {
     let mut sim = Simulation::new(1e-6, Vec3::zeros()).unwrap();
     let m = sim.add_material(Material::new(2500.0, 1e7, 0.25).unwrap());
-    let rolling = RollingSpec::C(EpsdParams { mu_r: 0.5, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed });
+    let rolling = RollingSpec::C(EpsdParams { mu_r: 0.5, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed, unit: MuUnit::PerRadius });
     sim.set_interaction(m, m, InteractionParams::new(0.5, 0.8, NormalModel::Hertz, false, rolling).unwrap()).unwrap();
     let r = 0.005;
     let mut ps = vec![
@@ -58,7 +59,7 @@ fn changing_the_rolling_model_keeps_tangential_springs() {
     let before = sim.contacts()[0].history;
     assert!(before.tangential.spring.norm() > 0.0 && matches!(before.rolling, dem_core::contact::RollingHistory::Epsd(_)));
     let m = sim.particles().material[0];
-    let c_modified = RollingSpec::CModified(EpsdParams { mu_r: 0.5, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed });
+    let c_modified = RollingSpec::CModified(EpsdParams { mu_r: 0.5, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed, unit: MuUnit::PerRadius });
     sim.set_interaction(m, m, InteractionParams::new(0.5, 0.8, NormalModel::Hertz, false, c_modified).unwrap()).unwrap();
     sim.step().unwrap();
     let after = sim.contacts()[0].history;

@@ -5,6 +5,7 @@
 
 mod common;
 use common::*;
+use dem_core::contact::rolling::MuUnit;
 use dem_core::contact::rolling::{EpsdParams, RollingSpec, RollingStiffness};
 use dem_core::{Material, Simulation, Vec3};
 
@@ -55,7 +56,7 @@ fn same_bits(u: &[Vec3], v: &[Vec3]) -> bool {
 #[test]
 fn every_compiled_copy_of_the_pair_loop_gives_the_same_bits() {
     use std::sync::atomic::Ordering;
-    let c = RollingSpec::C(EpsdParams { mu_r: 0.05, eta_r: 0.3, j_n: 0.4, stiffness: RollingStiffness::Iwashita });
+    let c = RollingSpec::C(EpsdParams { mu_r: 0.05, eta_r: 0.3, j_n: 0.4, stiffness: RollingStiffness::Iwashita, unit: MuUnit::PerRadius });
     for rolling in [RollingSpec::None, c] {
         dem_core::world::SIMD_DISPATCH.store(true, Ordering::Relaxed);
         let widest = settle_with(2, rolling);

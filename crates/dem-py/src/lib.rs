@@ -856,10 +856,15 @@ impl RollingModel {
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         use dem_core::contact::rolling::RollingStiffness;
+        use dem_core::contact::rolling::MuUnit;
         let d = PyDict::new(py);
+        let unit = |u: MuUnit| MuUnit::keys(self.spec.key())[usize::from(u == MuUnit::Length)];
         match &self.spec {
             RollingSpec::None => {}
-            RollingSpec::A(p) | RollingSpec::B(p) | RollingSpec::D(p) => d.set_item("mu_r", p.mu_r)?,
+            RollingSpec::A(p) | RollingSpec::B(p) | RollingSpec::D(p) => {
+                d.set_item("mu_r", p.mu_r)?;
+                d.set_item("mu_r_unit", unit(p.unit))?;
+            }
             RollingSpec::C(p) | RollingSpec::CModified(p) => {
                 d.set_item("mu_r", p.mu_r)?;
                 d.set_item("eta_r", p.eta_r)?;
@@ -872,16 +877,19 @@ impl RollingModel {
                     d.set_item("j_n", p.j_n)?;
                 }
                 d.set_item("stiffness", rule)?;
+                d.set_item("mu_r_unit", unit(p.unit))?;
             }
             RollingSpec::E(p) => {
                 d.set_item("mu_r", p.mu_r)?;
                 d.set_item("k_roll", p.k_roll)?;
+                d.set_item("mu_r_unit", unit(p.unit))?;
             }
             RollingSpec::F(p) => {
                 d.set_item("mu_r", p.mu_r)?;
                 d.set_item("k_roll", p.k_roll)?;
                 d.set_item("gamma_roll", p.gamma_roll)?;
                 d.set_item("eta_r", p.eta_r)?;
+                d.set_item("mu_r_unit", unit(p.unit))?;
             }
         }
         Ok(d)
@@ -902,7 +910,7 @@ impl RollingModel {
 }
 
 /// Builds a rolling model from its key and a dict of parameters (numbers, or a text for
-/// `stiffness`).
+/// `stiffness` and `mu_r_unit`).
 #[pyfunction]
 fn rolling_model(py: Python<'_>, key: &str, params: &Bound<'_, PyDict>) -> PyResult<RollingModel> {
     let mut given = Vec::new();
@@ -915,7 +923,7 @@ fn rolling_model(py: Python<'_>, key: &str, params: &Bound<'_, PyDict>) -> PyRes
         } else if v.is_none() {
             continue;
         } else {
-            return Err(param_err(py, &name, v.repr()?, "must be a number (or a text for stiffness)"));
+            return Err(param_err(py, &name, v.repr()?, "must be a number (or a text for stiffness and mu_r_unit)"));
         };
         given.push((name, value));
     }

@@ -21,7 +21,8 @@ __all__ = ["CalibrationConfig", "Parameter", "Target", "ExecutorSpec", "load_con
 #: Criteria each built-in scene reports (the names of its ``criteria.json``).
 SCENE_CRITERIA = {
     "drawdown": ["beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg", "phi_dd_deg", "phi_dd_left_deg", "phi_dd_right_deg",
-                 "m_dd_kg", "mdot_dd_kg_s", "max_overlap_ratio", "simulated_time_s"],
+                 "m_dd_kg", "mdot_dd_kg_s", "mdot_2s_kg_s", "falling_mass_kg", "beta_geometry_bound", "max_overlap_ratio",
+                 "simulated_time_s"],
     "heap": ["angle_deg", "angle_spread_deg", "height_m", "max_overlap_ratio", "simulated_time_s"],
 }
 
@@ -204,6 +205,15 @@ def load_config(source: str | os.PathLike[str] | dict[str, Any]) -> CalibrationC
     options = dict(_mapping("scene_options", raw.get("scene_options") or {}))
     if accepted is not None:
         _unknown("scene_options", options, accepted - {"seed", "threads"})
+    if scene == "drawdown" and "rig" in options:
+        from demcal.scenes.rig import Rig
+
+        # Checked before anything runs; kept as plain data (STL paths made absolute) so every
+        # trial builds the same rig wherever it runs.
+        rig_source = options["rig"]
+        if isinstance(rig_source, str) and rig_source.endswith((".yaml", ".yml")) and not isinstance(source, dict):
+            rig_source = str((Path(source).parent / rig_source).resolve()) if not Path(rig_source).is_absolute() else rig_source
+        options["rig"] = Rig.from_dict(rig_source, where="scene_options.rig").to_dict()
     params_raw = _mapping("parameters", raw["parameters"])
     if not params_raw:
         raise parameter_error("parameters", params_raw, "must name at least one parameter")

@@ -14,7 +14,7 @@ from typing import Any, Callable
 import numpy as np
 
 from demcal.calibrate.config import CalibrationConfig, load_config
-from demcal.calibrate.search import GridSearch, initial_design, misfit, propose, within
+from demcal.calibrate.search import GridSearch, criteria_matrix, initial_design, misfit, propose, within
 from demcal.calibrate.trials import Trial, TrialSpec, TrialTable, run_trial
 
 __all__ = ["calibrate", "make_executor"]
@@ -147,7 +147,7 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
             more = initial_design(cfg, len(design) + n)  # failures so far: keep filling the space
             return [p for p in more if p not in seen][:n]
         x = np.array([[t.params[nm] for nm in cfg.names] for t in ok])
-        y = np.array([[t.criteria[tg.name] for tg in targets] for t in ok])
+        y = criteria_matrix(ok, targets)
         best = min(misfit(t.criteria, targets) for t in ok)
         pending = [_tuple(cfg, s.params) for s in running.values() if s.kind != "replicate"]
         return propose(cfg, x, y, best, seen, n, pending=pending)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from demcal.calibrate.config import CalibrationConfig
-from demcal.calibrate.search import Surrogate, candidates, misfit, within, z_scores
+from demcal.calibrate.search import Surrogate, candidates, criteria_matrix, misfit, within, z_scores
 from demcal.calibrate.trials import Trial, TrialTable
 
 __all__ = ["CalibrationResult", "write_report"]
@@ -91,7 +91,7 @@ def write_report(cfg: CalibrationConfig, table: TrialTable, out: Path, progress:
     model = None
     if len(ok) >= 3:
         x = np.array([[t.params[n] for n in cfg.names] for t in ok])
-        y = np.array([[t.criteria[tg.name] for tg in targets] for t in ok])
+        y = criteria_matrix(ok, targets)
         model = Surrogate(cfg, x, y)
     region, cand, acc = _region(cfg, model, [t for t in ok if within(t.criteria, targets)])
     with open(out / "acceptable_region.csv", "w", newline="") as f:

@@ -19,31 +19,61 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from demcal.calibrate.config import CalibrationConfig, Parameter, Target
 
-__all__ = ["misfit", "z_scores", "within", "initial_design", "Surrogate", "propose", "GridSearch"]
+__all__ = ["misfit", "z_scores", "within", "unreliable", "criteria_matrix", "UNRELIABLE_WHEN", "initial_design", "Surrogate", "propose", "GridSearch"]
 
 
 def z_scores(criteria: dict[str, float], targets: Sequence[Target]) -> np.ndarray:
     return np.array([(criteria.get(t.name, math.nan) - t.mean) / t.std for t in targets])
 
 
+#: Criteria a run reports as unreliable through a flag of its own: while the flag is set (> 0.5)
+#: the named criteria are left out of that run's misfit and out of the surrogates (the draw-down's
+#: β_DD when its flank runs from the lower box's wall to the outlet: an angle set by the box).
+UNRELIABLE_WHEN = {"beta_geometry_bound": ("beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg")}
+
+
+def unreliable(criteria: dict[str, float]) -> set[str]:
+    """The criteria this run's own flags mark as unreliable."""
+    out: set[str] = set()
+    for flag, names in UNRELIABLE_WHEN.items():
+        v = criteria.get(flag)
+        if v is not None and math.isfinite(v) and v > 0.5:
+            out.update(names)
+    return out
+
+
 def misfit(criteria: dict[str, float], targets: Sequence[Target]) -> float:
+    """Weighted mean squared z-score of the targets, those the run marks unreliable left out
+    (infinite when none is left or a reliable one is missing)."""
     z = z_scores(criteria, targets)
-    w = np.array([t.weight for t in targets])
-    if not np.all(np.isfinite(z[w > 0])):
+    skip = unreliable(criteria)
+    w = np.array([0.0 if t.name in skip else t.weight for t in targets])
+    if np.sum(w) <= 0 or not np.all(np.isfinite(z[w > 0])):
         return math.inf
-    return float(np.sum(w * z * z) / np.sum(w))
+    return float(np.sum(w[w > 0] * z[w > 0] ** 2) / np.sum(w))
 
 
 def within(criteria: dict[str, float], targets: Sequence[Target]) -> bool:
-    """Every criterion within its lab standard deviation."""
+    """Every criterion within its lab standard deviation (an unreliable one never is)."""
     z = z_scores(criteria, targets)
+    if unreliable(criteria) & {t.name for t in targets}:
+        return False
     return bool(np.all(np.isfinite(z)) and np.all(np.abs(z) <= 1.0))
+
+
+def criteria_matrix(trials: Sequence[Any], targets: Sequence[Target]) -> np.ndarray:
+    """The targets' values of finished trials (rows), NaN where a run marks one unreliable."""
+    rows = []
+    for t in trials:
+        skip = unreliable(t.criteria)
+        rows.append([math.nan if tg.name in skip else t.criteria[tg.name] for tg in targets])
+    return np.array(rows, float).reshape(len(rows), len(targets))
 
 
 def to_unit(x: np.ndarray, params: Sequence[Parameter]) -> np.ndarray:
@@ -114,9 +144,10 @@ class Surrogate:
             kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(length_scale=[0.3] * d, length_scale_bounds=(0.03, 10.0), nu=2.5) \
                 + WhiteKernel(1e-2, (1e-6, 1.0))
             gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, n_restarts_optimizer=4, random_state=cfg.seed)
+            rows = np.isfinite(y[:, k])  # runs that mark this criterion unreliable are left out
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                gp.fit(u, y[:, k])
+                gp.fit(u[rows], y[rows, k])
             self.models.append(gp)
         self._u, self._y = u, y
 
@@ -142,9 +173,10 @@ class Surrogate:
         out.models = []
         for k, gp in enumerate(self.models):
             g = GaussianProcessRegressor(kernel=gp.kernel_, normalize_y=True, optimizer=None)
+            rows = np.isfinite(out._y[:, k])
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                g.fit(out._u, out._y[:, k])
+                g.fit(out._u[rows], out._y[rows, k])
             out.models.append(g)
         return out
 

@@ -1,18 +1,24 @@
 """The draw-down test (SPEC §8), after Roessler et al. (2019), as in the seed paper.
 
-Two boxes, x = width, y = depth, z = up. The upper box (depth 100 mm) is filled and settles on a
-floor whose central slot (the outlet, 110 mm wide, full depth) is closed by a flap; the flap
-slides out along y at ``t_open`` and material drains into the lower box (depth 160 mm), forming a
-heap there (angle β_DD) and a crater in the upper box (shear angle φ_DD). The run ends when the
-flow has stopped and everything is still, or at ``t_max``.
+Two boxes, x = width, y = depth, z = up, described by a :class:`demcal.scenes.Rig` (the presets
+``seed``, today's SPEC §8 assumptions and the default, and ``magdeburg``, the rig the seed
+follows, with its variants; see ``rig.py``). The upper box is rain-filled and settles on the
+outlet plates, whose slot is closed by a flap; the flap opens at ``t_open`` (sliding, a two-leaf
+trapdoor, or instantly) and material drains into the lower box, forming a heap there (angle
+β_DD) and a crater in the upper box (shear angle φ_DD). The run ends when the flow has stopped
+and everything is still, or at ``t_max``.
 
-Stated assumptions (the seed gives only the depths and the outlet): box width 1.0 m, lower box
-height 0.18 m, upper box from 0.18 m to 0.80 m; particle–wall friction equals particle–particle
-friction unless ``mu_s_wall`` / ``mu_r_wall`` are given; the flap moves at 0.5 m/s. ``scale``
-multiplies the width and the heights (not the depths, the outlet or the particles) and the
-default particle count by scale², for quick runs. The scene reads contact overlaps only, so its
-simulation keeps no per-contact pair forces (``keep_pair_forces=True`` keeps them for
-``scene.sim.contacts()``; the results are the same bits either way).
+Particle–wall friction equals particle–particle friction unless ``mu_s_wall`` / ``mu_r_wall``
+are given; walls are rigid steel. ``scale`` multiplies the rig's widths and heights (not the
+depths, the outlet or the particles) and its fill count by scale², for quick runs.
+``mu_r_unit="m"`` reads μ_r as a length (the cap μ_r F_N; see ``demcal.rolling``);
+``convention`` names a set of such readings (:data:`CONVENTIONS`). The scene
+reads contact overlaps only, so its simulation keeps no per-contact pair forces
+(``keep_pair_forces=True`` keeps them for ``scene.sim.contacts()``; the results are the same bits
+either way).
+
+How each criterion is computed (and how the seed and the Magdeburg papers describe theirs) is in
+``docs/drawdown.md``.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import time
 import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -33,8 +39,15 @@ from demcal._core import Simulation
 from demcal.errors import parameter_error as _error
 from demcal.psd import PSD, SEED_PELLETS
 from demcal.scenes.fill import rain_fill, settle
+from demcal.scenes.rig import Rig
 
-__all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER"]
+__all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "geometry_bound", "mass_after"]
+
+#: Named readings of the seed's parameters (docs/drawdown.md, "The seed's Table 3, explained"):
+#: ``seed`` (the default), μ_r as a length (the cap μ_r F_N, so the seed's 0.0007 is 0.7 mm), the
+#: reading whose runs come closest to the seed's Table 3; ``per-radius``, μ_r dimensionless (the
+#: cap μ_r R F_N, demcal's reading before the study).
+CONVENTIONS: dict[str, dict[str, Any]] = {"seed": {"mu_r_unit": "m"}, "per-radius": {"mu_r_unit": "1"}}
 
 SEED_PARTICLES = 32370
 
@@ -78,6 +91,17 @@ class DrawDownResult:
     mass_inserted_kg: float
     settled: bool
     t_open_s: float
+    beta_geometry_bound: bool = False
+    """Whether a flank of the lower heap runs from a side wall to the outlet plates (its angle is
+    set by the box, not by the material)."""
+    beta_bound_left: bool = False
+    beta_bound_right: bool = False
+    mdot_2s_kg_s: float = float("nan")
+    """Mass discharged in the first 2 s after opening, over 2 s (the seed's "2 seconds of entire
+    falling time" read as a mean rate)."""
+    falling_mass_kg: float = float("nan")
+    """Mean mass of the falling stream (below the plates, moving down faster than 0.25 m/s) over
+    the first 2 s: another reading of the seed's "mass flow rate ... for the falling particles"."""
     flanks: dict[str, FlankFit] = field(default_factory=dict)
     mass_flow: list[tuple[float, float]] = field(default_factory=list)
     params: dict[str, Any] = field(default_factory=dict)
@@ -87,7 +111,8 @@ class DrawDownResult:
         """The ``criteria.json`` content."""
         keys = ["beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg", "phi_dd_deg", "phi_dd_left_deg", "phi_dd_right_deg",
                 "m_dd_kg", "mdot_dd_kg_s", "n_particles", "simulated_time_s", "wall_time_s", "particle_steps_per_s",
-                "max_overlap_ratio", "mass_upper_kg", "mass_lost_kg", "mass_inserted_kg", "settled", "t_open_s"]
+                "max_overlap_ratio", "mass_upper_kg", "mass_lost_kg", "mass_inserted_kg", "settled", "t_open_s",
+                "beta_geometry_bound", "beta_bound_left", "beta_bound_right", "mdot_2s_kg_s", "falling_mass_kg"]
         out: dict[str, Any] = {k: getattr(self, k) for k in keys}
         out["fit_r2"] = {k: f.r2 for k, f in self.flanks.items()}
         out["params"] = self.params
@@ -104,52 +129,52 @@ class DrawDownResult:
         lines += [f"{n:<16} {a:>8.2f} {b:>8.2f} {c:>8.2f}" for n, a, b, c in rows]
         lines.append(f"{'m_DD (kg)':<16} {'':>8} {'':>8} {self.m_dd_kg:>8.2f}")
         lines.append(f"{'mdot_DD (kg/s)':<16} {'':>8} {'':>8} {self.mdot_dd_kg_s:>8.3f}")
+        lines.append(f"{'  first 2 s':<16} {'':>8} {'':>8} {self.mdot_2s_kg_s:>8.3f}   (kg/s; falling stream {self.falling_mass_kg:.2f} kg)")
+        if self.beta_geometry_bound:
+            lines.append("beta_DD is geometry-bound: a flank runs from the lower box's wall to the outlet")
         lines.append(f"{self.n_particles} particles, {self.simulated_time_s:.2f} s simulated in {self.wall_time_s:.1f} s "
                      f"({self.particle_steps_per_s / 1e6:.2f} M particle-steps/s), largest overlap {100 * self.max_overlap_ratio:.1f} % of a radius")
         return "\n".join(lines)
 
 
 class DrawDown:
-    """The draw-down scene; every geometry value, the material and the model are keywords."""
+    """The draw-down scene on a rig; the material and the model are keywords."""
 
     #: The settings of ``demcal drawdown --quick`` (and of ``quick: true`` in a calibration).
     QUICK = dict(scale=0.4, t_max=15.0, settle_time=1.0)
 
-    def __init__(self, *, mu_r: float = 0.0007, mu_s: float = 0.75, rolling: str = "C-modified", mu_s_wall: float | None = None,
-                 mu_r_wall: float | None = None, eta_r: float = 0.3, j_n: float = 0.4, psd: PSD = SEED_PELLETS,
-                 n_particles: int | None = None, density: float = 7860.0, youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25,
-                 restitution: float = 0.75, dt: float = 1.7e-4, scale: float = 1.0, width: float = 1.0, upper_depth: float = 0.10,
-                 lower_depth: float = 0.16, lower_height: float = 0.18, upper_height: float = 0.62, outlet_width: float = 0.11,
-                 flap_speed: float = 0.5, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0,
-                 seed: int = 0, threads: int | None = None, keep_pair_forces: bool = False) -> None:
-        for name, v in (("scale", scale), ("width", width), ("upper_depth", upper_depth), ("lower_depth", lower_depth),
-                        ("lower_height", lower_height), ("upper_height", upper_height), ("outlet_width", outlet_width),
-                        ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max), ("flap_speed", flap_speed)):
+    def __init__(self, *, rig: Rig | str | Mapping[str, Any] | None = None, mu_r: float = 0.0007, mu_s: float = 0.75,
+                 rolling: str = "C-modified", convention: str = "seed", mu_r_unit: str | None = None, mu_s_wall: float | None = None, mu_r_wall: float | None = None,
+                 eta_r: float = 0.3, j_n: float = 0.4, psd: PSD = SEED_PELLETS, n_particles: int | None = None, density: float = 7860.0,
+                 youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25, restitution: float = 0.75, dt: float = 1.7e-4,
+                 scale: float = 1.0, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0, seed: int = 0,
+                 threads: int | None = None, keep_pair_forces: bool = False, quick: bool = False) -> None:
+        if quick:
+            # The quick settings, unless given explicitly (a keyword left at its default takes them).
+            scale = self.QUICK["scale"] if scale == 1.0 else scale
+            t_max = self.QUICK["t_max"] if t_max == 40.0 else t_max
+            settle_time = self.QUICK["settle_time"] if settle_time == 3.0 else settle_time
+        for name, v in (("scale", scale), ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise _error(name, v, "must be finite and > 0")
-        if mu_r < 0 or mu_s < 0:
-            raise _error("mu_r" if mu_r < 0 else "mu_s", mu_r if mu_r < 0 else mu_s, "must be >= 0")
-        self.width = width * scale
-        self.lower_height = lower_height * scale
-        self.upper_height = upper_height * scale
-        if outlet_width >= self.width:
-            raise _error("outlet_width", outlet_width, f"must be narrower than the box ({self.width} m)")
-        if lower_depth < upper_depth:
-            raise _error("lower_depth", lower_depth, f"must be at least the upper box's depth ({upper_depth} m)")
+        for name, v in (("mu_r", mu_r), ("mu_s", mu_s)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise _error(name, v, "must be finite and >= 0")
+        if convention not in CONVENTIONS:
+            raise _error("convention", convention, f"valid: {', '.join(CONVENTIONS)}")
+        if mu_r_unit is None:
+            mu_r_unit = CONVENTIONS[convention]["mu_r_unit"]
+        base = Rig.from_dict(rig)
+        self.rig = base.scaled(scale).check()
         if t_open is not None and t_open >= t_max:
             raise _error("t_open", t_open, f"must come before t_max = {t_max}")
-        self.n_particles = int(round(SEED_PARTICLES * scale**2)) if n_particles is None else int(n_particles)
-        if self.n_particles < 1:
-            raise _error("n_particles", self.n_particles, "must be >= 1")
-        capacity = 0.58 * self.width * upper_depth * self.upper_height / psd.mean_volume()
-        if self.n_particles > capacity:
-            raise _error("n_particles", self.n_particles, f"more particles than fit: the upper box holds about {int(capacity)} at a packing of 0.58")
-        self.kw = dict(mu_r=mu_r, mu_s=mu_s, rolling=rolling, mu_s_wall=mu_s if mu_s_wall is None else mu_s_wall,
+        mean_mass = psd.mean_volume() * density
+        self.n_particles = self.rig.particle_count(psd.mean_volume(), mean_mass) if n_particles is None else int(n_particles)
+        self.rig.check_fill(self.n_particles, psd.mean_volume(), where="n_particles" if n_particles is not None else "rig.fill")
+        self.kw: dict[str, Any] = dict(mu_r=mu_r, mu_s=mu_s, rolling=rolling, convention=convention, mu_r_unit=mu_r_unit, mu_s_wall=mu_s if mu_s_wall is None else mu_s_wall,
                        mu_r_wall=mu_r if mu_r_wall is None else mu_r_wall, eta_r=eta_r, j_n=j_n, density=density,
                        youngs_modulus=youngs_modulus, poisson_ratio=poisson_ratio, restitution=restitution, dt=dt, scale=scale,
-                       width=self.width, upper_depth=upper_depth, lower_depth=lower_depth, lower_height=self.lower_height,
-                       upper_height=self.upper_height, outlet_width=outlet_width, flap_speed=flap_speed, t_open=t_open, t_max=t_max,
-                       settle_time=settle_time, seed=seed, n_particles=self.n_particles)
+                       rig=self.rig.to_dict(), t_open=t_open, t_max=t_max, settle_time=settle_time, seed=seed, n_particles=self.n_particles)
         self.psd = psd
         self.threads = threads
         # The scene reads contact overlaps only; True keeps pair forces for `scene.sim.contacts()`.
@@ -157,17 +182,21 @@ class DrawDown:
         self.rolling_model = self._model(rolling, mu_r)
         self.rolling_model_wall = self._model(rolling, self.kw["mu_r_wall"])
         self.sim: Simulation | None = None
+        self.walls: dict[str, int] = {}
 
     def _model(self, key: str, mu_r: float) -> Any:
         if key == "none":
             return None
         params: dict[str, Any] = {"mu_r": mu_r}
+        if self.kw["mu_r_unit"] not in ("1", "s/m"):
+            params["mu_r_unit"] = self.kw["mu_r_unit"]
         if key in ("C", "C-modified"):
-            params.update(eta_r=self.kw["eta_r"] if hasattr(self, "kw") else 0.3, j_n=self.kw["j_n"] if hasattr(self, "kw") else 0.4)
+            params.update(eta_r=self.kw["eta_r"], j_n=self.kw["j_n"])
         return demcal.rolling.model(key, **params)
 
     # ---- building -------------------------------------------------------------------------
     def build(self) -> Simulation:
+        """The simulation with the rig's walls, the flap closed (its motion set at opening)."""
         k = self.kw
         sim = Simulation(k["dt"], threads=self.threads)
         sim.keep_pair_forces = self.keep_pair_forces
@@ -175,42 +204,29 @@ class DrawDown:
         steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
         sim.set_interaction(pel, pel, restitution=k["restitution"], sliding_friction=k["mu_s"], rolling=self.rolling_model)
         sim.set_interaction(pel, steel, restitution=k["restitution"], sliding_friction=k["mu_s_wall"], rolling=self.rolling_model_wall)
-        w, dl, du, zf, hu, s = self.width / 2, k["lower_depth"] / 2, k["upper_depth"] / 2, self.lower_height, self.upper_height, k["outlet_width"] / 2
-        top = zf + 2.0 * hu  # side walls reach above the fill so the last batches cannot spill
         self.walls = {}
-        self.walls["lower"] = sim.add_box((-w, -dl, 0.0), (w, dl, top), material=steel, inside=True)
-
-        def rect(x0, x1, y0, y1, z0, z1, axis):
-            if axis == "z":
-                v = [[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0]]
-            else:  # a wall of constant y
-                v = [[x0, y0, z0], [x1, y0, z0], [x1, y0, z1], [x0, y0, z1]]
-            return np.array(v, float), np.array([[0, 1, 2], [0, 2, 3]])
-
-        for name, y in (("front", -du), ("back", du)):
-            v, t = rect(-w, w, y, y, zf, top, "y")
-            self.walls[name] = sim.add_mesh(v, t, material=steel)
-        for name, (x0, x1) in (("floor_left", (-w, -s)), ("floor_right", (s, w))):
-            v, t = rect(x0, x1, -du, du, zf, zf, "z")
-            self.walls[name] = sim.add_mesh(v, t, material=steel)
-        v, t = rect(-s, s, -du, du, zf, zf, "z")
-        self.flap_vertices = v
+        from_stl = {w.role: w for w in self.rig.stl}
+        for name, (v, t) in self.rig.surfaces().items():
+            if name in from_stl:
+                w = from_stl[name]
+                self.walls[name] = sim.add_stl(w.path, material=steel, scale=w.scale, offset=w.offset)
+            else:
+                self.walls[name] = sim.add_mesh(v, t, material=steel)
         self.sim = sim
         self.material = pel
-        self.flap_material = steel
         return sim
 
-    def _add_flap(self, t_open: float | None) -> None:
-        """The flap closing the outlet; it slides out along y from `t_open` (None: set later)."""
+    def _open(self, t_open: float) -> None:
+        """Gives the flap its motion from `t_open` on."""
         assert self.sim is not None
-        self.walls["flap"] = self.sim.add_mesh(self.flap_vertices, np.array([[0, 1, 2], [0, 2, 3]]), material=self.flap_material)
-        if t_open is not None:
-            self._reopen(t_open)
+        for name, motion in self.rig.flap_motions(t_open).items():
+            self.sim.set_wall_motion(self.walls[name], motion)
 
     # ---- running ----------------------------------------------------------------------------
     def run(self, progress: bool = True, vtk: Any = None, vtk_every: float = 0.5) -> DrawDownResult:
         """Fills, settles, opens the flap, runs until still (or t_max) and measures."""
         k = self.kw
+        rig = self.rig
         sim = self.build()
         t_wall = time.perf_counter()
         steps0 = 0
@@ -237,20 +253,21 @@ class DrawDown:
                 last_frame[0] = sim.time
 
         diameters = self.psd.sample(self.n_particles, seed=k["seed"])
-        w, du, zf = self.width / 2, k["upper_depth"] / 2, self.lower_height
-        # The flap closes the outlet during filling.
-        self._add_flap(k["t_open"])
-        rain_fill(sim, diameters, self.material, (-w, -du, zf), (w, du, zf + self.upper_height), seed=k["seed"], on_batch=tick)
+        wu, du, zf = rig.upper.width / 2, rig.upper.depth / 2, rig.plate_top
+        if k["t_open"] is not None:
+            self._open(k["t_open"])
+        rain_fill(sim, diameters, self.material, (-wu, -du, zf), (wu, du, zf + rig.upper.height), seed=k["seed"], on_batch=tick)
         settled = settle(sim, k["settle_time"], on_check=tick)
         t_open = k["t_open"] if k["t_open"] is not None else sim.time
         if k["t_open"] is None:
-            # Re-create the flap with its opening time now known (same place, same material).
-            self._reopen(t_open)
+            self._open(t_open)
         if t_open >= k["t_max"]:
             raise _error("t_max", k["t_max"], f"filling and settling took {t_open:.2f} s: raise t_max")
         masses = sim.masses
         inserted = float(masses.sum())
+        z_out = rig.plate_bottom
         series: list[tuple[float, float]] = []
+        falling: list[tuple[float, float]] = []
         still_since = None
         last_mass = -1.0
         while sim.time < k["t_max"] - 0.5 * k["dt"]:
@@ -258,10 +275,14 @@ class DrawDown:
             tick()
             if sim.time < t_open:
                 continue
-            lower = float(masses[sim.positions[:, 2] < zf].sum())
+            pos = sim.positions
+            below = pos[:, 2] < z_out
+            lower = float(masses[below].sum())
             series.append((sim.time - t_open, lower))
+            # The falling stream: below the plates and moving down faster than 0.25 m/s.
+            falling.append((sim.time - t_open, float(masses[below & (sim.velocities[:, 2] < -0.25)].sum())))
             ke = sum(sim.kinetic_energy()) / inserted
-            if abs(lower - last_mass) < 0.5 * masses.min() and ke < 1e-4:
+            if abs(lower - last_mass) < 0.5 * masses.min() and ke < 1e-4 and sim.time - t_open > rig.opening_time:
                 still_since = sim.time if still_since is None else still_since
                 if sim.time - still_since >= 1.0:
                     break
@@ -274,47 +295,57 @@ class DrawDown:
             vtk.write(sim)
         wall = time.perf_counter() - t_wall
         steps = sim.steps - steps0
-        return self._measure(sim, series, inserted, wall, steps, max_overlap[0], settled, t_open)
+        return self._measure(sim, series, falling, inserted, wall, steps, max_overlap[0], settled, t_open)
 
-    def _reopen(self, t_open: float) -> None:
-        """Gives the closed flap its opening time, now that filling has ended."""
-        assert self.sim is not None
-        travel = 3.0 * self.kw["lower_depth"]
-        self.sim.set_wall_motion(self.walls["flap"], demcal.motion.Translate(
-            (0.0, self.kw["flap_speed"], 0.0), start=t_open, stop=t_open + travel / self.kw["flap_speed"]))
-
-    def _measure(self, sim: Simulation, series: list[tuple[float, float]], inserted: float, wall: float, steps: int,
-                 max_overlap: float, settled: bool, t_open: float) -> DrawDownResult:
+    def _measure(self, sim: Simulation, series: list[tuple[float, float]], falling: list[tuple[float, float]], inserted: float,
+                 wall: float, steps: int, max_overlap: float, settled: bool, t_open: float) -> DrawDownResult:
         k = self.kw
+        rig = self.rig
         pos, rad, m = sim.positions, sim.radii, sim.masses
-        zf, w = self.lower_height, self.width / 2
+        z_out = rig.plate_bottom
+        wl, dl = rig.lower.width / 2, rig.lower.depth / 2
+        wu, du = rig.upper.width / 2, rig.upper.depth / 2
         dmax = 2 * float(rad.max())
         dmed = self.psd.quantile(0.5, by="number")
-        band = (-k["outlet_width"] / 2, k["outlet_width"] / 2)
-        lower = pos[:, 2] < zf
-        upper = ~lower
-        inside = (np.abs(pos[:, 0]) <= w + 1e-9) & (np.abs(pos[:, 1]) <= k["lower_depth"] / 2 + 1e-9) & (pos[:, 2] >= -1e-9)
-        m_lower = float(m[lower & inside].sum())
-        m_upper = float(m[upper & inside].sum())
-        lost = float(m[~inside].sum())
+        o = rig.outlet
+        band = (o.offset - o.bottom_width / 2, o.offset + o.bottom_width / 2)
+        lower = (pos[:, 2] < z_out) & (np.abs(pos[:, 0]) <= wl + 1e-9) & (np.abs(pos[:, 1]) <= dl + 1e-9) & (pos[:, 2] >= -1e-9)
+        upper = (pos[:, 2] >= z_out) & (np.abs(pos[:, 0]) <= max(wu, wl) + 1e-9) & (np.abs(pos[:, 1]) <= max(du, dl) + 1e-9)
+        m_lower = float(m[lower].sum())
+        m_upper = float(m[upper].sum())
+        lost = float(m[~(lower | upper)].sum())
         notes = []
-        sel_l = lower & (np.abs(pos[:, 1]) < k["lower_depth"] / 2 - dmax)
-        prof_l = measure.surface_profile(pos, rad, dmed, (-w, w), sel_l)
-        bl, br = measure.flank_angles(prof_l, kind="heap", exclude=band, base=0.0)
-        sel_u = upper & (np.abs(pos[:, 1]) < k["upper_depth"] / 2 - dmax)
-        prof_u = measure.surface_profile(pos, rad, dmed, (-w, w), sel_u)
-        pl, pr = measure.flank_angles(prof_u, kind="crater", exclude=band)
+        sel_l = lower & (np.abs(pos[:, 1]) < dl - dmax)
+        prof_l = measure.surface_profile(pos, rad, dmed, (-wl, wl), sel_l)
+        # The heap's apex reaching the outlet ends the flow where the plates close the box: the
+        # outlet band is left out of the fit there; under an open drop the apex is free.
+        bl, br = measure.flank_angles(prof_l, kind="heap", exclude=band if rig.closes_lower_box else None, base=0.0)
+        sel_u = upper & (np.abs(pos[:, 1]) < du - dmax) & (pos[:, 2] >= rig.plate_top - 0.5 * dmax)
+        prof_u = measure.surface_profile(pos, rad, dmed, (-wu, wu), sel_u)
+        pl, pr = measure.flank_angles(prof_u, kind="crater", exclude=(o.offset - o.width / 2, o.offset + o.width / 2))
         flanks = {}
+        bound = {}
+        apex = float(prof_l.z.max()) if len(prof_l.z) else math.nan
         for name, f in (("beta_left", bl), ("beta_right", br), ("phi_left", pl), ("phi_right", pr)):
             flanks[name] = FlankFit(f.angle_deg, f.r2, f.n_points, float(f.slope), float(f.intercept),
                                     (float(f.x.min()), float(f.x.max())) if f.n_points else (math.nan, math.nan))
             if not f.ok:
                 notes.append(f"{name}: poor fit ({f.n_points} points, R² = {f.r2:.2f}); treat the angle with care")
+        for name, f in (("left", bl), ("right", br)):
+            bound[name] = geometry_bound(f, -wl if name == "left" else wl, apex, z_out, dmax)
+        if bound["left"] or bound["right"]:
+            sides = " and ".join(s for s in ("left", "right") if bound[s])
+            notes.append(f"beta_DD is set by the box, not the material: the {sides} flank runs from the lower box's side wall up to the "
+                         "outlet plates (a larger lower box, or the magdeburg rig, gives a free heap)")
         for prof, where in ((prof_l, "lower"), (prof_u, "upper")):
             if prof.strays:
                 notes.append(f"{prof.strays} stray particle(s) left out of the {where} surface")
         t, mm = np.array([s[0] for s in series]), np.array([s[1] for s in series])
         rate, _, r2 = measure.flow_rate(t, mm)
+        two = mass_after(t, mm, 2.0)
+        tf, mf = np.array([s[0] for s in falling]), np.array([s[1] for s in falling])
+        early = tf <= 2.0 + 1e-9
+        falling_mass = float(mf[early].mean()) if early.any() else math.nan
         if max_overlap > 0.05:
             notes.append(f"largest overlap {100 * max_overlap:.1f} % of a radius: the particles are too soft for this load "
                          "(E = {:.3g} Pa); results may depend on stiffness".format(k["youngs_modulus"]))
@@ -330,6 +361,8 @@ class DrawDown:
             m_dd_kg=m_lower, mdot_dd_kg_s=rate, n_particles=sim.n_particles, simulated_time_s=sim.time, wall_time_s=wall,
             particle_steps_per_s=sim.n_particles * steps / wall if wall > 0 else math.nan, max_overlap_ratio=max_overlap,
             mass_upper_kg=m_upper, mass_lost_kg=lost, mass_inserted_kg=inserted, settled=settled, t_open_s=t_open,
+            beta_geometry_bound=bool(bound["left"] or bound["right"]), beta_bound_left=bool(bound["left"]), beta_bound_right=bool(bound["right"]),
+            mdot_2s_kg_s=two / 2.0 if math.isfinite(two) else math.nan, falling_mass_kg=falling_mass,
             flanks=flanks, mass_flow=series, params=dict(k), warnings=notes)
 
     # ---- output -------------------------------------------------------------------------
@@ -342,9 +375,29 @@ class DrawDown:
             f.write("time_after_opening_s,mass_lower_box_kg\n")
             for t, m in result.mass_flow:
                 f.write(f"{t:.6g},{m:.6g}\n")
+        assert self.sim is not None
         try:
             from demcal.scenes.pictures import drawdown_pictures
-        except ImportError:
-            return
-        assert self.sim is not None
-        drawdown_pictures(self, result, out)
+
+            drawdown_pictures(self, result, out)
+        except ImportError as e:  # the criteria are written; the pictures are optional
+            warnings.warn(f"no pictures written ({e}); pip install matplotlib for them", RuntimeWarning, stacklevel=2)
+
+
+def geometry_bound(flank: Any, wall_x: float, apex_z: float, plate_z: float, d_max: float) -> bool:
+    """Whether a lower-heap flank's angle is set by the box: its toe (where the fitted line meets
+    the floor, z = 0) within one largest diameter of the side wall at ``wall_x`` (or beyond it)
+    and the heap's apex within one largest diameter of the plates' underside ``plate_z``."""
+    if not (flank.n_points >= 2 and math.isfinite(flank.slope) and flank.slope != 0 and math.isfinite(apex_z)):
+        return False
+    x_toe = -flank.intercept / flank.slope
+    toe_at_wall = abs(x_toe) >= abs(wall_x) - d_max
+    return bool(toe_at_wall and apex_z >= plate_z - d_max)
+
+
+def mass_after(t: np.ndarray, m: np.ndarray, after: float) -> float:
+    """The discharged mass `after` seconds after the opening, interpolated in the series (NaN if
+    the run ended before)."""
+    if len(t) == 0 or t[-1] < after - 1e-9:
+        return math.nan
+    return float(np.interp(after, t, m))

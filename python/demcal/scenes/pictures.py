@@ -20,19 +20,29 @@ def drawdown_pictures(scene: Any, result: Any, out: Path) -> None:
     from matplotlib.patches import Circle
 
     sim = scene.sim
+    rig = scene.rig
     pos, rad = sim.positions, sim.radii
-    w, zf, zt = scene.width / 2, scene.lower_height, scene.lower_height + scene.upper_height
+    wl, wu = rig.lower.width / 2, rig.upper.width / 2
+    w = max(wl, wu)
+    zb, zp, zt = rig.plate_bottom, rig.plate_top, rig.top
     fig, ax = plt.subplots(figsize=(10, 10 * (zt + 0.05) / (2 * w + 0.1)))
     order = np.argsort(pos[:, 1])  # far particles first
-    colours = np.where(pos[order, 2] < zf, 0.3, 0.7)
+    colours = np.where(pos[order, 2] < zb, 0.3, 0.7)
     pc = PatchCollection([Circle((pos[i, 0], pos[i, 2]), rad[i]) for i in order], cmap="copper", alpha=0.9, linewidths=0)
     pc.set_array(colours)
     pc.set_clim(0, 1)
     ax.add_collection(pc)
-    s = scene.kw["outlet_width"] / 2
-    ax.plot([-w, -w, w, w], [zt, 0, 0, zt], "k-", lw=2)
-    ax.plot([-w, -s], [zf, zf], "k-", lw=3)
-    ax.plot([s, w], [zf, zf], "k-", lw=3)
+    o = rig.outlet
+    s0, s1 = o.offset - o.width / 2, o.offset + o.width / 2
+    b0, b1 = o.offset - o.bottom_width / 2, o.offset + o.bottom_width / 2
+    ax.plot([-wl, -wl, wl, wl], [rig.lower.height, 0, 0, rig.lower.height], "k-", lw=2)
+    ax.plot([-wu, -wu], [zp, zt], "k-", lw=2)
+    ax.plot([wu, wu], [zp, zt], "k-", lw=2)
+    # The plates, in section (bevelled slot edges), drawn at least 3 mm thick to be seen.
+    lift = max(zp - zb, 0.003)
+    ax.fill([-w, s0, b0, -w], [zb + lift, zb + lift, zb, zb], color="k")
+    ax.fill([s1, w, w, b1], [zb + lift, zb + lift, zb, zb], color="k")
+    bound = " (geometry-bound)" if result.beta_geometry_bound else ""
     for name, f in result.flanks.items():
         if not np.isfinite(f.angle_deg):
             continue
@@ -46,7 +56,7 @@ def drawdown_pictures(scene: Any, result: Any, out: Path) -> None:
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("z (m)")
-    ax.set_title(f"draw-down: β_DD = {result.beta_dd_deg:.1f}°, φ_DD = {result.phi_dd_deg:.1f}°, "
+    ax.set_title(f"draw-down ({rig.name}): β_DD = {result.beta_dd_deg:.1f}°{bound}, φ_DD = {result.phi_dd_deg:.1f}°, "
                  f"m_DD = {result.m_dd_kg:.2f} kg, ṁ_DD = {result.mdot_dd_kg_s:.2f} kg/s")
     fig.tight_layout()
     fig.savefig(out / "drawdown.png", dpi=110)

@@ -812,7 +812,7 @@ where
 mod tests {
     use super::*;
     use crate::contact::rolling::type_c::TypeC;
-    use crate::contact::rolling::{Bodies, EpsdHistory, EpsdParams, NoRolling, RollingSpec, RollingStiffness};
+    use crate::contact::rolling::{Bodies, EpsdHistory, EpsdParams, MuUnit, NoRolling, RollingSpec, RollingStiffness};
     use crate::contact::{resolve_detailed, ContactInput};
     use crate::material::EffectiveModuli;
 
@@ -967,17 +967,20 @@ mod tests {
 
     #[test]
     fn lanes_give_the_bits_of_one_contact_at_a_time_with_model_c() {
-        let c = |mu_r: f64, eta_r: f64, stiffness| RollingSpec::C(EpsdParams { mu_r, eta_r, j_n: 0.4, stiffness });
+        let c = |mu_r: f64, eta_r: f64, stiffness, unit| RollingSpec::C(EpsdParams { mu_r, eta_r, j_n: 0.4, stiffness, unit });
+        let (r, l) = (MuUnit::PerRadius, MuUnit::Length);
         let p = [
-            params(c(0.0007, 0.0, RollingStiffness::Iwashita), false),
-            params(c(0.05, 0.3, RollingStiffness::Seed), false),
-            params(c(0.3, 0.3, RollingStiffness::Ai2011), true),
-            params(c(0.0, 0.0, RollingStiffness::Iwashita), false),
+            params(c(0.0007, 0.0, RollingStiffness::Iwashita, l), false),
+            params(c(0.05, 0.3, RollingStiffness::Seed, r), false),
+            params(c(0.3, 0.3, RollingStiffness::Ai2011, r), true),
+            params(c(0.0, 0.0, RollingStiffness::Iwashita, r), false),
+            params(c(0.0005, 0.3, RollingStiffness::Ai2011, l), false),
+            params(c(0.0007, 0.3, RollingStiffness::Seed, l), true),
         ];
         let fresh = |rng: &mut Rng| EpsdHistory { spring: if rng.next() < 0.3 { Vec3::zeros() } else { rng.v(1e-5) } };
-        // Two material pairs side by side (each pair of the four), then one shared pair: the
-        // coefficients splat (each stiffness rule). Then four lanes: all four pairs in turn
-        // side by side, and each shared.
+        // Two material pairs side by side (each pair of the six), then one shared pair: the
+        // coefficients splat (each stiffness rule, μ_r per radius and as a length). Then four
+        // lanes: four pairs in turn side by side, and each shared.
         for a in 0..p.len() {
             for b in 0..p.len() {
                 if a != b {
@@ -988,7 +991,7 @@ mod tests {
         }
         if four_lanes() {
             for a in 0..p.len() {
-                same_bits::<TypeC, 4>(std::array::from_fn(|l| p[(a + l) % 4]), false, fresh);
+                same_bits::<TypeC, 4>(std::array::from_fn(|l| p[(a + l) % p.len()]), false, fresh);
                 same_bits::<TypeC, 4>([p[a]; 4], true, fresh);
             }
         }

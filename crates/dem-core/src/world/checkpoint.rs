@@ -19,7 +19,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"DEMCALCK";
 /// Bumped whenever the serialised layout changes.
-const FORMAT: u32 = 9;
+const FORMAT: u32 = 10;
 
 fn err(path: &Path, reason: impl std::fmt::Display) -> DemError {
     DemError::Checkpoint { path: path.display().to_string(), reason: reason.to_string() }

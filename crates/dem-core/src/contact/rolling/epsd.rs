@@ -4,7 +4,7 @@
 //! fully mobilised: M_k ← M_m M_k/‖M_k‖ and no dashpot; otherwise M_d = −C_r ω_r.
 //! M = M_k + M_d. Units: k_r N·m/rad, M_m N·m, C_r N·m·s/rad, ω_r rad/s, Δt s.
 
-use super::in_plane;
+use super::{in_plane, MuUnit};
 use crate::contact::lanes::{self, Simd, F, V, W};
 use crate::math::Vec3;
 
@@ -14,7 +14,8 @@ pub enum RollingStiffness {
     /// The seed paper's: k_r = 2 J_n R_r F_N (N·m/rad).
     #[default]
     Seed,
-    /// Ai et al. (2011), LIGGGHTS `epsd`: k_r = 2.25 k_n μ_r² R_r², k_n = F_el/δ.
+    /// Ai et al. (2011), LIGGGHTS `epsd`: k_r = 2.25 k_n μ_r² R_r², k_n = F_el/δ (2.25 k_n μ_r²
+    /// with μ_r a length: the radius that stays is the one μ_r multiplies, none).
     Ai2011,
     /// Iwashita & Oda (1998), LIGGGHTS `epsd2`: k_r = S_t R_r².
     Iwashita,
@@ -29,7 +30,10 @@ impl RollingStiffness {
     pub fn k_r(&self, p: &EpsdParams, r: f64, normal_load: f64, k_n: f64, s_t: f64) -> f64 {
         match self {
             RollingStiffness::Seed => 2.0 * p.j_n * r * normal_load,
-            RollingStiffness::Ai2011 => 2.25 * k_n * p.mu_r * p.mu_r * r * r,
+            RollingStiffness::Ai2011 => {
+                let a = p.unit.arm_radius(r);
+                2.25 * k_n * p.mu_r * p.mu_r * a * a
+            }
             RollingStiffness::Iwashita => s_t * r * r,
         }
     }
@@ -42,7 +46,10 @@ impl RollingStiffness {
     {
         match self {
             RollingStiffness::Seed => F::splat(2.0 * p.j_n) * r * normal_load,
-            RollingStiffness::Ai2011 => F::splat(2.25) * k_n * F::splat(p.mu_r) * F::splat(p.mu_r) * r * r,
+            RollingStiffness::Ai2011 => {
+                let a = if p.unit == MuUnit::Length { F::splat(1.0) } else { r };
+                F::splat(2.25) * k_n * F::splat(p.mu_r) * F::splat(p.mu_r) * a * a
+            }
             RollingStiffness::Iwashita => s_t * r * r,
         }
     }
@@ -59,6 +66,8 @@ pub struct EpsdParams {
     pub j_n: f64,
     /// Rolling-stiffness rule.
     pub stiffness: RollingStiffness,
+    /// What μ_r multiplies (the cap μ_r R F_N, or μ_r F_N with μ_r in m).
+    pub unit: MuUnit,
 }
 
 /// Spring torque of one EPSD spring, N·m (global frame, tangent plane).

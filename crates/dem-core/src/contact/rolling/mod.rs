@@ -336,11 +336,50 @@ pub trait RollingModel: Send + Sync {
     }
 }
 
+/// What μ_r is multiplied by to give the torque arm of a model's cap (SPEC §5; the issue on
+/// the seed's conventions): the contact's radius (the default: μ_r R F_N, μ_r dimensionless, or
+/// s/m for model B) or nothing (μ_r F_N: μ_r is itself the arm, a length in m, or s for model B),
+/// as the seed paper's group-D equation has it. In every model the product μ_r·R that the
+/// default reading forms is replaced by μ_r (see `docs/rolling_models.md`): A, C, C-modified, D
+/// cap the torque at μ_r F_N; B's torque is μ_r F_N R_r ω_r; E and F cap the rolling force at
+/// μ_r F_N / R_r (so the torque at μ_r F_N); the `ai2011` stiffness becomes 2.25 k_n μ_r².
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum MuUnit {
+    /// μ_r multiplies the radius (dimensionless; s/m for B).
+    #[default]
+    PerRadius,
+    /// μ_r is the arm itself (m; s for B).
+    Length,
+}
+
+impl MuUnit {
+    /// The names users type for `mu_r_unit` (B: `s/m`, `s`).
+    pub fn keys(model: &str) -> [&'static str; 2] {
+        if model == "B" {
+            ["s/m", "s"]
+        } else {
+            ["1", "m"]
+        }
+    }
+
+    /// The radius that μ_r multiplies: `r`, or 1 for a length (exactly: x·1 = x in floats, so
+    /// the default reading keeps its bits).
+    #[inline(always)]
+    pub fn arm_radius(self, r: f64) -> f64 {
+        match self {
+            MuUnit::PerRadius => r,
+            MuUnit::Length => 1.0,
+        }
+    }
+}
+
 /// Parameters of model A, B or D: one coefficient μ_r.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FrictionParams {
-    /// μ_r (dimensionless for A and D; s/m for B).
+    /// μ_r (dimensionless for A and D; s/m for B; m, or s for B, with [`MuUnit::Length`]).
     pub mu_r: f64,
+    /// What μ_r multiplies.
+    pub unit: MuUnit,
 }
 
 /// The rolling-resistance model of a material pair, with its coefficients.
@@ -583,5 +622,60 @@ pub(crate) mod test_support {
         let t = once::<M>(p, &pair_input(w, -w, 1e-5));
         assert!(t.on_i.dot(&w) < 0.0, "torque on i opposes rolling: {:?}", t.on_i);
         assert!(t.on_j.dot(&(-w)) < 0.0, "torque on j opposes its rolling: {:?}", t.on_j);
+    }
+}
+
+#[cfg(test)]
+mod mu_r_unit_tests {
+    use super::test_support::*;
+    use super::*;
+
+    /// The torque of every model after `steps` steps of steady rolling from a fresh history.
+    fn run(spec: &RollingSpec, c: &RollingInput, steps: usize) -> RollingTorque {
+        let mut h = RollingHistory::default();
+        let mut t = RollingTorque::default();
+        for _ in 0..steps {
+            t = AnyRolling::torque(spec, c, &mut h);
+        }
+        t
+    }
+
+    /// μ_r given as a length ℓ gives, in every model, the torque of the dimensionless reading
+    /// with μ_r = ℓ/R, where R is the radius that model multiplies μ_r by (R_r for A, B, C, E, F;
+    /// each particle's own R_p for C-modified and D, checked on a pair of unequal spheres whose
+    /// R_p differ, so the two readings cannot be the same by a shared factor).
+    #[test]
+    fn a_length_is_the_per_radius_reading_divided_by_the_radius_the_model_uses() {
+        let text = |t: &str| ("mu_r_unit".to_string(), ParamValue::Text(t.into()));
+        let num = |n: &str, x: f64| (n.to_string(), ParamValue::Number(x));
+        let ell = 7e-4;
+        let w = Vec3::new(3.0, -2.0, 0.0);
+        for key in ["A", "B", "C", "E", "F"] {
+            let c = pair_input(w, -w, 1e-5);
+            let len = RollingSpec::build(key, &[num("mu_r", ell), text(MuUnit::keys(key)[1])]).unwrap();
+            let per = RollingSpec::build(key, &[num("mu_r", ell / c.radius)]).unwrap();
+            let (a, b) = (run(&len, &c, 2000), run(&per, &c, 2000));
+            for (x, y) in [(a.on_i, b.on_i), (a.on_j, b.on_j)] {
+                assert!((x - y).norm() <= 1e-12 * y.norm().max(1e-30), "{key}: {x:?} against {y:?}");
+            }
+            assert!(a.on_i.norm() > 0.0, "{key} gives a torque");
+        }
+        for key in ["C-modified", "D"] {
+            // j is twice i's size: the per-radius reading would need μ_r = ℓ/R_i on i and ℓ/R_j on j.
+            let mut c = pair_input(w, -w, 1e-5);
+            c.bodies.radius_j = 2.0 * c.bodies.radius_i;
+            c.bodies.mass_j *= 8.0;
+            c.bodies.inertia_j *= 32.0;
+            let len = RollingSpec::build(key, &[num("mu_r", ell), text("m")]).unwrap();
+            let a = run(&len, &c, 20000);
+            for (torque, r) in [(a.on_i, c.radius_i), (a.on_j, c.radius_j)] {
+                let per = RollingSpec::build(key, &[num("mu_r", ell / r)]).unwrap();
+                let b = run(&per, &c, 20000);
+                let want = if r == c.radius_i { b.on_i } else { b.on_j };
+                assert!((torque - want).norm() <= 1e-12 * want.norm(), "{key}: {torque:?} against {want:?}");
+                // Saturated: the cap is ℓ F_N whatever the radius.
+                assert!((torque.norm() - ell * c.normal_load).abs() < 1e-12, "{key}: |M| = {} against ℓ F_N = {}", torque.norm(), ell);
+            }
+        }
     }
 }

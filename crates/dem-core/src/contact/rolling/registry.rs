@@ -2,7 +2,7 @@
 //! that turns a key and named parameters into a [`RollingSpec`], refusing anything else with
 //! the valid choices in the message.
 
-use super::{EpsdParams, FrictionParams, RollingSpec, RollingStiffness, SliderParams};
+use super::{EpsdParams, FrictionParams, MuUnit, RollingSpec, RollingStiffness, SliderParams};
 use crate::error::{DemError, Result};
 
 /// One parameter of a model.
@@ -45,18 +45,30 @@ const J_N: ParamInfo = ParamInfo { name: "j_n", unit: "1", default: "0.4", doc: 
 const STIFFNESS: ParamInfo = ParamInfo { name: "stiffness", unit: "text", default: "seed", doc: "k_r rule: seed | ai2011 | iwashita" };
 const K_ROLL: ParamInfo = ParamInfo { name: "k_roll", unit: "N/m", default: "S_t", doc: "rolling spring stiffness (default: tangential stiffness)" };
 const GAMMA_ROLL: ParamInfo = ParamInfo { name: "gamma_roll", unit: "N*s/m", default: "2 eta_r sqrt(m* k_roll)", doc: "rolling dashpot coefficient" };
+const MU_R_UNIT: ParamInfo = ParamInfo {
+    name: "mu_r_unit",
+    unit: "text",
+    default: "1",
+    doc: "1: the cap is mu_r R F_N; m: mu_r is the torque arm itself, the cap mu_r F_N (the seed paper's reading)",
+};
+const MU_R_UNIT_B: ParamInfo =
+    ParamInfo { name: "mu_r_unit", unit: "text", default: "s/m", doc: "s/m: M = mu_r R F_N R w; s: mu_r is the product mu_r R, M = mu_r F_N R w" };
 const ETA_R_F: ParamInfo = ParamInfo { name: "eta_r", unit: "1", default: "0.3", doc: "damping ratio of the default gamma_roll" };
 
 /// Every model, in documentation order.
 pub const REGISTRY: &[ModelInfo] = &[
     ModelInfo { key: "none", group: "no rolling resistance", params: &[] },
-    ModelInfo { key: "A", group: "constant directional torque", params: &[MU_R] },
-    ModelInfo { key: "B", group: "viscous", params: &[MU_R_B] },
-    ModelInfo { key: "C", group: "elastic-plastic spring-dashpot (EPSD)", params: &[MU_R, ETA_R, J_N, STIFFNESS] },
-    ModelInfo { key: "C-modified", group: "EPSD with each particle's own quantities (seed paper)", params: &[MU_R, ETA_R, J_N, STIFFNESS] },
-    ModelInfo { key: "D", group: "individual angular velocity", params: &[MU_R] },
-    ModelInfo { key: "E", group: "rolling-velocity spring", params: &[MU_R, K_ROLL] },
-    ModelInfo { key: "F", group: "spring-dashpot-slider (LAMMPS rolling sds)", params: &[MU_R, K_ROLL, GAMMA_ROLL, ETA_R_F] },
+    ModelInfo { key: "A", group: "constant directional torque", params: &[MU_R, MU_R_UNIT] },
+    ModelInfo { key: "B", group: "viscous", params: &[MU_R_B, MU_R_UNIT_B] },
+    ModelInfo { key: "C", group: "elastic-plastic spring-dashpot (EPSD)", params: &[MU_R, ETA_R, J_N, STIFFNESS, MU_R_UNIT] },
+    ModelInfo {
+        key: "C-modified",
+        group: "EPSD with each particle's own quantities (seed paper)",
+        params: &[MU_R, ETA_R, J_N, STIFFNESS, MU_R_UNIT],
+    },
+    ModelInfo { key: "D", group: "individual angular velocity", params: &[MU_R, MU_R_UNIT] },
+    ModelInfo { key: "E", group: "rolling-velocity spring", params: &[MU_R, K_ROLL, MU_R_UNIT] },
+    ModelInfo { key: "F", group: "spring-dashpot-slider (LAMMPS rolling sds)", params: &[MU_R, K_ROLL, GAMMA_ROLL, ETA_R_F, MU_R_UNIT] },
 ];
 
 struct Given<'a> {
@@ -101,6 +113,19 @@ pub fn build(key: &str, params: &[(String, ParamValue)]) -> Result<RollingSpec> 
     }
     let g = Given { model, params };
     let mu = || -> Result<f64> { Ok(g.number("mu_r", None, false)?.expect("required")) };
+    let valid_units = MuUnit::keys(key);
+    let unit = match params.iter().find(|(n, _)| n == "mu_r_unit") {
+        None => MuUnit::PerRadius,
+        Some((_, ParamValue::Text(t))) if t == valid_units[0] => MuUnit::PerRadius,
+        Some((_, ParamValue::Text(t))) if t == valid_units[1] => MuUnit::Length,
+        Some((_, v)) => {
+            let shown = match v {
+                ParamValue::Text(t) => t.clone(),
+                ParamValue::Number(x) => x.to_string(),
+            };
+            return Err(DemError::param("mu_r_unit", shown, format!("rolling model {key} takes '{}' or '{}'", valid_units[0], valid_units[1])));
+        }
+    };
     let epsd = || -> Result<EpsdParams> {
         let stiffness = match params.iter().find(|(n, _)| n == "stiffness") {
             None => RollingStiffness::Seed,
@@ -120,6 +145,7 @@ pub fn build(key: &str, params: &[(String, ParamValue)]) -> Result<RollingSpec> 
             eta_r: g.number("eta_r", Some(0.3), false)?.expect("default"),
             j_n: g.number("j_n", Some(0.4), true)?.expect("default"),
             stiffness,
+            unit,
         })
     };
     let slider = || -> Result<SliderParams> {
@@ -128,15 +154,16 @@ pub fn build(key: &str, params: &[(String, ParamValue)]) -> Result<RollingSpec> 
             k_roll: g.number("k_roll", None, true)?,
             gamma_roll: g.number("gamma_roll", None, false)?,
             eta_r: g.number("eta_r", Some(0.3), false)?.expect("default"),
+            unit,
         })
     };
     Ok(match key {
         "none" => RollingSpec::None,
-        "A" => RollingSpec::A(FrictionParams { mu_r: mu()? }),
-        "B" => RollingSpec::B(FrictionParams { mu_r: mu()? }),
+        "A" => RollingSpec::A(FrictionParams { mu_r: mu()?, unit }),
+        "B" => RollingSpec::B(FrictionParams { mu_r: mu()?, unit }),
         "C" => RollingSpec::C(epsd()?),
         "C-modified" => RollingSpec::CModified(epsd()?),
-        "D" => RollingSpec::D(FrictionParams { mu_r: mu()? }),
+        "D" => RollingSpec::D(FrictionParams { mu_r: mu()?, unit }),
         "E" => RollingSpec::E(slider()?),
         "F" => RollingSpec::F(slider()?),
         _ => unreachable!("key checked against the registry"),
@@ -177,5 +204,27 @@ mod tests {
         assert_eq!(err("C", &[num("mu_r", 0.1), num("j_n", 0.4), ("stiffness".into(), ParamValue::Text("iwashita".into()))]).0, "j_n");
         assert_eq!(err("E", &[num("mu_r", 0.1), num("gamma_roll", 1.0)]).0, "gamma_roll");
         assert_eq!(err("F", &[num("mu_r", 0.1), num("k_roll", 0.0)]).0, "k_roll");
+        let text = |n: &str, t: &str| (n.to_string(), ParamValue::Text(t.into()));
+        let (n, r) = err("A", &[num("mu_r", 0.1), text("mu_r_unit", "mm")]);
+        assert_eq!(n, "mu_r_unit");
+        assert!(r.contains("'1' or 'm'"), "{r}");
+        assert!(err("B", &[num("mu_r", 0.1), text("mu_r_unit", "m")]).1.contains("'s/m' or 's'"));
+        assert_eq!(err("D", &[num("mu_r", 0.1), num("mu_r_unit", 1.0)]).0, "mu_r_unit");
+    }
+
+    #[test]
+    fn mu_r_unit_is_read_for_every_model() {
+        let text = |n: &str, t: &str| (n.to_string(), ParamValue::Text(t.into()));
+        for m in REGISTRY.iter().filter(|m| m.key != "none") {
+            let [per_radius, length] = MuUnit::keys(m.key);
+            let unit = |t: &str| match build(m.key, &[num("mu_r", 0.1), text("mu_r_unit", t)]).unwrap() {
+                RollingSpec::A(p) | RollingSpec::B(p) | RollingSpec::D(p) => p.unit,
+                RollingSpec::C(p) | RollingSpec::CModified(p) => p.unit,
+                RollingSpec::E(p) | RollingSpec::F(p) => p.unit,
+                RollingSpec::None => unreachable!(),
+            };
+            assert_eq!(unit(per_radius), MuUnit::PerRadius, "{}", m.key);
+            assert_eq!(unit(length), MuUnit::Length, "{}", m.key);
+        }
     }
 }

@@ -5,7 +5,7 @@
 //! ξ_r ← −(F_r + γ_roll v_roll)/k_roll. Torque M = R_r n × F_r on i, −M on j.
 //! Units: k_roll N/m, γ_roll N·s/m, ξ_r m, F_r N.
 
-use super::{in_plane, RollingInput, RollingTorque};
+use super::{in_plane, MuUnit, RollingInput, RollingTorque};
 use crate::math::Vec3;
 
 /// Coefficients of models E and F.
@@ -19,6 +19,9 @@ pub struct SliderParams {
     pub gamma_roll: Option<f64>,
     /// η_r for the default γ_roll, dimensionless.
     pub eta_r: f64,
+    /// What μ_r multiplies: the force cap μ_r F_N (torque μ_r R_r F_N), or μ_r F_N / R_r with
+    /// μ_r in m (torque cap μ_r F_N).
+    pub unit: MuUnit,
 }
 
 /// Rolling displacement of a contact, m (global frame, tangent plane).
@@ -37,7 +40,10 @@ pub fn update(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory, gamma: 
     let g = gamma(k);
     let mut xi = in_plane(&h.spring, &n) + v_roll * c.dt;
     let mut f = -xi * k - v_roll * g;
-    let cap = p.mu_r * c.normal_load;
+    let cap = match p.unit {
+        MuUnit::PerRadius => p.mu_r * c.normal_load,
+        MuUnit::Length => p.mu_r * c.normal_load / c.radius,
+    };
     let f2 = f.norm_squared();
     if f2 > cap * cap {
         f *= if f2 > 0.0 { cap / f2.sqrt() } else { 0.0 };

@@ -17,17 +17,18 @@ impl RollingModel for TypeA {
     #[inline(always)]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         let dir = unit_or_zero(&c.relative_rolling());
-        RollingTorque::pair(-dir * (p.mu_r * c.radius * c.normal_load))
+        RollingTorque::pair(-dir * (p.mu_r * p.unit.arm_radius(c.radius) * c.normal_load))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
+    use super::super::MuUnit;
     use super::*;
     use crate::Vec3;
 
-    const P: FrictionParams = FrictionParams { mu_r: 0.1 };
+    const P: FrictionParams = FrictionParams { mu_r: 0.1, unit: MuUnit::PerRadius };
 
     #[test]
     fn common() {

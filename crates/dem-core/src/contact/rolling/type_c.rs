@@ -11,7 +11,7 @@
 //! History: the spring torque M_k (N·m, tangent plane). Source: SPEC §5; the seed paper eq. 6–10.
 
 use super::epsd::{self, EpsdHistory, EpsdParams};
-use super::{RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
+use super::{MuUnit, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
 use crate::contact::lanes::{self, RollingLanes, Simd, F, V, W};
 
 /// Marker of model C.
@@ -30,7 +30,7 @@ impl RollingModel for TypeC {
             let inv_i = 1.0 / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + 1.0 / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
             2.0 * p.eta_r * (k_r / inv_i).sqrt()
         };
-        let m_max = p.mu_r * c.radius * c.normal_load;
+        let m_max = p.mu_r * p.unit.arm_radius(c.radius) * c.normal_load;
         RollingTorque::pair(epsd::update(h, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt))
     }
     #[inline(always)]
@@ -56,7 +56,12 @@ impl RollingModel for TypeC {
         } else {
             F::splat(0.0)
         };
-        let m_max = lanes::gather(p, one, |q| q.mu_r) * c.radius * c.normal_load;
+        let arm = match one {
+            Some(q) if q.unit == MuUnit::Length => F::splat(1.0),
+            Some(_) => c.radius,
+            None => F::from_fn(|l| p[l].unit.arm_radius(c.radius.lane(l))),
+        };
+        let m_max = lanes::gather(p, one, |q| q.mu_r) * arm * c.normal_load;
         let m = epsd::update_lanes(prev, next, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt);
         (m, -m)
     }
@@ -66,10 +71,11 @@ impl RollingModel for TypeC {
 mod tests {
     use super::super::test_support::*;
     use super::super::RollingStiffness;
+    use super::super::MuUnit;
     use super::*;
     use crate::Vec3;
 
-    const P: EpsdParams = EpsdParams { mu_r: 0.1, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed };
+    const P: EpsdParams = EpsdParams { mu_r: 0.1, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed, unit: MuUnit::PerRadius };
 
     #[test]
     fn common() {

@@ -33,7 +33,7 @@ fn own(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory, omega: &Vec3, r: f
     let k_r = p.stiffness.k_r(p, r, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
     let inertia = 0.4 * m * r * r;
     let c_r = if p.eta_r == 0.0 { 0.0 } else { 2.0 * p.eta_r * (inertia * k_r).sqrt() };
-    epsd::update(h, &c.normal, &rolling_part(omega, &c.normal), k_r, p.mu_r * r * c.normal_load, c_r, c.dt)
+    epsd::update(h, &c.normal, &rolling_part(omega, &c.normal), k_r, p.mu_r * p.unit.arm_radius(r) * c.normal_load, c_r, c.dt)
 }
 
 impl RollingModel for TypeCModified {
@@ -62,9 +62,10 @@ impl RollingModel for TypeCModified {
 mod tests {
     use super::super::test_support::*;
     use super::super::RollingStiffness;
+    use super::super::MuUnit;
     use super::*;
 
-    const P: EpsdParams = EpsdParams { mu_r: 0.1, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed };
+    const P: EpsdParams = EpsdParams { mu_r: 0.1, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed, unit: MuUnit::PerRadius };
 
     #[test]
     fn common() {

@@ -19,7 +19,7 @@ impl RollingModel for TypeD {
     #[inline(always)]
     fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
         let n = &c.normal;
-        let own = |w: &Vec3, r: f64| -unit_or_zero(&rolling_part(w, n)) * (p.mu_r * r * c.normal_load);
+        let own = |w: &Vec3, r: f64| -unit_or_zero(&rolling_part(w, n)) * (p.mu_r * p.unit.arm_radius(r) * c.normal_load);
         if c.wall {
             return RollingTorque { on_i: own(&(c.omega_i - c.omega_j), c.radius_i), on_j: Vec3::zeros() };
         }
@@ -30,9 +30,10 @@ impl RollingModel for TypeD {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
+    use super::super::MuUnit;
     use super::*;
 
-    const P: FrictionParams = FrictionParams { mu_r: 0.1 };
+    const P: FrictionParams = FrictionParams { mu_r: 0.1, unit: MuUnit::PerRadius };
 
     #[test]
     fn common() {

@@ -29,10 +29,11 @@ impl RollingModel for TypeE {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
+    use super::super::MuUnit;
     use super::*;
     use crate::Vec3;
 
-    const P: SliderParams = SliderParams { mu_r: 0.1, k_roll: None, gamma_roll: None, eta_r: 0.3 };
+    const P: SliderParams = SliderParams { mu_r: 0.1, k_roll: None, gamma_roll: None, eta_r: 0.3, unit: MuUnit::PerRadius };
 
     #[test]
     fn common() {

@@ -29,10 +29,11 @@ impl RollingModel for TypeF {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
+    use super::super::MuUnit;
     use super::*;
     use crate::Vec3;
 
-    const P: SliderParams = SliderParams { mu_r: 0.1, k_roll: Some(5000.0), gamma_roll: Some(2.0), eta_r: 0.3 };
+    const P: SliderParams = SliderParams { mu_r: 0.1, k_roll: Some(5000.0), gamma_roll: Some(2.0), eta_r: 0.3, unit: MuUnit::PerRadius };
 
     #[test]
     fn common() {
