@@ -188,9 +188,13 @@ def test_mu_r_as_a_length_gives_the_closed_form_deceleration():
 
 
 def test_the_scene_passes_the_unit_to_its_rolling_model():
-    scene = DrawDown(mu_r=0.0007, mu_r_unit="m")
+    scene = DrawDown(mu_r=0.0007, mu_r_unit="m", convention="per-radius")  # an explicit unit wins
     assert scene.rolling_model.params["mu_r_unit"] == "m" and scene.rolling_model_wall.params["mu_r_unit"] == "m"
-    assert DrawDown().rolling_model.params["mu_r_unit"] == "1"
+    assert DrawDown(convention="per-radius").rolling_model.params["mu_r_unit"] == "1"
+    assert DrawDown().rolling_model.params["mu_r_unit"] == "m"  # the seed's convention is the default
+    with pytest.raises(demcal.ParameterError) as e:
+        DrawDown(convention="lammps")
+    assert e.value.parameter == "convention"
     with pytest.raises(demcal.ParameterError) as e:
         DrawDown(mu_r_unit="mm")
     assert e.value.parameter == "mu_r_unit"

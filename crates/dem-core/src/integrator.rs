@@ -5,8 +5,8 @@
 //! second buffer so the old one survives a failed step untouched.
 
 use crate::particles::{ParticleSet, ParticleState};
-use crate::Vec3;
 use crate::team::{Disjoint, Team};
+use crate::Vec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
 
@@ -162,7 +162,11 @@ mod tests {
         let mut again = ParticleState { force: f0.clone(), torque: t0.clone(), ..Default::default() };
         let slow = HalfStepOptions { weights: None, moved_from: Some((&reference[..1], 1e-6)) };
         let mut one = ParticleSet::default();
-        one.push(&NewParticle { position: Vec3::zeros(), radius: 0.01, velocity: Vec3::new(1.0, 0.0, 0.0), angular_velocity: Vec3::zeros() }, 1000.0, MaterialId(0));
+        one.push(
+            &NewParticle { position: Vec3::zeros(), radius: 0.01, velocity: Vec3::new(1.0, 0.0, 0.0), angular_velocity: Vec3::zeros() },
+            1000.0,
+            MaterialId(0),
+        );
         again.force.truncate(1);
         again.torque.truncate(1);
         assert!(!first_half(&one, &mut again, dt, slow).moved);

@@ -850,8 +850,8 @@ impl Simulation {
             // set here unless the first half of the step did it.
             if half.is_none() {
                 force.par_iter_mut().zip(torque.par_iter_mut()).zip(mass.par_iter()).with_min_len(4096).for_each(|((f, t), &m)| {
-                *f = g * m;
-                *t = Vec3::zeros();
+                    *f = g * m;
+                    *t = Vec3::zeros();
                 });
             }
             let ctx = ForceContext {
@@ -1509,7 +1509,9 @@ impl ForceContext<'_> {
                     }
                     let r = bounds[c]..bounds[c + 1];
                     // SAFETY: piece c alone touches contacts `r`, replay c and time c.
-                    let (fs, hs, es, rep, t) = unsafe { (fs.slice(if $k { r.clone() } else { 0..0 }), hs.slice(r.clone()), es.slice(if $e { r.clone() } else { 0..0 }), reps.at(c), ts.at(c)) };
+                    let (fs, hs, es, rep, t) = unsafe {
+                        (fs.slice(if $k { r.clone() } else { 0..0 }), hs.slice(r.clone()), es.slice(if $e { r.clone() } else { 0..0 }), reps.at(c), ts.at(c))
+                    };
                     let start = std::time::Instant::now();
                     // SAFETY: as above, for the list indices of contacts `r`, all written here.
                     let ks = unsafe { ids_out.slice(r.clone()) };
@@ -1933,7 +1935,16 @@ impl ForceContext<'_> {
                 } else {
                     contact::resolve::<R>(params, &input, &mut history, self.dt)
                 };
-                block.records.push(WallRecord { a: a as u32, w: w as u32, sub, overlap: wc.overlap, normal: n, point, forces: WallForces::from_forces(&forces), history });
+                block.records.push(WallRecord {
+                    a: a as u32,
+                    w: w as u32,
+                    sub,
+                    overlap: wc.overlap,
+                    normal: n,
+                    point,
+                    forces: WallForces::from_forces(&forces),
+                    history,
+                });
             }
         }
     }

@@ -58,7 +58,9 @@ fn after_divergence_the_contacts_describe_the_last_good_state() {
     sim.add_plane(Plane::new(Vec3::new(0.0, 0.0, 2.0 * big - 2e-5), -Vec3::z()).unwrap(), wall).unwrap();
     sim.add_particles(&[particle(Vec3::new(0.0, 0.0, big - 1e-5 + 1e-7), big, Vec3::zeros(), Vec3::zeros())], stiff).unwrap();
     let r = 0.25 * big;
-    let cluster: Vec<_> = (0..4).map(|k| particle(Vec3::new(1.0 + (k % 2) as f64 * (2.0 * r - 1e-7), (k / 2) as f64 * (2.0 * r - 1e-7), big), r, Vec3::zeros(), Vec3::zeros())).collect();
+    let cluster: Vec<_> = (0..4)
+        .map(|k| particle(Vec3::new(1.0 + (k % 2) as f64 * (2.0 * r - 1e-7), (k / 2) as f64 * (2.0 * r - 1e-7), big), r, Vec3::zeros(), Vec3::zeros()))
+        .collect();
     sim.add_particles(&cluster, soft).unwrap();
     let builds_before = sim.neighbor_builds();
     let err = (0..100_000).find_map(|_| sim.step().err()).expect("the step is far too large: the run must diverge");

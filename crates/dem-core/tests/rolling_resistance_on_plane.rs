@@ -6,6 +6,7 @@
 //!   against the rolling torque);
 //! - then rolling with deceleration (5/7) μ_r g, stopping at t₂ = t₁ + v₁ / ((5/7) μ_r g);
 //! - distance v₀ t₁ − μ_s g t₁²/2 + v₁² / (2 (5/7) μ_r g).
+//!
 //! Tolerances: 1 % on t₁, v₁; 2 % on the stopping time and distance.
 //!
 //! On an incline of angle θ a resisting torque μ_r R N holds the sphere iff tan θ ≤ μ_r.

@@ -43,7 +43,9 @@ fn one_two_and_three_threads_give_the_same_bits() {
     let two = settle(2);
     let three = settle(3);
     let again = settle(2);
-    let same = |u: &[Vec3], v: &[Vec3]| u.iter().zip(v).all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits() && a.z.to_bits() == b.z.to_bits());
+    let same = |u: &[Vec3], v: &[Vec3]| {
+        u.iter().zip(v).all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits() && a.z.to_bits() == b.z.to_bits())
+    };
     assert!(same(&one, &two), "1 and 2 threads differ");
     assert!(same(&one, &three), "1 and 3 threads differ");
     assert_eq!(two, again);

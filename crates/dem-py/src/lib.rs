@@ -3,6 +3,10 @@
 //! The compiled module is `demcal._core`; the `demcal` package re-exports it. Engine errors map
 //! onto the exception tree of `demcal.errors` in [`to_py_err`], the one place that does so.
 
+// The Python methods mirror keyword-argument signatures (`add_particles(positions, radii, material, ...)`),
+// so they take as many arguments as the Python call has keywords.
+#![allow(clippy::too_many_arguments)]
+
 use dem_core::contact::rolling::{ParamValue, REGISTRY};
 use dem_core::walls::{stl, Motion as CoreMotion, Rotate as CoreRotate, Translate as CoreTranslate};
 use dem_core::{
@@ -585,7 +589,15 @@ impl Simulation {
         }
         let d = PyDict::new(py);
         d.set_item("steps", t.steps)?;
-        for (k, v) in [("neighbor", t.neighbor), ("pairs", t.pairs), ("walls", t.walls), ("reduce", t.reduce), ("integrate", t.integrate), ("other", t.other), ("total", t.total())] {
+        for (k, v) in [
+            ("neighbor", t.neighbor),
+            ("pairs", t.pairs),
+            ("walls", t.walls),
+            ("reduce", t.reduce),
+            ("integrate", t.integrate),
+            ("other", t.other),
+            ("total", t.total()),
+        ] {
             d.set_item(k, v)?;
         }
         Ok(d)
@@ -855,8 +867,8 @@ impl RollingModel {
     /// The coefficients, with defaults filled in.
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        use dem_core::contact::rolling::RollingStiffness;
         use dem_core::contact::rolling::MuUnit;
+        use dem_core::contact::rolling::RollingStiffness;
         let d = PyDict::new(py);
         let unit = |u: MuUnit| MuUnit::keys(self.spec.key())[usize::from(u == MuUnit::Length)];
         match &self.spec {

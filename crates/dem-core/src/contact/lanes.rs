@@ -263,7 +263,11 @@ mod portable {
     }
     #[inline(always)]
     fn mask(c: bool) -> f64 {
-        if c { ONES } else { 0.0 }
+        if c {
+            ONES
+        } else {
+            0.0
+        }
     }
     #[inline(always)]
     fn bits<const N: usize>(a: [f64; N], b: [f64; N], f: impl Fn(u64, u64) -> u64) -> [f64; N] {
@@ -271,26 +275,66 @@ mod portable {
     }
     impl<const N: usize> Simd<N> for W<N> {
         type Reg = [f64; N];
-        fn add(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| x + y) }
-        fn sub(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| x - y) }
-        fn mul(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| x * y) }
-        fn div(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| x / y) }
-        fn lt(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| mask(x < y)) }
-        fn gt(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| mask(x > y)) }
-        fn ge(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| mask(x >= y)) }
-        fn eq(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| mask(x == y)) }
-        fn and(a: Self::Reg, b: Self::Reg) -> Self::Reg { bits(a, b, |x, y| x & y) }
-        fn andnot(a: Self::Reg, b: Self::Reg) -> Self::Reg { bits(a, b, |x, y| !x & y) }
-        fn or(a: Self::Reg, b: Self::Reg) -> Self::Reg { bits(a, b, |x, y| x | y) }
-        fn xor(a: Self::Reg, b: Self::Reg) -> Self::Reg { bits(a, b, |x, y| x ^ y) }
-        fn max(a: Self::Reg, b: Self::Reg) -> Self::Reg { zip(a, b, |x, y| if x > y { x } else { y }) }
-        fn sqrt(a: Self::Reg) -> Self::Reg { a.map(f64::sqrt) }
-        fn splat(v: f64) -> Self::Reg { [v; N] }
-        fn set(v: [f64; N]) -> Self::Reg { v }
-        fn lanes(a: Self::Reg) -> [f64; N] { a }
-        fn any(m: Self::Reg) -> bool { m.iter().any(|x| x.to_bits() != 0) }
-        fn all_set() -> Self::Reg { [ONES; N] }
-        fn gather3(p: [&[f64; 3]; N]) -> [Self::Reg; 3] { std::array::from_fn(|k| std::array::from_fn(|l| p[l][k])) }
+        fn add(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| x + y)
+        }
+        fn sub(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| x - y)
+        }
+        fn mul(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| x * y)
+        }
+        fn div(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| x / y)
+        }
+        fn lt(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| mask(x < y))
+        }
+        fn gt(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| mask(x > y))
+        }
+        fn ge(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| mask(x >= y))
+        }
+        fn eq(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| mask(x == y))
+        }
+        fn and(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            bits(a, b, |x, y| x & y)
+        }
+        fn andnot(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            bits(a, b, |x, y| !x & y)
+        }
+        fn or(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            bits(a, b, |x, y| x | y)
+        }
+        fn xor(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            bits(a, b, |x, y| x ^ y)
+        }
+        fn max(a: Self::Reg, b: Self::Reg) -> Self::Reg {
+            zip(a, b, |x, y| if x > y { x } else { y })
+        }
+        fn sqrt(a: Self::Reg) -> Self::Reg {
+            a.map(f64::sqrt)
+        }
+        fn splat(v: f64) -> Self::Reg {
+            [v; N]
+        }
+        fn set(v: [f64; N]) -> Self::Reg {
+            v
+        }
+        fn lanes(a: Self::Reg) -> [f64; N] {
+            a
+        }
+        fn any(m: Self::Reg) -> bool {
+            m.iter().any(|x| x.to_bits() != 0)
+        }
+        fn all_set() -> Self::Reg {
+            [ONES; N]
+        }
+        fn gather3(p: [&[f64; 3]; N]) -> [Self::Reg; 3] {
+            std::array::from_fn(|k| std::array::from_fn(|l| p[l][k]))
+        }
         fn scatter3(v: [Self::Reg; 3], p: [&mut [f64; 3]; N]) {
             for (l, q) in p.into_iter().enumerate() {
                 *q = [v[0][l], v[1][l], v[2][l]];
@@ -787,11 +831,7 @@ where
     };
     let mut next_r = next.each_mut().map(|h| &mut h.1);
     let (roll_i, roll_j) = R::torque_lanes(rp, &input, std::array::from_fn(|l| &prev[l].1), &mut next_r);
-    let mut out = PairLaneForces {
-        force: n.scale(force_n) + ft,
-        torque_i: lever_i.cross(&ft) + roll_i,
-        torque_j: lever_j.cross(&(-ft)) + roll_j,
-    };
+    let mut out = PairLaneForces { force: n.scale(force_n) + ft, torque_i: lever_i.cross(&ft) + roll_i, torque_j: lever_j.cross(&(-ft)) + roll_j };
     let none = touching.not();
     if none.any() {
         out.force = none.select3(V::zeros(), out.force);

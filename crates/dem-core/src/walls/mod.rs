@@ -24,6 +24,9 @@ pub use plane::Plane;
 pub struct WallId(pub u32);
 
 /// The geometry of a wall, in its own frame.
+// A scene holds a handful of walls, read in place every step: boxing the mesh variant would add
+// an indirection to each wall contact to save a few hundred bytes per wall.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallShape {
     /// An infinite plane (half-space).

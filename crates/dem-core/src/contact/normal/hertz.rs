@@ -32,7 +32,16 @@ mod tests {
     use crate::contact::normal::damping_beta;
 
     fn input(overlap: f64, vn: f64, e: f64) -> NormalInput {
-        NormalInput { overlap, normal_velocity: vn, radius: 0.01, mass: 0.02, youngs: 1e8, shear: 4e7, damping_ratio_t: (4.0f64 * 4e7 / 1e8).sqrt(), beta: damping_beta(e) }
+        NormalInput {
+            overlap,
+            normal_velocity: vn,
+            radius: 0.01,
+            mass: 0.02,
+            youngs: 1e8,
+            shear: 4e7,
+            damping_ratio_t: (4.0f64 * 4e7 / 1e8).sqrt(),
+            beta: damping_beta(e),
+        }
     }
 
     #[test]

@@ -98,7 +98,16 @@ pub fn update(h: &mut EpsdHistory, n: &Vec3, omega_r: &Vec3, k_r: f64, m_max: f6
 /// lane's spring is fully mobilised).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn update_lanes<const N: usize>(prev: [&EpsdHistory; N], next: &mut [&mut EpsdHistory; N], n: &V<N>, omega_r: &V<N>, k_r: F<N>, m_max: F<N>, c_r: F<N>, dt: F<N>) -> V<N>
+pub fn update_lanes<const N: usize>(
+    prev: [&EpsdHistory; N],
+    next: &mut [&mut EpsdHistory; N],
+    n: &V<N>,
+    omega_r: &V<N>,
+    k_r: F<N>,
+    m_max: F<N>,
+    c_r: F<N>,
+    dt: F<N>,
+) -> V<N>
 where
     W<N>: Simd<N>,
 {

@@ -328,7 +328,12 @@ pub trait RollingModel: Send + Sync {
     /// `prev` and written to `next` (the accepted and the new buffer: nothing read was just
     /// stored, so the loads never wait on a store).
     #[inline(always)]
-    fn torque_lanes<const N: usize>(_p: [&Self::Params; N], _c: &RollingLanes<N>, _prev: [&Self::History; N], _next: &mut [&mut Self::History; N]) -> (V<N>, V<N>)
+    fn torque_lanes<const N: usize>(
+        _p: [&Self::Params; N],
+        _c: &RollingLanes<N>,
+        _prev: [&Self::History; N],
+        _next: &mut [&mut Self::History; N],
+    ) -> (V<N>, V<N>)
     where
         W<N>: Simd<N>,
     {

@@ -61,11 +61,7 @@ pub const REGISTRY: &[ModelInfo] = &[
     ModelInfo { key: "A", group: "constant directional torque", params: &[MU_R, MU_R_UNIT] },
     ModelInfo { key: "B", group: "viscous", params: &[MU_R_B, MU_R_UNIT_B] },
     ModelInfo { key: "C", group: "elastic-plastic spring-dashpot (EPSD)", params: &[MU_R, ETA_R, J_N, STIFFNESS, MU_R_UNIT] },
-    ModelInfo {
-        key: "C-modified",
-        group: "EPSD with each particle's own quantities (seed paper)",
-        params: &[MU_R, ETA_R, J_N, STIFFNESS, MU_R_UNIT],
-    },
+    ModelInfo { key: "C-modified", group: "EPSD with each particle's own quantities (seed paper)", params: &[MU_R, ETA_R, J_N, STIFFNESS, MU_R_UNIT] },
     ModelInfo { key: "D", group: "individual angular velocity", params: &[MU_R, MU_R_UNIT] },
     ModelInfo { key: "E", group: "rolling-velocity spring", params: &[MU_R, K_ROLL, MU_R_UNIT] },
     ModelInfo { key: "F", group: "spring-dashpot-slider (LAMMPS rolling sds)", params: &[MU_R, K_ROLL, GAMMA_ROLL, ETA_R_F, MU_R_UNIT] },

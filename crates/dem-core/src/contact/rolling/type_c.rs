@@ -46,7 +46,9 @@ impl RollingModel for TypeC {
         let one = lanes::uniform(p);
         let k_r = match one {
             Some(q) => q.stiffness.k_r_lanes(q, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness),
-            None => F::from_fn(|l| p[l].stiffness.k_r(p[l], c.radius.lane(l), c.normal_load.lane(l), c.normal_stiffness.lane(l), c.tangential_stiffness.lane(l))),
+            None => {
+                F::from_fn(|l| p[l].stiffness.k_r(p[l], c.radius.lane(l), c.normal_load.lane(l), c.normal_stiffness.lane(l), c.tangential_stiffness.lane(l)))
+            }
         };
         let eta_r = lanes::gather(p, one, |q| q.eta_r);
         let no_dashpot = eta_r.eq(F::splat(0.0));
@@ -70,8 +72,8 @@ impl RollingModel for TypeC {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
-    use super::super::RollingStiffness;
     use super::super::MuUnit;
+    use super::super::RollingStiffness;
     use super::*;
     use crate::Vec3;
 

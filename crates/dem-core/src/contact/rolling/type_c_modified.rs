@@ -61,8 +61,8 @@ impl RollingModel for TypeCModified {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
-    use super::super::RollingStiffness;
     use super::super::MuUnit;
+    use super::super::RollingStiffness;
     use super::*;
 
     const P: EpsdParams = EpsdParams { mu_r: 0.1, eta_r: 0.0, j_n: 0.4, stiffness: RollingStiffness::Seed, unit: MuUnit::PerRadius };
