@@ -50,13 +50,17 @@ def _drawdown(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out)
     vtk = VtkWriter(out / "vtk") if not args.no_vtk else None
-    result = scene.run(progress=not args.no_progress, vtk=vtk)
-    scene.write(result, out)
+    # The scene's warnings are its result's notes: printed once, after the table.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        result = scene.run(progress=not args.no_progress, vtk=vtk)
+        scene.write(result, out)
     print(result.table())
-    for w in result.warnings:
-        print(f"note: {w}")
-    print(f"wrote {out / 'criteria.json'}, {out / 'mass_flow.csv'}, {out / 'drawdown.png'}, {out / 'mass_flow.png'}"
-          + (f", {out / 'vtk' / 'particles.pvd'}" if vtk else ""))
+    notes = list(result.warnings) + [str(w.message) for w in caught if str(w.message) not in result.warnings]
+    for n in dict.fromkeys(notes):
+        print(f"note: {n}")
+    written = [out / "criteria.json", out / "mass_flow.csv"] + [f for f in (out / "drawdown.png", out / "mass_flow.png") if f.exists()]
+    print("wrote " + ", ".join(str(f) for f in written) + (f", {out / 'vtk' / 'particles.pvd'}" if vtk else ""))
     return 0
 
 
