@@ -157,10 +157,12 @@ def test_a_small_magdeburg_run_conserves_mass_and_reports_the_flow_readings():
     assert r.mass_lost_kg <= 0.01 * r.mass_inserted_kg
     assert 0 < r.m_dd_kg < r.mass_inserted_kg
     assert np.isfinite(r.mdot_2s_kg_s) and r.mdot_2s_kg_s > 0 and r.falling_mass_kg >= 0
-    # The mean rate over the first 2 s is the discharged mass at 2 s over 2 s.
+    # The mean rate over the first 2 s is the discharged mass at 2 s over 2 s (the final mass if
+    # the flow stopped sooner and the run ended still).
     t = np.array([s[0] for s in r.mass_flow])
     m = np.array([s[1] for s in r.mass_flow])
-    assert r.mdot_2s_kg_s == pytest.approx(np.interp(2.0, t, m) / 2.0, rel=1e-12)
+    at_2s = np.interp(2.0, t, m) if t[-1] >= 2.0 else m[-1]
+    assert r.mdot_2s_kg_s == pytest.approx(at_2s / 2.0, rel=1e-12)
     assert r.criteria()["params"]["rig"]["name"] == "magdeburg-closedx0.6"
 
 

@@ -342,7 +342,7 @@ class DrawDown:
                 notes.append(f"{prof.strays} stray particle(s) left out of the {where} surface")
         t, mm = np.array([s[0] for s in series]), np.array([s[1] for s in series])
         rate, _, r2 = measure.flow_rate(t, mm)
-        two = mass_after(t, mm, 2.0)
+        two = mass_after(t, mm, 2.0, stopped=sim.time < k["t_max"] - 0.5 * k["dt"])
         tf, mf = np.array([s[0] for s in falling]), np.array([s[1] for s in falling])
         early = tf <= 2.0 + 1e-9
         falling_mass = float(mf[early].mean()) if early.any() else math.nan
@@ -395,9 +395,12 @@ def geometry_bound(flank: Any, wall_x: float, apex_z: float, plate_z: float, d_m
     return bool(toe_at_wall and apex_z >= plate_z - d_max)
 
 
-def mass_after(t: np.ndarray, m: np.ndarray, after: float) -> float:
-    """The discharged mass `after` seconds after the opening, interpolated in the series (NaN if
-    the run ended before)."""
-    if len(t) == 0 or t[-1] < after - 1e-9:
+def mass_after(t: np.ndarray, m: np.ndarray, after: float, stopped: bool) -> float:
+    """The discharged mass `after` seconds after the opening, interpolated in the series. A run
+    that ended earlier because the flow had stopped (`stopped`) has its last mass; one cut short
+    by t_max gives NaN."""
+    if len(t) == 0:
         return math.nan
+    if t[-1] < after - 1e-9:
+        return float(m[-1]) if stopped else math.nan
     return float(np.interp(after, t, m))

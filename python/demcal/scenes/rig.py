@@ -368,7 +368,7 @@ class Rig:
         closed position. Names: ``lower``, ``upper``, ``plate``, and ``flap`` or ``flap_front``
         and ``flap_back``."""
         u, lo, o = self.upper, self.lower, self.outlet
-        zb, zt, top = self.plate_bottom, self.plate_top, self.top
+        zb, zt = self.plate_bottom, self.plate_top
         # The upper box's walls reach above its rim so the last rained-in batch cannot spill.
         rim = zt + 2.0 * u.height
         wl, dl, wu, du = lo.width / 2, lo.depth / 2, u.width / 2, u.depth / 2
@@ -378,7 +378,6 @@ class Rig:
         out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         out["lower"] = _mesh([_rect_z(-wl, wl, -dl, dl, 0.0), _rect_x(-wl, -dl, dl, 0.0, lo.height), _rect_x(wl, -dl, dl, 0.0, lo.height),
                               _rect_y(-dl, -wl, wl, 0.0, lo.height), _rect_y(dl, -wl, wl, 0.0, lo.height)])
-        del top
         out["upper"] = _mesh([_rect_x(-wu, -du, du, zt, rim), _rect_x(wu, -du, du, zt, rim),
                               _rect_y(-du, -wu, wu, zb, rim), _rect_y(du, -wu, wu, zb, rim)])
         plate = [_rect_z(-wp, s_top0, -dp, dp, zt), _rect_z(s_top1, wp, -dp, dp, zt),
