@@ -185,7 +185,9 @@ def test_a_trial_table_of_another_calibration_is_refused(tmp_path):
 
 # ---------------------------------------------------------------- real DEM, executors, CLI
 
-TINY = {"scale": 0.3, "n_particles": 300, "t_max": 4.0, "settle_time": 0.4}
+# The per-radius reading: with mu_r up to 0.002 as a length (0.3 of a radius) these 300 spheres
+# barely flow and the flow-rate target has no steady part to fit.
+TINY = {"scale": 0.3, "n_particles": 300, "t_max": 4.0, "settle_time": 0.4, "convention": "per-radius"}
 
 
 def tiny_dem_config(executor):
