@@ -14,7 +14,9 @@ import pytest
 import demcal
 from demcal.scenes import DrawDown
 
-SMALL = dict(scale=0.3, n_particles=500, t_max=6.0, settle_time=0.5, seed=2, threads=2)
+# The per-radius reading: under the seed convention (mu_r a length, 0.7 mm) this 500-sphere
+# scene barely flows and its flow rate has no steady part to fit.
+SMALL = dict(scale=0.3, n_particles=500, t_max=6.0, settle_time=0.5, seed=2, threads=2, convention="per-radius")
 
 
 @pytest.fixture(scope="module")
