@@ -20,7 +20,11 @@ def test_available_lists_every_model_with_units_and_defaults():
     assert av["A"]["params"]["mu_r"]["unit"] == "1"
     c = av["C-modified"]["params"]
     assert c["eta_r"]["default"] == "0.3" and c["j_n"]["default"] == "0.4" and c["stiffness"]["default"] == "seed"
-    assert set(av["F"]["params"]) == {"mu_r", "k_roll", "gamma_roll", "eta_r"}
+    assert set(av["F"]["params"]) == {"mu_r", "k_roll", "gamma_roll", "eta_r", "mu_r_unit"}
+    # Every model with a mu_r says what it multiplies: per radius by default, or a length.
+    for key, m in av.items():
+        if key != "none":
+            assert m["params"]["mu_r_unit"]["default"] == ("s/m" if key == "B" else "1"), key
 
 
 def test_model_objects_carry_their_parameters():
