@@ -13,7 +13,7 @@ targets:
   m_dd_kg: {mean: 57.1, std: 0.4, weight: 1.0}
   # The seed's "mass flow rate" of 3.5 kg/s cannot be a rate: 57 kg fall in about 2 s (about
   # 28 kg/s here, and Beverloo's law gives about 40 kg/s for this slot). Its simulated values
-  # (3.1 and 4.0 for rows 3 and 2) match the mass of the falling stream in kg (3.1 and 3.6 here),
+  # (3.1, 4.0, 4.5 for rows 3, 2, 1) match the mass of the falling stream in kg (3.1, 3.6, 4.6 here),
   # so that is the criterion it is compared with; mdot_dd_kg_s, the slope, is still reported.
   falling_mass_kg: {mean: 3.5, std: 0.5}
 budget: 24
