@@ -194,6 +194,9 @@ def test_the_scene_passes_the_unit_to_its_rolling_model():
     assert scene.rolling_model.params["mu_r_unit"] == "m" and scene.rolling_model_wall.params["mu_r_unit"] == "m"
     assert DrawDown(convention="per-radius").rolling_model.params["mu_r_unit"] == "1"
     assert DrawDown().rolling_model.params["mu_r_unit"] == "m"  # the seed's convention is the default
+    # Model B reads the same convention in its own units (s/m per radius, s as a length).
+    assert DrawDown(rolling="B").rolling_model.params["mu_r_unit"] == "s"
+    assert DrawDown(rolling="B", convention="per-radius").rolling_model.params["mu_r_unit"] == "s/m"
     with pytest.raises(demcal.ParameterError) as e:
         DrawDown(convention="lammps")
     assert e.value.parameter == "convention"

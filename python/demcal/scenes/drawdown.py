@@ -188,8 +188,11 @@ class DrawDown:
         if key == "none":
             return None
         params: dict[str, Any] = {"mu_r": mu_r}
-        if self.kw["mu_r_unit"] not in ("1", "s/m"):
-            params["mu_r_unit"] = self.kw["mu_r_unit"]
+        unit = self.kw["mu_r_unit"]
+        if key == "B":  # B's mu_r is in s/m, or s as a length: the convention's reading in B's units
+            unit = {"1": "s/m", "m": "s"}.get(unit, unit)
+        if unit not in ("1", "s/m"):
+            params["mu_r_unit"] = unit
         if key in ("C", "C-modified"):
             params.update(eta_r=self.kw["eta_r"], j_n=self.kw["j_n"])
         return demcal.rolling.model(key, **params)
