@@ -46,6 +46,11 @@ READINGS: dict[str, dict[str, Any]] = {
     "magdeburg-closed-length": dict(rig="magdeburg-closed", mu_r_unit="m"),
     "seed-filled-length": dict(rig="seed-filled", mu_r_unit="m"),
     "seed-length-rho3800": dict(rig="seed", mu_r_unit="m", density=3800.0),
+    # The fill shortcuts (docs/drawdown.md, "Filling"): poured instead of rained; poured with the
+    # friction of row 2 whatever the row, the bed cached per packing seed and reused by every row
+    # (the row's friction then, and a 0.5 s re-settle).
+    "seed-length-pour": dict(rig="seed", mu_r_unit="m", fill="pour"),
+    "seed-length-cached": dict(rig="seed", mu_r_unit="m", fill="pour", fill_mu_s=0.65, fill_mu_r=0.0003, bed_cache=True),
 }
 
 
@@ -60,7 +65,10 @@ def run_case(reading: str, row: int, seed: int, scale: float, out: str) -> dict[
     warnings.simplefilter("ignore")
     mu_r, mu_s = ROWS[row]
     where = case_dir(Path(out), reading, row, seed, scale)
-    scene = DrawDown(mu_r=mu_r, mu_s=mu_s, seed=seed, threads=1, scale=scale, **READINGS[reading])
+    kw = dict(READINGS[reading])
+    if kw.get("bed_cache"):
+        kw["bed_cache"] = Path(out) / "beds"
+    scene = DrawDown(mu_r=mu_r, mu_s=mu_s, seed=seed, threads=1, scale=scale, **kw)
     t0 = time.perf_counter()
     result = scene.run(progress=False)
     scene.write(result, where)
@@ -69,6 +77,41 @@ def run_case(reading: str, row: int, seed: int, scale: float, out: str) -> dict[
     (where / "criteria.json").write_text(json.dumps(crit, indent=2, default=float))
     return {"reading": reading, "row": row, "seed": seed, "dir": str(where), **{k: crit[k] for k in (
         "beta_dd_deg", "phi_dd_deg", "m_dd_kg", "mdot_dd_kg_s", "mdot_2s_kg_s", "falling_mass_kg", "beta_geometry_bound", "wall_time_s")}}
+
+
+BIAS_KEYS = ("beta_dd_deg", "phi_dd_deg", "m_dd_kg", "mdot_2s_kg_s", "falling_mass_kg")
+
+
+def bias(out: Path, base: str) -> str:
+    """Each reading's mean minus the `base` reading's, per row and criterion, next to the
+    replicate spread (the pooled standard deviation of one packing, from both readings' seeds):
+    a shortcut's bias is inside the spread when |difference| <= the pooled sd."""
+    def runs(name: str, row: int) -> list[dict[str, Any]]:
+        return [json.loads(f.read_text()) for f in sorted((out / name / f"row{row}").glob("seed*/criteria.json"))]
+
+    lines = [f"Bias against `{base}` (difference of means; pooled replicate sd in brackets; * outside it):", "",
+             "| reading | row | n | " + " | ".join(BIAS_KEYS) + " | fill + settle (simulated s) | wall time |", "|---" * (len(BIAS_KEYS) + 5) + "|"]
+    names = sorted(p.name for p in out.iterdir() if p.is_dir() and p.name != base and any((p / f"row{r}").exists() for r in (1, 2, 3)))
+    for name in [base] + [n for n in names if n != base]:
+        for row in (1, 2, 3):
+            a, b = runs(name, row), runs(base, row)
+            if not a or not b:
+                continue
+            cells = []
+            for k in BIAS_KEYS:
+                va, vb = [r[k] for r in a], [r[k] for r in b]
+                dof = len(va) + len(vb) - 2
+                pooled = math.sqrt(((len(va) - 1) * (statistics.variance(va) if len(va) > 1 else 0) +
+                                    (len(vb) - 1) * (statistics.variance(vb) if len(vb) > 1 else 0)) / dof) if dof > 0 else math.nan
+                if name == base:
+                    cells.append(f"{statistics.fmean(va):.2f} ({pooled:.2f})")
+                    continue
+                d = statistics.fmean(va) - statistics.fmean(vb)
+                cells.append(f"{d:+.2f} ({pooled:.2f}){'*' if math.isfinite(pooled) and abs(d) > pooled else ''}")
+            fill = statistics.fmean([r.get("fill_time_s", math.nan) for r in a])
+            wall = statistics.fmean([r["wall_time_s"] for r in a])
+            lines.append(f"| {name}{' (means)' if name == base else ''} | {row} | {len(a)} | " + " | ".join(cells) + f" | {fill:.2f} | {wall:.0f} s |")
+    return "\n".join(lines)
 
 
 def summary(out: Path) -> str:
@@ -115,10 +158,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scale", type=float, default=1.0, help="screen at a reduced scale (the geometry flag says whether the heap is free)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--summary", action="store_true", help="print the table of what has finished and stop")
+    ap.add_argument("--bias", metavar="BASE", help="print each reading's difference from the reading BASE (a folder under --out) and stop")
     args = ap.parse_args(argv)
     out = Path(args.out)
     if args.summary:
         print(summary(out))
+        return 0
+    if args.bias:
+        print(bias(out, args.bias))
         return 0
     cases = [(r, row, s) for r in args.readings for row in args.rows for s in args.seeds
              if not (case_dir(out, r, row, s, args.scale) / "criteria.json").exists()]

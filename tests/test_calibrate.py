@@ -5,6 +5,7 @@ LocalCluster with two workers."""
 from __future__ import annotations
 
 import csv
+import math
 import json
 import subprocess
 import sys
@@ -172,6 +173,53 @@ def test_replicates_give_a_noise_estimate(tmp_path):
         res = calibrate(cfg, tmp_path, executor=ex, progress=False)
     assert set(res.noise) == set(STD)
     assert 0.05 < res.noise["beta_dd_deg"] < 2.0
+
+
+def test_the_noise_is_measured_early_and_pooled():
+    from demcal.calibrate.search import noise_estimate
+    from demcal.calibrate.trials import Trial
+
+    cfg = load_config(toy_config(budget=16))
+    assert cfg.noise_replicates == 3  # the default when the budget leaves room
+    assert load_config(toy_config(budget=8)).noise_replicates == 0
+    with pytest.raises(ParameterError) as e:
+        load_config(toy_config(budget=8, noise_replicates=6, replicates=2))
+    assert e.value.parameter == "noise_replicates"
+    # Two points, replicated: the pooled sd over both groups, with 1 + 2 degrees of freedom.
+    a = [Trial(k, "replicate", k, "ok", 1.0, {"mu_r": 0.001, "mu_s": 0.5}, {"m_dd_kg": v}) for k, v in enumerate([10.0, 12.0])]
+    b = [Trial(k, "replicate", k, "ok", 1.0, {"mu_r": 0.0, "mu_s": 0.5}, {"m_dd_kg": v}) for k, v in enumerate([1.0, 2.0, 3.0])]
+    sd, dof = noise_estimate(a + b, [t for t in cfg.targets if t.name == "m_dd_kg"], cfg.names)["m_dd_kg"]
+    assert dof == 3 and sd == pytest.approx(math.sqrt((2.0 + 2.0) / 3))
+
+
+def _region_hits(seed: int, tmp_path: Path) -> tuple[bool, float]:
+    """A calibration of the toy with packing noise 0.5 (0.05 on the flow rate) against targets made
+    from another packing at the truth: whether the reported region holds the truth, and its share
+    of the parameter grid."""
+    noise = 0.5
+    truth = calib_toy.drawdown_like(**TRUTH, seed=1000 + seed, noise=noise)
+    cfg = toy_config(scene_options={"noise": noise}, budget=16, seed=seed)
+    cfg["targets"] = {k: {"mean": truth[k], "std": STD[k]} for k in STD}
+    with ThreadPoolExecutor(2) as ex:
+        res = calibrate(cfg, tmp_path / f"s{seed}", executor=ex, progress=False)
+    with open(tmp_path / f"s{seed}" / "acceptable_region.csv", newline="") as f:
+        pts = {(round(float(r["mu_r"]), 9), round(float(r["mu_s"]), 9)) for r in csv.DictReader(f)}
+    return (TRUTH["mu_r"], TRUTH["mu_s"]) in pts, res.acceptable_region["fraction"]
+
+
+def test_the_acceptable_region_holds_the_truth_under_packing_noise(tmp_path):
+    # Three seeds here; ten in the slow test below.
+    for seed in range(3):
+        hit, frac = _region_hits(seed, tmp_path)
+        assert hit and frac <= 0.25, (seed, hit, frac)
+
+
+@pytest.mark.slow
+def test_the_acceptable_region_holds_the_truth_in_nine_of_ten_seeds(tmp_path):
+    got = [_region_hits(seed, tmp_path) for seed in range(10)]
+    # Measured: the truth inside in 10 of 10, the region 11-21 % of the box (median 15 %).
+    assert sum(h for h, _ in got) >= 9, got
+    assert sum(f <= 0.2 for _, f in got) >= 9 and max(f for _, f in got) <= 0.25, got
 
 
 def test_a_trial_table_of_another_calibration_is_refused(tmp_path):

@@ -33,7 +33,9 @@ def _drawdown(args: argparse.Namespace) -> int:
     from demcal.errors import ParameterError
 
     kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads, rig=args.rig,
-                    convention=args.convention, mu_r_unit=args.mu_r_unit)
+                    convention=args.convention, mu_r_unit=args.mu_r_unit, fill=args.fill)
+    if args.bed_cache is not None:
+        kw["bed_cache"] = args.bed_cache
     if args.quick:
         kw.update(DrawDown.QUICK)
     if args.scale is not None:
@@ -140,6 +142,10 @@ def main(argv: list[str] | None = None) -> int:
     d.add_argument("--seed", type=int, default=0, help="random seed of the PSD sampling and filling")
     d.add_argument("--t-max", type=float, default=None, help="longest simulated time, s (default 40)")
     d.add_argument("--quick", action="store_true", help="a scaled scene (scale 0.4, about 5200 particles) for a first look")
+    d.add_argument("--fill", default="rain", choices=["rain", "pour"], help="how the upper box is filled: rain (two layers at a time, "
+                   "each left to rest; default) or pour (a continuous stream, about 3x less simulated time)")
+    d.add_argument("--bed-cache", default=None, metavar="DIR", help="keep the filled, settled bed in DIR and reuse it on the next run "
+                   "with the same rig, PSD, material, fill and seed (see docs/drawdown.md)")
     d.add_argument("--threads", type=int, default=None, help="engine threads (default all cores)")
     d.add_argument("--out", default="out/drawdown", help="output folder (default out/drawdown)")
     d.add_argument("--no-vtk", action="store_true", help="skip the ParaView output")

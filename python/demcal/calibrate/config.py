@@ -22,12 +22,12 @@ __all__ = ["CalibrationConfig", "Parameter", "Target", "ExecutorSpec", "load_con
 SCENE_CRITERIA = {
     "drawdown": ["beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg", "phi_dd_deg", "phi_dd_left_deg", "phi_dd_right_deg",
                  "m_dd_kg", "mdot_dd_kg_s", "mdot_2s_kg_s", "falling_mass_kg", "beta_geometry_bound", "max_overlap_ratio",
-                 "simulated_time_s"],
+                 "simulated_time_s", "n_particles", "fill_time_s", "bed_from_cache"],
     "heap": ["angle_deg", "angle_spread_deg", "height_m", "max_overlap_ratio", "simulated_time_s"],
 }
 
-TOP_KEYS = {"scene", "scene_options", "parameters", "targets", "budget", "replicates", "seed", "executor", "strategy", "start",
-            "initial_points"}
+TOP_KEYS = {"scene", "scene_options", "parameters", "targets", "budget", "replicates", "noise_replicates", "seed", "executor", "strategy",
+            "start", "initial_points"}
 
 
 def _scene_class(name: str) -> Any:
@@ -123,6 +123,8 @@ class CalibrationConfig:
     strategy: str = "gp"
     start: dict[str, float] | None = None
     initial_points: int | None = None
+    noise_replicates: int = 0
+    """Extra packings of the first design point, run with the start: the criteria's noise, early."""
 
     @property
     def names(self) -> list[str]:
@@ -142,6 +144,7 @@ class CalibrationConfig:
             "targets": {t.name: {"mean": t.mean, "std": t.std, "weight": t.weight} for t in self.targets},
             "budget": self.budget,
             "replicates": self.replicates,
+            "noise_replicates": self.noise_replicates,
             "seed": self.seed,
             "executor": {"kind": self.executor.kind, "workers": self.executor.workers, "address": self.executor.address},
             "strategy": self.strategy,
@@ -177,6 +180,23 @@ def _unknown(key: str, got: dict[str, Any], allowed: set[str]) -> None:
     if extra:
         where = f"{key}.{extra[0]}" if key else extra[0]
         raise parameter_error(where, got[extra[0]], f"unknown key; valid: {', '.join(sorted(allowed))}")
+
+
+def _bed_cache_options(options: dict[str, Any], params: list[Parameter]) -> None:
+    """Checks ``bed_cache`` (true: ``OUT/beds``, or a folder) and, when it is on, fixes the
+    fill's friction so that every trial can reuse the bed: each calibrated friction that has no
+    ``fill_*`` value is filled at the middle of its range, snapped to its resolution."""
+    cache = options.get("bed_cache")
+    if cache is None or cache is False:
+        options.pop("bed_cache", None)
+        return
+    if not (cache is True or isinstance(cache, str)):
+        raise parameter_error("scene_options.bed_cache", cache, "must be true (a beds folder in the output folder) or a folder path")
+    by_name = {p.name: p for p in params}
+    for name in ("mu_s", "mu_r"):
+        if name in by_name and f"fill_{name}" not in options:
+            p = by_name[name]
+            options[f"fill_{name}"] = p.snap(0.5 * (p.min + p.max))
 
 
 def load_config(source: str | os.PathLike[str] | dict[str, Any]) -> CalibrationConfig:
@@ -237,6 +257,8 @@ def load_config(source: str | os.PathLike[str] | dict[str, Any]) -> CalibrationC
         if res > hi - lo:
             raise parameter_error(f"{key}.resolution", res, f"is coarser than the range {hi - lo}")
         params.append(Parameter(name, lo, hi, res))
+    if scene == "drawdown":
+        _bed_cache_options(options, params)
     targets_raw = _mapping("targets", raw["targets"])
     if not targets_raw:
         raise parameter_error("targets", targets_raw, "must name at least one criterion")
@@ -259,6 +281,11 @@ def load_config(source: str | os.PathLike[str] | dict[str, Any]) -> CalibrationC
     replicates = _integer("replicates", raw.get("replicates", 2), 0)
     if replicates >= budget:
         raise parameter_error("replicates", replicates, f"must be below the budget ({budget})")
+    # The early noise estimate: three extra packings (three degrees of freedom) when the budget
+    # leaves nine search runs beside them.
+    noise_replicates = _integer("noise_replicates", raw.get("noise_replicates", 3 if budget - replicates >= 12 else 0), 0)
+    if replicates + noise_replicates >= budget:
+        raise parameter_error("noise_replicates", noise_replicates, f"with replicates = {replicates} must be below the budget ({budget})")
     seed = _integer("seed", raw.get("seed", 0), 0)
     ex_raw = _mapping("executor", raw.get("executor") or {"kind": "local"})
     _unknown("executor", ex_raw, {"kind", "workers", "address"})
@@ -288,5 +315,5 @@ def load_config(source: str | os.PathLike[str] | dict[str, Any]) -> CalibrationC
         init = _integer("initial_points", init, 1)
     return CalibrationConfig(scene=scene, scene_options=options, parameters=params, targets=targets, budget=budget,
                              replicates=replicates, seed=seed, executor=ExecutorSpec(kind, workers, address), strategy=strategy,
-                             start=start, initial_points=init)
+                             start=start, initial_points=init, noise_replicates=noise_replicates)
 

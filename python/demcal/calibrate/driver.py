@@ -14,7 +14,7 @@ from typing import Any, Callable
 import numpy as np
 
 from demcal.calibrate.config import CalibrationConfig, load_config
-from demcal.calibrate.search import GridSearch, criteria_matrix, initial_design, misfit, propose, within
+from demcal.calibrate.search import GridSearch, criteria_matrix, initial_design, misfit, noise_estimate, propose, within
 from demcal.calibrate.trials import Trial, TrialSpec, TrialTable, run_trial
 
 __all__ = ["calibrate", "make_executor"]
@@ -108,8 +108,12 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
     running: dict[Future, TrialSpec] = {}
     next_id = [table.next_id()]
 
+    options = dict(cfg.scene_options)
+    if options.get("bed_cache") is True:  # the filled beds are kept next to trials.csv
+        options["bed_cache"] = str(out / "beds")
+
     def spec_for(pt: tuple[float, ...], kind: str, seed: int) -> TrialSpec:
-        s = TrialSpec(next_id[0], kind, cfg.scene, dict(cfg.scene_options), dict(zip(cfg.names, pt)), seed, threads, criteria,
+        s = TrialSpec(next_id[0], kind, cfg.scene, dict(options), dict(zip(cfg.names, pt)), seed, threads, criteria,
                       tuple(t.name for t in targets))
         next_id[0] += 1
         return s
@@ -126,7 +130,7 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
         ok = [t for t in search_trials() if t.ok]
         return min(ok, key=lambda t: misfit(t.criteria, targets)) if ok else None
 
-    search_budget = cfg.budget - cfg.replicates
+    search_budget = cfg.budget - cfg.replicates - cfg.noise_replicates
     d = len(cfg.parameters)
     n_init = min(search_budget, cfg.initial_points or max(2 * d + 2, workers))
     grid = GridSearch(cfg) if cfg.strategy == "grid" else None
@@ -146,11 +150,12 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
         if len(ok) < 2:
             more = initial_design(cfg, len(design) + n)  # failures so far: keep filling the space
             return [p for p in more if p not in seen][:n]
-        x = np.array([[t.params[nm] for nm in cfg.names] for t in ok])
-        y = criteria_matrix(ok, targets)
+        data = [t for t in table.trials if t.ok]  # replicates are data too
+        x = np.array([[t.params[nm] for nm in cfg.names] for t in data])
+        y = criteria_matrix(data, targets)
         best = min(misfit(t.criteria, targets) for t in ok)
         pending = [_tuple(cfg, s.params) for s in running.values() if s.kind != "replicate"]
-        return propose(cfg, x, y, best, seen, n, pending=pending)
+        return propose(cfg, x, y, best, seen, n, pending=pending, noise=noise_estimate(table.trials, targets, cfg.names))
 
     def record(f: Future, s: TrialSpec) -> Trial:
         try:
@@ -177,6 +182,9 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
             s = running.pop(f)
             record(f, s)
 
+    # The noise early: extra packings of the first design point, queued with the start.
+    early = [(design[0], cfg.seed + r) for r in range(1, cfg.noise_replicates + 1)] if design else []
+
     try:
         # Search: keep every worker busy until a trial lies within the lab scatter, the grid
         # search ends, or the budget is spent.
@@ -192,6 +200,12 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
                 for pt in proposals(room):
                     s = spec_for(pt, "search" if pt not in design else "design", cfg.seed)
                     running[executor.submit(run_trial, s)] = s
+            if early and design[0] in {_tuple(cfg, s.params) for s in running.values()} | {_tuple(cfg, t.params) for t in table.trials}:
+                for pt, seed in early:
+                    if (pt, seed) not in known():
+                        s = spec_for(pt, "replicate", seed)
+                        running[executor.submit(run_trial, s)] = s
+                early = []
             if not running:
                 break
             drain(block=True)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from demcal.calibrate.config import CalibrationConfig
-from demcal.calibrate.search import Surrogate, candidates, criteria_matrix, misfit, within, z_scores
+from demcal.calibrate.search import Surrogate, candidates, criteria_matrix, misfit, noise_estimate, within, z_scores
 from demcal.calibrate.trials import Trial, TrialTable
 
 __all__ = ["CalibrationResult", "write_report"]
@@ -48,15 +48,17 @@ class CalibrationResult:
         reg = self.acceptable_region
         if reg.get("points"):
             ext = ", ".join(f"{k} in [{a:.6g}, {b:.6g}]" for k, (a, b) in reg["extent"].items())
-            lines.append(f"acceptable region (within the lab scatter, predicted or run): {reg['points']} grid points, {ext}")
+            lines.append(f"acceptable region (consistent with the targets within scatter plus noise, predicted or run): {reg['points']} grid points "
+                         f"({100 * reg.get('fraction', math.nan):.1f} % of the box), {ext}")
         else:
-            lines.append("acceptable region: empty on the grid (no parameter set is predicted within the scatter)")
+            lines.append("acceptable region: empty on the grid (no parameter set is predicted consistent with the targets)")
         return "\n".join(lines)
 
 
 def _region(cfg: CalibrationConfig, model: Surrogate | None, runs_within: list[Trial]) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
-    """Grid points predicted within the lab scatter, together with the runs measured within it
-    (the surrogate smooths over packing noise, so it may miss a run that lies just inside)."""
+    """Grid points consistent with the targets within the lab scatter plus the packing noise and
+    the surrogate's uncertainty (:meth:`Surrogate.acceptable`), together with the runs measured
+    within the scatter."""
     if model is None:
         return {"points": 0, "extent": {}, "fraction": 0.0}, np.zeros((0, len(cfg.parameters))), np.zeros(0, bool)
     cand = candidates(cfg, limit=40000)
@@ -67,7 +69,8 @@ def _region(cfg: CalibrationConfig, model: Surrogate | None, runs_within: list[T
     extent = {p.name: (float(pts[:, k].min()), float(pts[:, k].max())) for k, p in enumerate(cfg.parameters)} if len(pts) else {}
     return {"points": int(ok.sum()), "fraction": float(ok.mean()), "extent": extent,
             "runs_within": len(runs_within),
-            "note": "grid points whose GP-predicted criteria all lie within the lab standard deviations, and the runs measured within them"}, cand, ok
+            "note": "grid points whose GP-predicted criteria are consistent with the targets at 95 % (chi-square over the criteria; "
+                    "variance = lab sd^2 + packing noise^2 + GP uncertainty^2), and the runs measured within the lab scatter"}, cand, ok
 
 
 def write_report(cfg: CalibrationConfig, table: TrialTable, out: Path, progress: bool = True) -> CalibrationResult:
@@ -82,17 +85,14 @@ def write_report(cfg: CalibrationConfig, table: TrialTable, out: Path, progress:
         return res
     best = min(ok, key=lambda t: misfit(t.criteria, targets))
     runs_to = next((k + 1 for k, t in enumerate(sorted(search, key=lambda t: t.trial)) if t.ok and within(t.criteria, targets)), None)
-    reps = [t for t in table.trials if t.kind == "replicate" and t.ok]
-    noise: dict[str, float] = {}
-    group = [best] + [t for t in reps if all(abs(t.params[n] - best.params[n]) < 1e-12 for n in cfg.names)]
-    if len(group) >= 2:
-        for tg in targets:
-            noise[tg.name] = float(np.std([t.criteria[tg.name] for t in group], ddof=1))
+    measured = noise_estimate(table.trials, targets, cfg.names)  # pooled over every replicated point
+    noise = {k: sd for k, (sd, _) in measured.items()}
     model = None
     if len(ok) >= 3:
-        x = np.array([[t.params[n] for n in cfg.names] for t in ok])
-        y = criteria_matrix(ok, targets)
-        model = Surrogate(cfg, x, y)
+        data = [t for t in table.trials if t.ok]
+        x = np.array([[t.params[n] for n in cfg.names] for t in data])
+        y = criteria_matrix(data, targets)
+        model = Surrogate(cfg, x, y, measured)
     region, cand, acc = _region(cfg, model, [t for t in ok if within(t.criteria, targets)])
     with open(out / "acceptable_region.csv", "w", newline="") as f:
         w = csv.writer(f)

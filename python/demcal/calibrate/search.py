@@ -7,7 +7,14 @@ Misfit: the weighted mean of squared z-scores, Σ w_k ((y_k − μ_k)/σ_k)² / 
 
 Surrogate: one scikit-learn Gaussian process per target criterion on the parameters scaled to
 [0, 1] (Matérn 5/2 with a length scale per parameter, plus a white-noise term for the packing
-noise of DEM criteria; hyper-parameters by maximum likelihood with seeded restarts). The
+noise of DEM criteria; hyper-parameters by maximum likelihood with seeded restarts). Packing
+noise is not structure: the length scales cannot fall below two resolution steps of their
+parameter, and once replicate packings have been run (:func:`noise_estimate`) each criterion's
+white noise is held within a factor of two of its measured standard deviation, so the GP cannot
+explain the packing-to-packing spread by wiggles along a parameter. The acceptable region
+(:meth:`Surrogate.acceptable`) is the set of grid points consistent with the targets within the
+lab scatter plus that noise plus the surrogate's own uncertainty, at 95 % (a χ² test over the
+criteria). The
 misfit is not Gaussian under independent Gaussian criteria, so its expected improvement is
 estimated by Monte Carlo (a fixed set of normal draws, so proposals are reproducible). A batch
 is proposed by the kriging believer: each proposal is added to the data at its predicted
@@ -25,7 +32,8 @@ import numpy as np
 
 from demcal.calibrate.config import CalibrationConfig, Parameter, Target
 
-__all__ = ["misfit", "z_scores", "within", "unreliable", "criteria_matrix", "UNRELIABLE_WHEN", "initial_design", "Surrogate", "propose", "GridSearch"]
+__all__ = ["misfit", "z_scores", "within", "unreliable", "criteria_matrix", "noise_estimate", "UNRELIABLE_WHEN", "initial_design", "Surrogate",
+           "propose", "GridSearch"]
 
 
 def z_scores(criteria: dict[str, float], targets: Sequence[Target]) -> np.ndarray:
@@ -74,6 +82,27 @@ def criteria_matrix(trials: Sequence[Any], targets: Sequence[Target]) -> np.ndar
         skip = unreliable(t.criteria)
         rows.append([math.nan if tg.name in skip else t.criteria[tg.name] for tg in targets])
     return np.array(rows, float).reshape(len(rows), len(targets))
+
+
+def noise_estimate(trials: Sequence[Any], targets: Sequence[Target], names: Sequence[str]) -> dict[str, tuple[float, int]]:
+    """Each target criterion's packing noise: the pooled standard deviation of the finished runs
+    that share a parameter point (replicate packings), with its degrees of freedom. Criteria no
+    point has two reliable values of are left out."""
+    groups: dict[tuple[float, ...], list[Any]] = {}
+    for t in trials:
+        if t.ok:
+            groups.setdefault(tuple(round(float(t.params[n]), 12) for n in names), []).append(t)
+    out: dict[str, tuple[float, int]] = {}
+    for tg in targets:
+        ss, dof = 0.0, 0
+        for g in groups.values():
+            v = [t.criteria[tg.name] for t in g if tg.name not in unreliable(t.criteria) and math.isfinite(t.criteria.get(tg.name, math.nan))]
+            if len(v) >= 2:
+                ss += float(np.sum((np.array(v) - np.mean(v)) ** 2))
+                dof += len(v) - 1
+        if dof > 0:
+            out[tg.name] = (math.sqrt(ss / dof), dof)
+    return out
 
 
 def to_unit(x: np.ndarray, params: Sequence[Parameter]) -> np.ndarray:
@@ -131,24 +160,37 @@ def candidates(cfg: CalibrationConfig, limit: int = 20000) -> np.ndarray:
 class Surrogate:
     """One Gaussian process per target criterion, fitted on the finished trials."""
 
-    def __init__(self, cfg: CalibrationConfig, x: np.ndarray, y: np.ndarray) -> None:
+    def __init__(self, cfg: CalibrationConfig, x: np.ndarray, y: np.ndarray, noise: dict[str, tuple[float, int]] | None = None) -> None:
+        """`noise`: measured packing noise per criterion (:func:`noise_estimate`); a criterion
+        without it has its white noise fitted freely."""
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
         self.cfg = cfg
         self.targets = cfg.targets
-        d = len(cfg.parameters)
         u = to_unit(x, cfg.parameters)
+        # The finest structure a GP may fit: two resolution steps of each parameter.
+        floor = [max(0.03, 2.0 * p.resolution / (p.max - p.min)) for p in cfg.parameters]
         self.models = []
+        self.noise_sd = np.zeros(len(self.targets))
         for k, t in enumerate(self.targets):
-            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(length_scale=[0.3] * d, length_scale_bounds=(0.03, 10.0), nu=2.5) \
-                + WhiteKernel(1e-2, (1e-6, 1.0))
-            gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, n_restarts_optimizer=4, random_state=cfg.seed)
             rows = np.isfinite(y[:, k])  # runs that mark this criterion unreliable are left out
+            scale = float(np.std(y[rows, k])) if rows.sum() > 1 else 0.0
+            scale = scale if scale > 0 else 1.0
+            measured = (noise or {}).get(t.name)
+            if measured is not None and measured[0] > 0:
+                v = min(max((measured[0] / scale) ** 2, 1e-6), 1.0)
+                white = WhiteKernel(v, "fixed")
+            else:
+                white = WhiteKernel(1e-2, (1e-6, 1.0))
+            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(length_scale=[max(0.3, f) for f in floor],
+                                                               length_scale_bounds=[(f, 10.0) for f in floor], nu=2.5) + white
+            gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, n_restarts_optimizer=4, random_state=cfg.seed)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 gp.fit(u[rows], y[rows, k])
             self.models.append(gp)
+            self.noise_sd[k] = math.sqrt(float(gp.kernel_.k2.noise_level)) * scale
         self._u, self._y = u, y
 
     def predict(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -167,7 +209,7 @@ class Surrogate:
 
         mu, _ = self.predict(x_new)
         out = object.__new__(Surrogate)
-        out.cfg, out.targets = self.cfg, self.targets
+        out.cfg, out.targets, out.noise_sd = self.cfg, self.targets, self.noise_sd
         out._u = np.vstack([self._u, to_unit(x_new, self.cfg.parameters)])
         out._y = np.vstack([self._y, mu])
         out.models = []
@@ -194,24 +236,37 @@ class Surrogate:
         mu, _ = self.predict(x)
         return np.array([misfit(dict(zip([t.name for t in self.targets], row)), self.targets) for row in mu])
 
-    def acceptable(self, x: np.ndarray) -> np.ndarray:
-        """Points whose predicted criteria all lie within the lab standard deviations."""
-        mu, _ = self.predict(x)
+    def consistency(self, x: np.ndarray) -> np.ndarray:
+        """Σ_k (μ_k − T_k)² / (σ_k² + s_k²(x)) over the weighted targets at points x: μ_k the GP's
+        mean, T_k and σ_k the target's mean and lab sd, s_k the GP's predictive sd (its own
+        uncertainty plus the packing noise of one run)."""
+        mu, sd = self.predict(x)
         t_mean = np.array([t.mean for t in self.targets])
         t_std = np.array([t.std for t in self.targets])
-        return np.all(np.abs(mu - t_mean) <= t_std, axis=1)
+        used = np.array([t.weight > 0 for t in self.targets])
+        d2 = (mu - t_mean) ** 2 / (t_std**2 + sd**2)
+        return np.sum(d2[:, used], axis=1)
+
+    def acceptable(self, x: np.ndarray, level: float = 0.95) -> np.ndarray:
+        """Points consistent with the targets within scatter plus noise: :meth:`consistency` below
+        the χ² quantile `level` for as many degrees of freedom as weighted targets."""
+        from scipy.stats import chi2
+
+        k = sum(1 for t in self.targets if t.weight > 0)
+        return self.consistency(x) <= float(chi2.ppf(level, k))
 
 
 def propose(cfg: CalibrationConfig, x: np.ndarray, y: np.ndarray, best: float, exclude: set[tuple[float, ...]], n: int,
-            pending: Sequence[tuple[float, ...]] = ()) -> list[tuple[float, ...]]:
+            pending: Sequence[tuple[float, ...]] = (), noise: dict[str, tuple[float, int]] | None = None) -> list[tuple[float, ...]]:
     """n new grid points by expected improvement of the misfit over the best finished one
-    (kriging believer for a batch and for the `pending` points still running)."""
+    (kriging believer for a batch and for the `pending` points still running); `noise` as for
+    :class:`Surrogate`."""
     cand = candidates(cfg)
     keep = np.array([tuple(float(v) for v in c) not in exclude for c in cand])
     cand = cand[keep]
     if len(cand) == 0:
         return []
-    model = Surrogate(cfg, x, y)
+    model = Surrogate(cfg, x, y, noise)
     if len(pending):
         model = model.believer(np.array(pending, dtype=float))
     draws = np.random.default_rng(cfg.seed).standard_normal((256, len(cfg.targets)))

@@ -38,10 +38,15 @@ from demcal import measure
 from demcal._core import Simulation
 from demcal.errors import parameter_error as _error
 from demcal.psd import PSD, SEED_PELLETS
-from demcal.scenes.fill import rain_fill, settle
+from demcal.scenes.bed_cache import BedCache
+from demcal.scenes.fill import pour_fill, rain_fill, settle
 from demcal.scenes.rig import Rig
 
-__all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "geometry_bound", "mass_after"]
+__all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "FILLS", "geometry_bound", "mass_after"]
+
+#: How the upper box is filled (``demcal.scenes.fill``): ``rain``, two lattice layers at a time,
+#: each batch left to come to rest; ``pour``, a continuous stream of layers at ``fill_speed``.
+FILLS = ("rain", "pour")
 
 #: Named readings of the seed's parameters (docs/drawdown.md, "The seed's Table 3, explained"):
 #: ``seed`` (the default), μ_r as a length (the cap μ_r F_N, so the seed's 0.0007 is 0.7 mm), the
@@ -91,6 +96,9 @@ class DrawDownResult:
     mass_inserted_kg: float
     settled: bool
     t_open_s: float
+    fill_time_s: float = float("nan")
+    """Simulated time of the fill and settle (before any re-settle with the trial's friction)."""
+    bed_from_cache: bool = False
     beta_geometry_bound: bool = False
     """Whether a flank of the lower heap runs from a side wall to the outlet plates (its angle is
     set by the box, not by the material)."""
@@ -112,7 +120,7 @@ class DrawDownResult:
         keys = ["beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg", "phi_dd_deg", "phi_dd_left_deg", "phi_dd_right_deg",
                 "m_dd_kg", "mdot_dd_kg_s", "n_particles", "simulated_time_s", "wall_time_s", "particle_steps_per_s",
                 "max_overlap_ratio", "mass_upper_kg", "mass_lost_kg", "mass_inserted_kg", "settled", "t_open_s",
-                "beta_geometry_bound", "beta_bound_left", "beta_bound_right", "mdot_2s_kg_s", "falling_mass_kg"]
+                "fill_time_s", "bed_from_cache", "beta_geometry_bound", "beta_bound_left", "beta_bound_right", "mdot_2s_kg_s", "falling_mass_kg"]
         out: dict[str, Any] = {k: getattr(self, k) for k in keys}
         out["fit_r2"] = {k: f.r2 for k, f in self.flanks.items()}
         out["params"] = self.params
@@ -148,6 +156,8 @@ class DrawDown:
                  eta_r: float = 0.3, j_n: float = 0.4, psd: PSD = SEED_PELLETS, n_particles: int | None = None, density: float = 7860.0,
                  youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25, restitution: float = 0.75, dt: float = 1.7e-4,
                  scale: float = 1.0, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0, seed: int = 0,
+                 fill: str = "rain", fill_speed: float = 0.5, fill_mu_s: float | None = None, fill_mu_r: float | None = None,
+                 resettle_time: float = 0.5, bed_cache: str | Path | None = None,
                  threads: int | None = None, keep_pair_forces: bool = False, quick: bool = False) -> None:
         if quick:
             # The quick settings, unless given explicitly (a keyword left at its default takes them).
@@ -157,9 +167,14 @@ class DrawDown:
         for name, v in (("scale", scale), ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise _error(name, v, "must be finite and > 0")
-        for name, v in (("mu_r", mu_r), ("mu_s", mu_s)):
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise _error(name, v, "must be finite and >= 0")
+        optional: tuple[tuple[str, float | None], ...] = (("mu_r", mu_r), ("mu_s", mu_s), ("fill_mu_s", fill_mu_s), ("fill_mu_r", fill_mu_r),
+                                                          ("fill_speed", fill_speed), ("resettle_time", resettle_time),
+                                                          ("mu_s_wall", mu_s_wall), ("mu_r_wall", mu_r_wall))
+        for name, w in optional:
+            if w is not None and not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
+                raise _error(name, w, "must be finite and >= 0")
+        if fill not in FILLS:
+            raise _error("fill", fill, f"valid: {', '.join(FILLS)}")
         if convention not in CONVENTIONS:
             raise _error("convention", convention, f"valid: {', '.join(CONVENTIONS)}")
         if mu_r_unit is None:
@@ -174,15 +189,22 @@ class DrawDown:
         self.kw: dict[str, Any] = dict(mu_r=mu_r, mu_s=mu_s, rolling=rolling, convention=convention, mu_r_unit=mu_r_unit, mu_s_wall=mu_s if mu_s_wall is None else mu_s_wall,
                        mu_r_wall=mu_r if mu_r_wall is None else mu_r_wall, eta_r=eta_r, j_n=j_n, density=density,
                        youngs_modulus=youngs_modulus, poisson_ratio=poisson_ratio, restitution=restitution, dt=dt, scale=scale,
-                       rig=self.rig.to_dict(), t_open=t_open, t_max=t_max, settle_time=settle_time, seed=seed, n_particles=self.n_particles)
+                       rig=self.rig.to_dict(), t_open=t_open, t_max=t_max, settle_time=settle_time, seed=seed, n_particles=self.n_particles,
+                       fill=fill, fill_speed=fill_speed, fill_mu_s=mu_s if fill_mu_s is None else fill_mu_s,
+                       fill_mu_r=mu_r if fill_mu_r is None else fill_mu_r, resettle_time=resettle_time)
+        # Walls whose friction is not given follow the particles' (in the fill too).
+        self._wall_follows = (mu_s_wall is None, mu_r_wall is None)
+        self.bed_cache = BedCache(bed_cache) if bed_cache is not None else None
         self.psd = psd
         self.threads = threads
         # The scene reads contact overlaps only; True keeps pair forces for `scene.sim.contacts()`.
         self.keep_pair_forces = bool(keep_pair_forces)
+        #: The rolling models of the test (particle-particle, particle-wall).
         self.rolling_model = self._model(rolling, mu_r)
         self.rolling_model_wall = self._model(rolling, self.kw["mu_r_wall"])
         self.sim: Simulation | None = None
         self.walls: dict[str, int] = {}
+        self.material, self.steel = 0, 1
 
     def _model(self, key: str, mu_r: float) -> Any:
         if key == "none":
@@ -198,15 +220,43 @@ class DrawDown:
         return demcal.rolling.model(key, **params)
 
     # ---- building -------------------------------------------------------------------------
-    def build(self) -> Simulation:
-        """The simulation with the rig's walls, the flap closed (its motion set at opening)."""
+    def friction(self, phase: str = "test") -> dict[str, float]:
+        """The friction of a phase: ``fill`` (the bed's fill and settle) or ``test`` (the rest)."""
+        k = self.kw
+        if phase == "test":
+            return {"mu_s": k["mu_s"], "mu_r": k["mu_r"], "mu_s_wall": k["mu_s_wall"], "mu_r_wall": k["mu_r_wall"]}
+        return {"mu_s": k["fill_mu_s"], "mu_r": k["fill_mu_r"],
+                "mu_s_wall": k["fill_mu_s"] if self._wall_follows[0] else k["mu_s_wall"],
+                "mu_r_wall": k["fill_mu_r"] if self._wall_follows[1] else k["mu_r_wall"]}
+
+    def _set_friction(self, f: dict[str, float]) -> None:
+        assert self.sim is not None
+        k = self.kw
+        pel, steel = self.material, self.steel
+        self.sim.set_interaction(pel, pel, restitution=k["restitution"], sliding_friction=f["mu_s"], rolling=self._model(k["rolling"], f["mu_r"]))
+        self.sim.set_interaction(pel, steel, restitution=k["restitution"], sliding_friction=f["mu_s_wall"],
+                                 rolling=self._model(k["rolling"], f["mu_r_wall"]))
+
+    def bed_inputs(self) -> dict[str, Any]:
+        """Everything the filled, settled bed depends on (the bed cache's key data)."""
+        k = self.kw
+        keys = ("rig", "n_particles", "seed", "density", "youngs_modulus", "poisson_ratio", "restitution", "dt", "rolling", "mu_r_unit",
+                "eta_r", "j_n", "fill", "fill_speed", "settle_time", "t_open")
+        out: dict[str, Any] = {n: k[n] for n in keys}
+        out["friction"] = self.friction("fill")
+        out["psd"] = {"diameters": list(self.psd.diameters), "number_fractions": list(self.psd.number_fractions), "spread": self.psd.spread}
+        return out
+
+    def build(self, phase: str = "test") -> Simulation:
+        """The simulation with the rig's walls, the flap closed (its motion set at opening), and
+        the friction of `phase` (:meth:`friction`)."""
         k = self.kw
         sim = Simulation(k["dt"], threads=self.threads)
         sim.keep_pair_forces = self.keep_pair_forces
         pel = sim.add_material(density=k["density"], youngs_modulus=k["youngs_modulus"], poisson_ratio=k["poisson_ratio"])
         steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
-        sim.set_interaction(pel, pel, restitution=k["restitution"], sliding_friction=k["mu_s"], rolling=self.rolling_model)
-        sim.set_interaction(pel, steel, restitution=k["restitution"], sliding_friction=k["mu_s_wall"], rolling=self.rolling_model_wall)
+        self.sim, self.material, self.steel = sim, pel, steel
+        self._set_friction(self.friction(phase))
         self.walls = {}
         from_stl = {w.role: w for w in self.rig.stl}
         for name, (v, t) in self.rig.surfaces().items():
@@ -215,8 +265,6 @@ class DrawDown:
                 self.walls[name] = sim.add_stl(w.path, material=steel, scale=w.scale, offset=w.offset)
             else:
                 self.walls[name] = sim.add_mesh(v, t, material=steel)
-        self.sim = sim
-        self.material = pel
         return sim
 
     def _open(self, t_open: float) -> None:
@@ -230,9 +278,7 @@ class DrawDown:
         """Fills, settles, opens the flap, runs until still (or t_max) and measures."""
         k = self.kw
         rig = self.rig
-        sim = self.build()
         t_wall = time.perf_counter()
-        steps0 = 0
         bar = None
         if progress:
             from tqdm import tqdm
@@ -242,6 +288,8 @@ class DrawDown:
         max_overlap = [0.0]
 
         def tick() -> None:
+            sim = self.sim
+            assert sim is not None
             if bar is not None:
                 bar.n = min(sim.time, k["t_max"])
                 bar.refresh()
@@ -255,12 +303,15 @@ class DrawDown:
                 vtk.write(sim)
                 last_frame[0] = sim.time
 
-        diameters = self.psd.sample(self.n_particles, seed=k["seed"])
-        wu, du, zf = rig.upper.width / 2, rig.upper.depth / 2, rig.plate_top
-        if k["t_open"] is not None:
-            self._open(k["t_open"])
-        rain_fill(sim, diameters, self.material, (-wu, -du, zf), (wu, du, zf + rig.upper.height), seed=k["seed"], on_batch=tick)
-        settled = settle(sim, k["settle_time"], on_check=tick)
+        sim, settled, from_cache = self._bed(tick)
+        fill_time = sim.time
+        steps0 = sim.steps if from_cache else 0  # a cached bed's steps were not run here
+        if self.friction("fill") != self.friction("test"):
+            # The bed was filled with other friction (a cached bed's): the trial's, then a short settle.
+            self._set_friction(self.friction("test"))
+            until = k["resettle_time"] if k["t_open"] is None else min(k["resettle_time"], max(0.0, k["t_open"] - sim.time))
+            if until > 0:
+                settled = settle(sim, until, on_check=tick) and settled
         t_open = k["t_open"] if k["t_open"] is not None else sim.time
         if k["t_open"] is None:
             self._open(t_open)
@@ -298,7 +349,45 @@ class DrawDown:
             vtk.write(sim)
         wall = time.perf_counter() - t_wall
         steps = sim.steps - steps0
-        return self._measure(sim, series, falling, inserted, wall, steps, max_overlap[0], settled, t_open)
+        res = self._measure(sim, series, falling, inserted, wall, steps, max_overlap[0], settled, t_open)
+        res.fill_time_s, res.bed_from_cache = fill_time, from_cache
+        return res
+
+    def _bed(self, tick: Any) -> tuple[Simulation, bool, bool]:
+        """The filled, settled bed (from the cache if there is one and it holds this bed): the
+        simulation, whether it settled, and whether it came from the cache."""
+        if self.bed_cache is None:
+            sim, settled = self._fill(tick)
+            return sim, settled, False
+        inputs = self.bed_inputs()
+        with self.bed_cache.lock(BedCache.key(inputs)):
+            got = self.bed_cache.load(inputs, threads=self.threads)
+            if got is not None:
+                sim, record = got
+                sim.keep_pair_forces = self.keep_pair_forces
+                self.sim, self.material, self.steel = sim, int(record["materials"][0]), int(record["materials"][1])
+                self.walls = {n: int(i) for n, i in record["walls"].items()}
+                return sim, bool(record["settled"]), True
+            sim, settled = self._fill(tick)
+            self.bed_cache.save(inputs, sim, {"settled": settled, "walls": self.walls, "materials": [self.material, self.steel],
+                                              "fill_time_s": sim.time, "n_particles": sim.n_particles})
+            return sim, settled, False
+
+    def _fill(self, tick: Any) -> tuple[Simulation, bool]:
+        """Builds the rig with the fill's friction, fills the upper box and lets it settle."""
+        k = self.kw
+        rig = self.rig
+        sim = self.build("fill")
+        diameters = self.psd.sample(self.n_particles, seed=k["seed"])
+        wu, du, zf = rig.upper.width / 2, rig.upper.depth / 2, rig.plate_top
+        if k["t_open"] is not None:
+            self._open(k["t_open"])
+        lo, hi = (-wu, -du, zf), (wu, du, zf + rig.upper.height)
+        if k["fill"] == "pour":
+            pour_fill(sim, diameters, self.material, lo, hi, seed=k["seed"], speed=k["fill_speed"], on_layer=tick)
+        else:
+            rain_fill(sim, diameters, self.material, lo, hi, seed=k["seed"], on_batch=tick)
+        return sim, settle(sim, k["settle_time"], on_check=tick)
 
     def _measure(self, sim: Simulation, series: list[tuple[float, float]], falling: list[tuple[float, float]], inserted: float,
                  wall: float, steps: int, max_overlap: float, settled: bool, t_open: float) -> DrawDownResult:

@@ -1,10 +1,18 @@
 """Filling a region with particles from a PSD and letting them settle (reusable by any scene).
 
-Particles rain in: the region's cross-section is covered by a square lattice whose spacing is
-the largest diameter plus 5 %, and two lattice layers at a time are inserted just above the
-highest resting particle (or the region's floor), jittered, with the PSD's diameters shuffled
-over the sites, then given a short time to fall before the next batch. Dropping from about two
-diameters keeps impacts gentle; nothing is ever inserted overlapping another particle.
+Two ways in, both on the same lattice: the region's cross-section is covered by a square lattice
+whose spacing is the largest diameter plus 5 %, and the PSD's diameters are shuffled over its
+sites, jittered sideways. Nothing is ever inserted overlapping another particle.
+
+``rain_fill`` inserts two lattice layers at a time just above the highest resting particle (or
+the region's floor) and waits for them to come to rest before the next batch: dropping from about
+two diameters keeps impacts gentle, and the waiting is most of a fill's simulated time.
+``pour_fill`` pours: one layer at a time, moving down at ``speed``, inserted as soon as the layer
+before has fallen one lattice spacing, one spacing above the bed's surface (estimated from the
+volume poured so far, or the highest slow particle, whichever is higher). The bed grows under a
+continuous stream, each particle landing at about sqrt(speed² + 2 g a), as in a rain fill, but
+with no waiting: about three times less simulated time for the seed's bed (docs/drawdown.md,
+"Filling").
 """
 
 from __future__ import annotations
@@ -17,7 +25,7 @@ import numpy as np
 from demcal._core import Simulation
 from demcal.errors import parameter_error as _error
 
-__all__ = ["rain_fill", "settle"]
+__all__ = ["rain_fill", "pour_fill", "settle"]
 
 
 def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
@@ -32,19 +40,7 @@ def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[f
     """
     rng = np.random.default_rng(seed)
     dmax = float(np.max(diameters))
-    a = 1.05 * dmax
-    nx = int(math.floor((hi[0] - lo[0] - dmax) / a)) + 1
-    ny = int(math.floor((hi[1] - lo[1] - dmax) / a)) + 1
-    if nx < 1 or ny < 1 or hi[0] - lo[0] < dmax or hi[1] - lo[1] < dmax:
-        raise _error("region", f"{lo}–{hi}", f"too narrow for particles of {dmax * 1e3:.1f} mm")
-    xs = lo[0] + 0.5 * (hi[0] - lo[0] - (nx - 1) * a) + a * np.arange(nx)
-    ys = lo[1] + 0.5 * (hi[1] - lo[1] - (ny - 1) * a) + a * np.arange(ny)
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    layer = np.column_stack([gx.ravel(), gy.ravel()])
-    if keep is not None:
-        layer = layer[keep(layer[:, 0], layer[:, 1])]
-        if len(layer) == 0:
-            raise _error("region", f"{lo}–{hi}", "no lattice site is inside the region")
+    a, layer = _lattice(dmax, lo, hi, keep)
     per_batch = layers_per_batch * len(layer)
     fall = math.sqrt(2.0 * (layers_per_batch + 1) * a / 9.81)
     ids = []
@@ -66,16 +62,73 @@ def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[f
                 break
             sim.run(0.05)
         z0 = max(bed_top, lo[2]) + 0.5 * a
-        pts = []
-        for k in range(layers_per_batch):
-            pts.append(np.column_stack([layer, np.full(len(layer), z0 + (k + 0.5) * a)]))
-        pts = np.concatenate(pts)[: len(d)]
+        pts = np.concatenate([np.column_stack([layer, np.full(len(layer), z0 + (k + 0.5) * a)]) for k in range(layers_per_batch)])[: len(d)]
         pts[:, :2] += rng.uniform(-0.02, 0.02, (len(pts), 2)) * dmax
         ids.append(sim.add_particles(pts, 0.5 * d, material=material, velocities=np.tile([0.0, 0.0, -0.1], (len(pts), 1))))
         done += len(d)
         sim.run(fall)
         if on_batch is not None:
             on_batch()
+    return np.concatenate(ids) if ids else np.zeros(0, np.int64)
+
+
+def _lattice(dmax: float, lo: tuple[float, float, float], hi: tuple[float, float, float],
+             keep: Callable[[np.ndarray, np.ndarray], np.ndarray] | None) -> tuple[float, np.ndarray]:
+    """The lattice spacing and one layer's sites (x, y) over the region's cross-section."""
+    a = 1.05 * dmax
+    nx = int(math.floor((hi[0] - lo[0] - dmax) / a)) + 1
+    ny = int(math.floor((hi[1] - lo[1] - dmax) / a)) + 1
+    if nx < 1 or ny < 1 or hi[0] - lo[0] < dmax or hi[1] - lo[1] < dmax:
+        raise _error("region", f"{lo}–{hi}", f"too narrow for particles of {dmax * 1e3:.1f} mm")
+    xs = lo[0] + 0.5 * (hi[0] - lo[0] - (nx - 1) * a) + a * np.arange(nx)
+    ys = lo[1] + 0.5 * (hi[1] - lo[1] - (ny - 1) * a) + a * np.arange(ny)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    layer = np.column_stack([gx.ravel(), gy.ravel()])
+    if keep is not None:
+        layer = layer[keep(layer[:, 0], layer[:, 1])]
+        if len(layer) == 0:
+            raise _error("region", f"{lo}–{hi}", "no lattice site is inside the region")
+    return a, layer
+
+
+def pour_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
+              seed: int, speed: float = 0.5, packing: float = 0.58, on_layer: Callable[[], None] | None = None,
+              keep: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, check_every: float = 0.01) -> np.ndarray:
+    """Pours spheres of `diameters` into the box lo–hi one lattice layer at a time and returns
+    their ids (see the module documentation). `packing` is the solid fraction assumed for the
+    bed's surface estimate; a looser bed only raises the insertion height to its highest slow
+    particle. The last layer is inserted moving: settle the bed afterwards (:func:`settle`).
+    `on_layer` is called after each inserted layer."""
+    if not (math.isfinite(speed) and speed >= 0):
+        raise _error("fill_speed", speed, "must be finite and >= 0 (m/s)")
+    rng = np.random.default_rng(seed)
+    dmax = float(np.max(diameters))
+    a, layer = _lattice(dmax, lo, hi, keep)
+    area = len(layer) * a * a if keep is not None else (hi[0] - lo[0]) * (hi[1] - lo[1])
+    first = sim.n_particles
+    ids = []
+    poured = 0.0
+    done = 0
+    slow = 0.2 * speed + 0.02
+    while done < len(diameters):
+        d = diameters[done:done + len(layer)]
+        z_ins = lo[2] + 0.5 * a + poured / (packing * area)
+        if sim.n_particles > first:
+            z = sim.positions[first:, 2]
+            v = np.linalg.norm(sim.velocities[first:], axis=1)
+            still = v < slow
+            if still.any():
+                z_ins = max(z_ins, float(z[still].max()) + a)
+            if float(z.max()) > z_ins - a:  # the layer before has not fallen a spacing yet
+                sim.run(check_every)
+                continue
+        pts = np.column_stack([layer, np.full(len(layer), z_ins)])[: len(d)]
+        pts[:, :2] += rng.uniform(-0.02, 0.02, (len(pts), 2)) * dmax
+        ids.append(sim.add_particles(pts, 0.5 * d, material=material, velocities=np.tile([0.0, 0.0, -speed], (len(pts), 1))))
+        poured += float(np.sum(np.pi / 6.0 * d**3))
+        done += len(d)
+        if on_layer is not None:
+            on_layer()
     return np.concatenate(ids) if ids else np.zeros(0, np.int64)
 
 
