@@ -95,8 +95,8 @@ fn after_divergence_the_contacts_describe_the_last_good_state() {
     listed.sort_unstable();
     assert_eq!(touching.len(), 4, "the soft cluster's square touches");
     assert_eq!(listed, touching, "each touching pair listed once");
-    for k in 0..p.len() {
-        let scale = s.force[k].norm().max(1e-300);
-        assert!((force[k] - s.force[k]).norm() <= 1e-9 * scale, "particle {k}: contacts sum to {:?}, state holds {:?}", force[k], s.force[k]);
+    for (k, (summed, held)) in force.iter().zip(&s.force).enumerate() {
+        let scale = held.norm().max(1e-300);
+        assert!((*summed - *held).norm() <= 1e-9 * scale, "particle {k}: contacts sum to {summed:?}, state holds {held:?}");
     }
 }

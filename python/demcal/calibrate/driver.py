@@ -31,8 +31,7 @@ def make_executor(cfg: CalibrationConfig) -> tuple[Executor, Callable[[], None],
         # Spawned, not forked: the parent may hold engine threads (rayon) and a fork would copy
         # their locks mid-use.
         ex = ProcessPoolExecutor(max_workers=spec.workers, mp_context=multiprocessing.get_context("spawn"))
-        threads = max(1, (os.cpu_count() or 1) // spec.workers)
-        return ex, lambda: ex.shutdown(wait=False, cancel_futures=True), threads
+        return ex, lambda: ex.shutdown(wait=False, cancel_futures=True), max(1, (os.cpu_count() or 1) // spec.workers)
     try:
         from distributed import Client, LocalCluster
     except ImportError as e:  # pragma: no cover - depends on the optional extra
@@ -41,7 +40,7 @@ def make_executor(cfg: CalibrationConfig) -> tuple[Executor, Callable[[], None],
         raise parameter_error("executor.kind", "dask", "needs the optional extra: pip install demcal[cluster]") from e
     if spec.address:
         client = Client(spec.address)
-        threads = None
+        threads: int | None = None
         cluster = None
     else:
         cluster = LocalCluster(n_workers=spec.workers, threads_per_worker=1, processes=True, dashboard_address=None)

@@ -99,6 +99,8 @@ class DrawDownResult:
     fill_time_s: float = float("nan")
     """Simulated time of the fill and settle (before any re-settle with the trial's friction)."""
     bed_from_cache: bool = False
+    discharge_particle_steps_per_s: float = float("nan")
+    """The engine's speed from the opening to the end (the test itself, without the fill)."""
     beta_geometry_bound: bool = False
     """Whether a flank of the lower heap runs from a side wall to the outlet plates (its angle is
     set by the box, not by the material)."""
@@ -120,7 +122,7 @@ class DrawDownResult:
         keys = ["beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg", "phi_dd_deg", "phi_dd_left_deg", "phi_dd_right_deg",
                 "m_dd_kg", "mdot_dd_kg_s", "n_particles", "simulated_time_s", "wall_time_s", "particle_steps_per_s",
                 "max_overlap_ratio", "mass_upper_kg", "mass_lost_kg", "mass_inserted_kg", "settled", "t_open_s",
-                "fill_time_s", "bed_from_cache", "beta_geometry_bound", "beta_bound_left", "beta_bound_right", "mdot_2s_kg_s", "falling_mass_kg"]
+                "fill_time_s", "bed_from_cache", "discharge_particle_steps_per_s", "beta_geometry_bound", "beta_bound_left", "beta_bound_right", "mdot_2s_kg_s", "falling_mass_kg"]
         out: dict[str, Any] = {k: getattr(self, k) for k in keys}
         out["fit_r2"] = {k: f.r2 for k, f in self.flanks.items()}
         out["params"] = self.params
@@ -142,6 +144,8 @@ class DrawDownResult:
             lines.append("beta_DD is geometry-bound: a flank runs from the lower box's wall to the outlet")
         lines.append(f"{self.n_particles} particles, {self.simulated_time_s:.2f} s simulated in {self.wall_time_s:.1f} s "
                      f"({self.particle_steps_per_s / 1e6:.2f} M particle-steps/s), largest overlap {100 * self.max_overlap_ratio:.1f} % of a radius")
+        fill = "from the bed cache" if self.bed_from_cache else "filled"
+        lines.append(f"bed {fill} in {self.fill_time_s:.2f} s simulated; discharge at {self.discharge_particle_steps_per_s / 1e6:.2f} M particle-steps/s")
         return "\n".join(lines)
 
 
@@ -318,6 +322,7 @@ class DrawDown:
         if t_open >= k["t_max"]:
             raise _error("t_max", k["t_max"], f"filling and settling took {t_open:.2f} s: raise t_max")
         masses = sim.masses
+        wall_open, steps_open = time.perf_counter(), sim.steps
         inserted = float(masses.sum())
         z_out = rig.plate_bottom
         series: list[tuple[float, float]] = []
@@ -343,6 +348,7 @@ class DrawDown:
             else:
                 still_since = None
             last_mass = lower
+        discharge = sim.n_particles * (sim.steps - steps_open) / max(time.perf_counter() - wall_open, 1e-9)
         if bar is not None:
             bar.close()
         if vtk is not None:
@@ -351,6 +357,8 @@ class DrawDown:
         steps = sim.steps - steps0
         res = self._measure(sim, series, falling, inserted, wall, steps, max_overlap[0], settled, t_open)
         res.fill_time_s, res.bed_from_cache = fill_time, from_cache
+        if sim.steps > steps_open and k["t_open"] is None:
+            res.discharge_particle_steps_per_s = discharge
         return res
 
     def _bed(self, tick: Any) -> tuple[Simulation, bool, bool]:

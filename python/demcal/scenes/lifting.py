@@ -83,7 +83,7 @@ class LiftingCylinder:
         capacity = 0.58 * math.pi * cylinder_radius**2 * cylinder_height / psd.mean_volume()
         if not 1 <= n_particles <= capacity:
             raise _error("n_particles", n_particles, f"must lie in 1..{int(capacity)} (what the cylinder holds at a packing of 0.58)")
-        self.kw = dict(mu_r=mu_r, mu_s=mu_s, rolling=rolling, n_particles=n_particles, density=density, youngs_modulus=youngs_modulus,
+        self.kw: dict[str, Any] = dict(mu_r=mu_r, mu_s=mu_s, rolling=rolling, n_particles=n_particles, density=density, youngs_modulus=youngs_modulus,
                        poisson_ratio=poisson_ratio, restitution=restitution, dt=dt, cylinder_radius=cylinder_radius,
                        cylinder_height=cylinder_height, lift_speed=lift_speed, sectors=sectors, t_max=t_max, settle_time=settle_time, seed=seed)
         self.psd = psd

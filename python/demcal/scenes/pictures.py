@@ -46,7 +46,7 @@ def drawdown_pictures(scene: Any, result: Any, out: Path) -> None:
     for name, f in result.flanks.items():
         if not np.isfinite(f.angle_deg):
             continue
-        x = np.linspace(*f.x_range, 2)
+        x = np.linspace(f.x_range[0], f.x_range[1], 2)
         ax.plot(x, f.slope * x + f.intercept, "c-", lw=2.5)
         label = ("β" if name.startswith("beta") else "φ") + f" = {f.angle_deg:.1f}°"
         ax.annotate(label, (x.mean(), f.slope * x.mean() + f.intercept + 0.02), color="c", fontsize=12, ha="center",
