@@ -161,14 +161,14 @@ class DrawDown:
                  youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25, restitution: float = 0.75, dt: float = 1.7e-4,
                  scale: float = 1.0, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0, seed: int = 0,
                  fill: str = "rain", fill_speed: float = 0.5, fill_mu_s: float | None = None, fill_mu_r: float | None = None,
-                 resettle_time: float = 0.5, bed_cache: str | Path | None = None,
+                 resettle_time: float = 0.5, bed_cache: str | Path | None = None, skin: float = 0.5,
                  threads: int | None = None, keep_pair_forces: bool = False, quick: bool = False) -> None:
         if quick:
             # The quick settings, unless given explicitly (a keyword left at its default takes them).
             scale = self.QUICK["scale"] if scale == 1.0 else scale
             t_max = self.QUICK["t_max"] if t_max == 40.0 else t_max
             settle_time = self.QUICK["settle_time"] if settle_time == 3.0 else settle_time
-        for name, v in (("scale", scale), ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max)):
+        for name, v in (("scale", scale), ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max), ("skin", skin)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise _error(name, v, "must be finite and > 0")
         optional: tuple[tuple[str, float | None], ...] = (("mu_r", mu_r), ("mu_s", mu_s), ("fill_mu_s", fill_mu_s), ("fill_mu_r", fill_mu_r),
@@ -195,7 +195,7 @@ class DrawDown:
                        youngs_modulus=youngs_modulus, poisson_ratio=poisson_ratio, restitution=restitution, dt=dt, scale=scale,
                        rig=self.rig.to_dict(), t_open=t_open, t_max=t_max, settle_time=settle_time, seed=seed, n_particles=self.n_particles,
                        fill=fill, fill_speed=fill_speed, fill_mu_s=mu_s if fill_mu_s is None else fill_mu_s,
-                       fill_mu_r=mu_r if fill_mu_r is None else fill_mu_r, resettle_time=resettle_time)
+                       fill_mu_r=mu_r if fill_mu_r is None else fill_mu_r, resettle_time=resettle_time, skin=skin)
         # Walls whose friction is not given follow the particles' (in the fill too).
         self._wall_follows = (mu_s_wall is None, mu_r_wall is None)
         self.bed_cache = BedCache(bed_cache) if bed_cache is not None else None
@@ -245,7 +245,7 @@ class DrawDown:
         """Everything the filled, settled bed depends on (the bed cache's key data)."""
         k = self.kw
         keys = ("rig", "n_particles", "seed", "density", "youngs_modulus", "poisson_ratio", "restitution", "dt", "rolling", "mu_r_unit",
-                "eta_r", "j_n", "fill", "fill_speed", "settle_time", "t_open")
+                "eta_r", "j_n", "fill", "fill_speed", "settle_time", "t_open", "skin")
         out: dict[str, Any] = {n: k[n] for n in keys}
         out["friction"] = self.friction("fill")
         out["psd"] = {"diameters": list(self.psd.diameters), "number_fractions": list(self.psd.number_fractions), "spread": self.psd.spread}
@@ -257,6 +257,10 @@ class DrawDown:
         k = self.kw
         sim = Simulation(k["dt"], threads=self.threads)
         sim.keep_pair_forces = self.keep_pair_forces
+        # The falling stream moves 0.3-0.6 mm a step: the engine's default skin (0.2 of the
+        # smallest radius) rebuilt the list every second step here; 0.5 runs the seed-sized
+        # discharge 1.3x faster (docs/drawdown.md, "Speed").
+        sim.skin = k["skin"]
         pel = sim.add_material(density=k["density"], youngs_modulus=k["youngs_modulus"], poisson_ratio=k["poisson_ratio"])
         steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
         self.sim, self.material, self.steel = sim, pel, steel
