@@ -192,6 +192,23 @@ def test_the_noise_is_measured_early_and_pooled():
     assert dof == 3 and sd == pytest.approx(math.sqrt((2.0 + 2.0) / 3))
 
 
+def test_a_criterion_no_run_measured_reliably_is_left_out_of_the_surrogate():
+    # e.g. beta_DD geometry-bound in every run of a small rig: the search goes on the others.
+    import numpy as np
+
+    from demcal.calibrate.search import Surrogate, propose
+
+    cfg = load_config(toy_config())
+    x = np.array([[0.0005, 0.5], [0.001, 0.7], [0.0015, 0.9], [0.0, 0.4], [0.002, 0.3]])
+    y = np.array([[calib_toy.drawdown_like(*p)[t.name] for t in cfg.targets] for p in x])
+    y[:, 0] = np.nan
+    model = Surrogate(cfg, x, y)
+    mu, sd = model.predict(x)
+    assert np.all(mu[:, 0] == cfg.targets[0].mean) and np.all(sd[:, 0] == 0.0)
+    assert list(model.modelled()) == [False, True, True, True]
+    assert len(propose(cfg, x, y, 1.0, set(), 2)) == 2
+
+
 def _region_hits(seed: int, tmp_path: Path) -> tuple[bool, float]:
     """A calibration of the toy with packing noise 0.5 (0.05 on the flow rate) against targets made
     from another packing at the truth: whether the reported region holds the truth, and its share

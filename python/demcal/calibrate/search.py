@@ -171,10 +171,15 @@ class Surrogate:
         u = to_unit(x, cfg.parameters)
         # The finest structure a GP may fit: two resolution steps of each parameter.
         floor = [max(0.03, 2.0 * p.resolution / (p.max - p.min)) for p in cfg.parameters]
-        self.models = []
+        self.models: list[Any] = []
         self.noise_sd = np.zeros(len(self.targets))
         for k, t in enumerate(self.targets):
             rows = np.isfinite(y[:, k])  # runs that mark this criterion unreliable are left out
+            if rows.sum() < 2:
+                # Nothing to learn from (e.g. beta_DD geometry-bound in every run so far): the
+                # criterion is left out of the predictions (predicted on target, no spread).
+                self.models.append(None)
+                continue
             scale = float(np.std(y[rows, k])) if rows.sum() > 1 else 0.0
             scale = scale if scale > 0 else 1.0
             measured = (noise or {}).get(t.name)
@@ -197,11 +202,18 @@ class Surrogate:
         """Mean and standard deviation of each criterion at points x (rows): arrays (n, n_targets)."""
         u = to_unit(x, self.cfg.parameters)
         mus, sds = [], []
-        for gp in self.models:
-            m, s = gp.predict(u, return_std=True)
+        for gp, t in zip(self.models, self.targets):
+            if gp is None:
+                m, s = np.full(len(u), t.mean), np.zeros(len(u))
+            else:
+                m, s = gp.predict(u, return_std=True)
             mus.append(m)
             sds.append(s)
         return np.column_stack(mus), np.column_stack(sds)
+
+    def modelled(self) -> np.ndarray:
+        """Which targets have a model (and a weight): the ones the region is tested on."""
+        return np.array([gp is not None and t.weight > 0 for gp, t in zip(self.models, self.targets)])
 
     def believer(self, x_new: np.ndarray) -> "Surrogate":
         """The same kernels refitted (no re-optimisation) with `x_new` added at its predicted means."""
@@ -214,6 +226,9 @@ class Surrogate:
         out._y = np.vstack([self._y, mu])
         out.models = []
         for k, gp in enumerate(self.models):
+            if gp is None:
+                out.models.append(None)
+                continue
             g = GaussianProcessRegressor(kernel=gp.kernel_, normalize_y=True, optimizer=None)
             rows = np.isfinite(out._y[:, k])
             with warnings.catch_warnings():
@@ -243,16 +258,17 @@ class Surrogate:
         mu, sd = self.predict(x)
         t_mean = np.array([t.mean for t in self.targets])
         t_std = np.array([t.std for t in self.targets])
-        used = np.array([t.weight > 0 for t in self.targets])
         d2 = (mu - t_mean) ** 2 / (t_std**2 + sd**2)
-        return np.sum(d2[:, used], axis=1)
+        return np.sum(d2[:, self.modelled()], axis=1)
 
     def acceptable(self, x: np.ndarray, level: float = 0.95) -> np.ndarray:
         """Points consistent with the targets within scatter plus noise: :meth:`consistency` below
         the χ² quantile `level` for as many degrees of freedom as weighted targets."""
         from scipy.stats import chi2
 
-        k = sum(1 for t in self.targets if t.weight > 0)
+        k = int(self.modelled().sum())
+        if k == 0:
+            return np.zeros(len(np.atleast_2d(x)), bool)
         return self.consistency(x) <= float(chi2.ppf(level, k))
 
 
