@@ -30,6 +30,7 @@ pub mod material;
 pub mod math;
 mod neighbors;
 pub mod particles;
+pub mod real;
 mod team;
 pub mod timestep;
 pub mod walls;

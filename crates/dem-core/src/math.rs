@@ -3,41 +3,17 @@
 /// A 3-vector of `f64` in SI units; z is up by convention.
 pub type Vec3 = nalgebra::Vector3<f64>;
 
-/// `v` with its component along the unit vector `n` removed.
+/// `v` with its component along the unit vector `n` removed ([`crate::real::tangential_part`]).
 #[inline(always)]
 pub fn tangential_part(v: &Vec3, n: &Vec3) -> Vec3 {
-    v - n * v.dot(n)
+    crate::real::tangential_part::<f64>(v, n)
 }
 
-/// Rotates a history vector into the tangent plane of `n`, keeping its length.
-///
-/// Contact histories (tangential and rolling springs) live in the tangent plane of the contact.
-/// When the contact normal turns, the stored vector is projected onto the new plane and
-/// rescaled to its old length, as LIGGGHTS and LAMMPS do.
-///
-/// The rescaling factor is 1/√(1 − q), q = (h·n)²/|h|² the squared sine of the tilt. From one
-/// step to the next the normal turns little (q ~ 1e-8), and there the factor is its series
-/// 1 + q/2 + 3q²/8 + 5q³/16, whose error 35q⁴/128 is below 3e-17 for q < 1e-4: the length is
-/// kept to rounding without a square root, the slowest step of a contact. Larger tilts take the
-/// root.
+/// A history vector rotated into the tangent plane of `n`, its length kept
+/// ([`crate::real::rotate_into_plane`], where the method is described).
 #[inline(always)]
 pub fn rotate_into_plane(h: &Vec3, n: &Vec3) -> Vec3 {
-    let len2 = h.norm_squared();
-    if len2 == 0.0 {
-        return *h;
-    }
-    let hn = h.dot(n);
-    let p = h - n * hn;
-    let q = hn * hn / len2;
-    if q < 1e-4 {
-        return p * (1.0 + q * (0.5 + q * (0.375 + q * 0.3125)));
-    }
-    let plen2 = p.norm_squared();
-    if plen2 > 0.0 {
-        p * (len2 / plen2).sqrt()
-    } else {
-        Vec3::zeros()
-    }
+    crate::real::rotate_into_plane::<f64>(h, n)
 }
 
 #[cfg(test)]

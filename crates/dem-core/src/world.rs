@@ -1,6 +1,7 @@
 //! The simulation: data sets, the force pipeline and the integrator loop.
 
-use crate::contact::lanes::{self, PairLanes, Simd, F, V, W};
+use crate::contact::lanes::{Simd, F, W};
+use crate::contact::pair::{self, PairBodies};
 use crate::contact::rolling::{self, AnyRolling, Bodies, NoRolling, RollingKind, RollingModel, Stored};
 use crate::contact::tangential::mindlin::TangentialHistory;
 use crate::contact::{self, ContactForces, ContactHistory, ContactInput, PairParams};
@@ -12,6 +13,7 @@ use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
 use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, WallBlock, WallForces, WallRecord, NONE, WALL_BLOCK};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
+use crate::real::{Coef, Mask, Real, Vector};
 use crate::team::{piece_range, Disjoint, Team};
 use crate::timestep::{suggest_dt, DtSuggestion};
 use crate::walls::{AabbBox, MeshReport, MeshShape, Motion, Plane, Wall, WallId, WallShape};
@@ -118,22 +120,11 @@ pub struct ContactRecord {
 }
 
 /// Geometry of a particle pair: (overlap, unit normal from j to i, contact point), or `None`
-/// when they do not touch.
+/// when they do not touch ([`contact::pair::geometry`]).
 #[inline]
 fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, Vec3)> {
-    pair_geometry_at(xi, xj, ri, rj, (xi - xj).norm())
-}
-
-/// [`pair_geometry`] with the distance `dist` = |x_i − x_j| already taken (by the contact test).
-#[inline(always)]
-fn pair_geometry_at(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64, dist: f64) -> Option<(f64, Vec3, Vec3)> {
-    let d = xi - xj;
-    let overlap = ri + rj - dist;
-    if overlap <= 0.0 || dist == 0.0 {
-        return None;
-    }
-    let n = d * (1.0 / dist);
-    Some((overlap, n, xi - n * (ri - 0.5 * overlap)))
+    let (touching, overlap, n, point) = pair::geometry::<f64>(xi, xj, ri, rj, pair::distance::<f64>(xi, xj));
+    touching.then_some((overlap, n, point))
 }
 
 /// A discrete element simulation of spheres.
@@ -1297,18 +1288,18 @@ where
     for k in (0..whole).step_by(N) {
         let i: [usize; N] = std::array::from_fn(|l| t.pairs[k + l].0 as usize);
         let j: [usize; N] = std::array::from_fn(|l| t.pairs[k + l].1 as usize);
-        let d = V::gather(std::array::from_fn(|l| &position[i[l]])) - V::gather(std::array::from_fn(|l| &position[j[l]]));
-        let dist = d.norm_squared().sqrt();
-        let reach = F::from_fn(|l| radius[i[l]]) + F::from_fn(|l| radius[j[l]]);
-        let touching = (reach - dist).gt(F::splat(0.0)).and(dist.eq(F::splat(0.0)).not());
+        let xi = F::<N>::gather(std::array::from_fn(|l| &position[i[l]]));
+        let xj = F::<N>::gather(std::array::from_fn(|l| &position[j[l]]));
+        let dist = pair::distance::<F<N>>(&xi, &xj);
+        let (touching, _) = pair::touch(F::from_fn(|l| radius[i[l]]), F::from_fn(|l| radius[j[l]]), dist);
         for l in 0..N {
             record(&mut t, &mut n, k + l, dist.lane(l), touching.lane(l));
         }
     }
     for k in whole..t.pairs.len() {
         let (i, j) = (t.pairs[k].0 as usize, t.pairs[k].1 as usize);
-        let dist = (position[i] - position[j]).norm();
-        record(&mut t, &mut n, k, dist, radius[i] + radius[j] - dist > 0.0 && dist != 0.0);
+        let dist = pair::distance::<f64>(&position[i], &position[j]);
+        record(&mut t, &mut n, k, dist, pair::touch(radius[i], radius[j], dist).0);
     }
     n
 }
@@ -1600,7 +1591,7 @@ impl ForceContext<'_> {
     ) {
         let mut o = 0;
         let mut at = input.cursor(start, ks.first().copied());
-        // Contacts side by side where their laws have a lane form (the same bits): `N` of them
+        // Contacts side by side where their laws can share the lanes (the same bits): `N` of them
         // into `fs` and the sums, or false.
         macro_rules! side_by_side {
             ($n:literal) => {
@@ -1645,8 +1636,8 @@ impl ForceContext<'_> {
         }
     }
 
-    /// The contacts `c..c + N` side by side ([`lanes::resolve`]), their histories into `hs`;
-    /// `None` (touching nothing) if some contact's law has no lane form.
+    /// The contacts `c..c + N` side by side ([`pair::resolve`]), their histories into `hs`;
+    /// `None` (touching nothing) if their laws cannot share the lanes ([`pair::lane_coefs`]).
     #[inline(always)]
     fn pair_lanes<R: RollingModel, const N: usize>(
         &self,
@@ -1664,10 +1655,10 @@ impl ForceContext<'_> {
         // (`from_fn` here, not `map`: `map` is not always inlined, and this runs per group.)
         let a: [usize; N] = std::array::from_fn(|l| input.pairs[ks[l]].0 as usize);
         let b: [usize; N] = std::array::from_fn(|l| input.pairs[ks[l]].1 as usize);
-        let params: [&PairParams; N] = std::array::from_fn(|l| self.params(p.material[a[l]], p.material[b[l]]));
-        let rp = lanes::lane_params::<R, N>(params)?;
+        let params = Coef::<F<N>, PairParams>::new(std::array::from_fn(|l| self.params(p.material[a[l]], p.material[b[l]])));
+        let rp = pair::lane_coefs::<F<N>, R>(&params)?;
         // The accepted histories are read where they are and the new ones written in place:
-        // nothing is copied through the stack (see `lanes`).
+        // nothing is copied through the stack.
         let fresh = <(TangentialHistory, R::History)>::default();
         // (The cursor moves only once the group is sure to be taken.)
         let slots = input.accepted_slots(at, &ks);
@@ -1678,11 +1669,11 @@ impl ForceContext<'_> {
         let next: &mut [_; N] = hs.try_into().expect("N histories");
         // (Functions, not closures: a closure called this often is not always inlined.)
         #[inline(always)]
-        fn vec<const N: usize>(v: &[Vec3], ends: &[usize; N]) -> V<N>
+        fn vec<const N: usize>(v: &[Vec3], ends: &[usize; N]) -> <F<N> as Real>::V
         where
             W<N>: Simd<N>,
         {
-            V::gather(std::array::from_fn(|l| &v[ends[l]]))
+            F::<N>::gather(std::array::from_fn(|l| &v[ends[l]]))
         }
         #[inline(always)]
         fn num<const N: usize>(v: &[f64], ends: &[usize; N]) -> F<N>
@@ -1691,7 +1682,7 @@ impl ForceContext<'_> {
         {
             F::from_fn(|l| v[ends[l]])
         }
-        let pair = PairLanes {
+        let bodies = PairBodies {
             position: [vec(s.position, &a), vec(s.position, &b)],
             dist: {
                 let d = input.dists::<N>(at, c);
@@ -1703,7 +1694,7 @@ impl ForceContext<'_> {
             mass: [num(&p.mass, &a), num(&p.mass, &b)],
             inertia: [num(&p.inertia, &a), num(&p.inertia, &b)],
         };
-        let out = lanes::resolve::<R, N>(params, rp, &pair, prev, next.each_mut(), self.dt);
+        let out = pair::resolve::<F<N>, R>(&params, &rp, &bodies, prev, &mut next.each_mut(), self.dt);
         Some(std::array::from_fn(|l| PairForces { force: out.force.lane(l), torque_i: out.torque_i.lane(l), torque_j: out.torque_j.lane(l) }))
     }
 
@@ -1815,36 +1806,21 @@ impl ForceContext<'_> {
         rolling: &mut R::History,
     ) -> (PairForces, ContactEnergy) {
         let (p, s) = (self.parts, self.state);
-        let (ri, rj) = (p.radius[i], p.radius[j]);
-        let Some((overlap, n, point)) = pair_geometry_at(&s.position[i], &s.position[j], ri, rj, dist) else {
+        let bodies = PairBodies::<f64> {
+            position: [s.position[i], s.position[j]],
+            dist,
+            velocity: [s.velocity[i], s.velocity[j]],
+            angular_velocity: [s.angular_velocity[i], s.angular_velocity[j]],
+            radius: [p.radius[i], p.radius[j]],
+            mass: [p.mass[i], p.mass[j]],
+            inertia: [p.inertia[i], p.inertia[j]],
+        };
+        let (touching, input) = pair::contact(&bodies);
+        if !touching {
             *tangential = TangentialHistory::default();
             *rolling = R::History::default();
             return Default::default();
-        };
-        let lever_i = point - s.position[i];
-        let lever_j = point - s.position[j];
-        let velocity = (s.velocity[i] + s.angular_velocity[i].cross(&lever_i)) - (s.velocity[j] + s.angular_velocity[j].cross(&lever_j));
-        let (mi, mj) = (p.mass[i], p.mass[j]);
-        let input = ContactInput {
-            normal: n,
-            overlap,
-            lever_i,
-            lever_j,
-            velocity,
-            radius: ri * rj / (ri + rj),
-            mass: mi * mj / (mi + mj),
-            bodies: Bodies {
-                omega_i: s.angular_velocity[i],
-                omega_j: s.angular_velocity[j],
-                radius_i: ri,
-                radius_j: rj,
-                mass_i: mi,
-                mass_j: mj,
-                inertia_i: p.inertia[i],
-                inertia_j: p.inertia[j],
-                wall: false,
-            },
-        };
+        }
         let (forces, detail) = contact::resolve_detailed::<R, E>(self.params(p.material[i], p.material[j]), &input, tangential, rolling, self.dt);
         let energy =
             if E { ContactEnergy::of(&detail, &forces, &s.angular_velocity[i], &s.angular_velocity[j], None, self.dt) } else { ContactEnergy::default() };

@@ -6,13 +6,15 @@
 
 pub mod lanes;
 pub mod normal;
+pub mod pair;
 pub mod rolling;
 pub mod tangential;
 
 use crate::material::EffectiveModuli;
 use crate::math::Vec3;
+use crate::real::{Coef, Mask, Real, Vector};
 pub use normal::NormalModel;
-pub use rolling::{RollingHistory, RollingModel, RollingSpec};
+pub use rolling::{RollingHistory, RollingModel, RollingSpec, Springs};
 use tangential::mindlin::{self, TangentialHistory};
 
 /// Coefficients of one material pair, compiled once per step from the interaction table.
@@ -41,25 +43,25 @@ pub struct ContactHistory {
     pub rolling: RollingHistory,
 }
 
-/// Geometry and kinematics of one contact, built by the caller (pair or wall).
+/// Geometry and kinematics of a contact (or one per lane), built by the caller (pair or wall).
 #[derive(Debug, Clone, Copy)]
-pub struct ContactInput {
+pub struct ContactInput<T: Real = f64> {
     /// Unit normal n, from j (or the wall) to i.
-    pub normal: Vec3,
+    pub normal: T::V,
     /// Overlap δ > 0, m.
-    pub overlap: f64,
+    pub overlap: T,
     /// Lever arm r_i = x_c − x_i, m.
-    pub lever_i: Vec3,
+    pub lever_i: T::V,
     /// Lever arm r_j = x_c − x_j, m (unused for walls).
-    pub lever_j: Vec3,
+    pub lever_j: T::V,
     /// Relative velocity at the contact point, m/s.
-    pub velocity: Vec3,
+    pub velocity: T::V,
     /// R*, m.
-    pub radius: f64,
+    pub radius: T,
     /// m*, kg.
-    pub mass: f64,
+    pub mass: T,
     /// The two bodies (for rolling resistance).
-    pub bodies: rolling::Bodies,
+    pub bodies: rolling::Bodies<T>,
 }
 
 /// What one contact exerts.
@@ -135,49 +137,80 @@ pub fn resolve_history<R: RollingModel, const E: bool>(p: &PairParams, c: &Conta
     out
 }
 
-/// [`resolve`] on the typed histories (the force loop's flat buffers), also returning what the
-/// energy ledger needs when `E` is true (when false the detail is left at its default and
-/// nothing extra is computed).
+/// What [`law`] gives for each lane's contact: the forces and torques, and the quantities the
+/// energy ledger reads (which cost nothing when unread).
+#[derive(Debug, Clone, Copy)]
+pub struct LawOutput<T: Real> {
+    /// Normal force along n (after the no-tension clip), N.
+    pub normal_force: T,
+    /// Elastic part of it, N.
+    pub normal_elastic: T,
+    /// v·n, m/s.
+    pub normal_velocity: T,
+    /// The tangential update.
+    pub tangential: mindlin::TangentialOutput<T>,
+    /// Tangential relative velocity, m/s.
+    pub tangential_velocity: T::V,
+    /// S_t, N/m.
+    pub tangential_stiffness: T,
+    /// γ_t, N·s/m.
+    pub tangential_damping: T,
+    /// The rolling torques.
+    pub rolling: rolling::RollingTorque<T>,
+    /// Torque on i (the tangential force's and the rolling one), N·m.
+    pub torque_i: T::V,
+    /// Torque on j, N·m.
+    pub torque_j: T::V,
+}
+
+/// The contact law of each lane's contact: normal (Hertz or Hooke, the no-tension clip), then
+/// the Mindlin spring with its Coulomb slider from `spring`, then rolling with model `R` and
+/// its springs `rolling` where `rp` is given (the coefficients of `R` in every lane). Written
+/// once: the one-contact path and the lanes are this function.
 #[inline(always)]
-pub fn resolve_detailed<R: RollingModel, const E: bool>(
-    p: &PairParams,
-    c: &ContactInput,
-    tangential: &mut TangentialHistory,
-    rolling: &mut R::History,
-    dt: f64,
-) -> (ContactForces, ContactDetail) {
+pub fn law<T: Real, R: RollingModel>(
+    p: &Coef<'_, T, PairParams>,
+    rp: Option<&Coef<'_, T, R::Params>>,
+    c: &ContactInput<T>,
+    spring: &T::V,
+    rolling: &mut <R::History as Springs>::Regs<T>,
+    dt: T,
+) -> LawOutput<T> {
     let n = c.normal;
     let vn = c.velocity.dot(&n);
-    let vt = c.velocity - n * vn;
-    let nout = p.normal.evaluate(
+    let vt = c.velocity - n.scale(vn);
+    let model = Coef::<T, NormalModel> { each: T::arr(|l| &p.each[l].normal), one: p.one.map(|q| &q.normal) };
+    let nout = normal::evaluate(
+        &model,
         &normal::NormalInput {
             overlap: c.overlap,
             normal_velocity: vn,
             radius: c.radius,
             mass: c.mass,
-            youngs: p.moduli.youngs,
-            shear: p.moduli.shear,
-            damping_ratio_t: p.moduli.damping_ratio_t,
-            beta: p.beta,
+            youngs: p.num(|q| q.moduli.youngs),
+            shear: p.num(|q| q.moduli.shear),
+            damping_ratio_t: p.num(|q| q.moduli.damping_ratio_t),
+            beta: p.num(|q| q.beta),
         },
-        p.no_tension,
     );
-    let normal_load = nout.force.max(0.0);
-    let tout = mindlin::evaluate_detailed(
-        tangential,
+    let zero = T::splat(0.0);
+    let clip = p.mask(|q| q.no_tension).and(nout.force.lt(zero));
+    let force_n = T::select(clip, zero, nout.force);
+    let normal_load = force_n.max(zero);
+    let tout = mindlin::update(
+        spring,
         &mindlin::TangentialInput {
             normal: n,
             velocity: vt,
             stiffness: nout.tangential_stiffness,
             damping: nout.tangential_damping,
-            friction: p.friction,
+            friction: p.num(|q| q.friction),
             normal_load,
             dt,
         },
     );
     let ft = tout.force;
-    let mut rolling_energy = 0.0;
-    let roll = match R::params(&p.rolling) {
+    let roll = match rp {
         Some(rp) => {
             let input = rolling::RollingInput {
                 normal: n,
@@ -189,36 +222,80 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
                 tangential_stiffness: nout.tangential_stiffness,
                 dt,
             };
-            let t = R::torque(rp, &input, rolling);
-            if E {
-                rolling_energy = R::stored_energy(rp, &input, rolling);
-            }
-            t
+            R::law(rp, &input, rolling)
         }
         None => rolling::RollingTorque::default(),
     };
-    let forces = ContactForces {
-        normal_force: n * nout.force,
-        tangential_force: ft,
+    LawOutput {
+        normal_force: force_n,
+        normal_elastic: nout.elastic,
+        normal_velocity: vn,
+        tangential: tout,
+        tangential_velocity: vt,
+        tangential_stiffness: nout.tangential_stiffness,
+        tangential_damping: nout.tangential_damping,
+        rolling: roll,
         torque_i: c.lever_i.cross(&ft) + roll.on_i,
         torque_j: c.lever_j.cross(&(-ft)) + roll.on_j,
-        rolling_torque_i: roll.on_i,
-        rolling_torque_j: roll.on_j,
+    }
+}
+
+/// [`resolve`] on the typed histories (the force loop's flat buffers), also returning what the
+/// energy ledger needs when `E` is true (when false the detail is left at its default and
+/// nothing extra is computed).
+#[inline(always)]
+pub fn resolve_detailed<R: RollingModel, const E: bool>(
+    p: &PairParams,
+    c: &ContactInput,
+    tangential: &mut TangentialHistory,
+    rolling: &mut R::History,
+    dt: f64,
+) -> (ContactForces, ContactDetail) {
+    let rp = R::params(&p.rolling).map(Coef::of);
+    let mut springs = R::History::gather::<f64>([&*rolling]);
+    let out = law::<f64, R>(&Coef::of(p), rp.as_ref(), c, &tangential.spring, &mut springs, dt);
+    if rp.is_some() {
+        R::History::scatter::<f64>(springs, &mut [&mut *rolling]);
+    }
+    tangential.spring = out.tangential.spring;
+    let forces = ContactForces {
+        normal_force: c.normal * out.normal_force,
+        tangential_force: out.tangential.force,
+        torque_i: out.torque_i,
+        torque_j: out.torque_j,
+        rolling_torque_i: out.rolling.on_i,
+        rolling_torque_j: out.rolling.on_j,
     };
     if !E {
         return (forces, ContactDetail::default());
     }
+    let rolling_energy = match R::params(&p.rolling) {
+        Some(rp) => {
+            let input = rolling::RollingInput {
+                normal: c.normal,
+                bodies: c.bodies,
+                radius: c.radius,
+                mass: c.mass,
+                normal_load: out.normal_force.max(0.0),
+                normal_stiffness: out.normal_elastic / c.overlap,
+                tangential_stiffness: out.tangential_stiffness,
+                dt,
+            };
+            R::stored_energy(rp, &input, rolling)
+        }
+        None => 0.0,
+    };
     let detail = ContactDetail {
-        normal_velocity: vn,
-        normal_elastic: nout.elastic,
-        normal_total: nout.force,
-        normal_energy: p.normal.potential(nout.elastic, c.overlap),
-        tangential_velocity: vt,
-        tangential_damping: nout.tangential_damping,
-        tangential_stiffness: nout.tangential_stiffness,
-        spring_loaded_sq: tout.loaded_sq,
+        normal_velocity: out.normal_velocity,
+        normal_elastic: out.normal_elastic,
+        normal_total: out.normal_force,
+        normal_energy: p.normal.potential(out.normal_elastic, c.overlap),
+        tangential_velocity: out.tangential_velocity,
+        tangential_damping: out.tangential_damping,
+        tangential_stiffness: out.tangential_stiffness,
+        spring_loaded_sq: out.tangential.loaded_sq,
         spring_final_sq: tangential.spring.norm_squared(),
-        slipped: tout.slipped,
+        slipped: out.tangential.slipped,
         rolling_energy,
     };
     (forces, detail)

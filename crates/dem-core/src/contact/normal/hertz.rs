@@ -10,17 +10,19 @@
 //! No history. Source: SPEC §3–4; Di Renzo & Di Maio (2004); LIGGGHTS documentation.
 
 use super::{NormalInput, NormalOutput};
+use crate::real::Real;
 
-const SQRT_5_6: f64 = 0.912_870_929_175_276_9;
+/// √(5/6), of the damping coefficient.
+pub const SQRT_5_6: f64 = 0.912_870_929_175_276_9;
 
-/// Evaluates the Hertz law for one contact.
+/// Evaluates the Hertz law for a contact (or one per lane).
 #[inline(always)]
-pub fn evaluate(inp: &NormalInput) -> NormalOutput {
+pub fn evaluate<T: Real>(inp: &NormalInput<T>) -> NormalOutput<T> {
     let sqrt_rd = (inp.radius * inp.overlap).sqrt();
-    let s_n = 2.0 * inp.youngs * sqrt_rd;
-    let elastic = (2.0 / 3.0) * s_n * inp.overlap; // = 4/3 E* √R* δ^{3/2}
-    let gamma_n = -2.0 * SQRT_5_6 * inp.beta * (s_n * inp.mass).sqrt();
-    let s_t = 8.0 * inp.shear * sqrt_rd;
+    let s_n = T::splat(2.0) * inp.youngs * sqrt_rd;
+    let elastic = T::splat(2.0 / 3.0) * s_n * inp.overlap; // = 4/3 E* √R* δ^{3/2}
+    let gamma_n = T::splat(-2.0 * SQRT_5_6) * inp.beta * (s_n * inp.mass).sqrt();
+    let s_t = T::splat(8.0) * inp.shear * sqrt_rd;
     // = −2 √(5/6) β √(S_t m*), as S_t/S_n = 4G*/E*.
     let gamma_t = gamma_n * inp.damping_ratio_t;
     NormalOutput { force: elastic - gamma_n * inp.normal_velocity, elastic, tangential_stiffness: s_t, tangential_damping: gamma_t }

@@ -12,7 +12,8 @@
 //! Tangential partner: k_t = k_n · 4G*/E* (the Mindlin-to-Hertz stiffness ratio, constant here so
 //! the model stays linear) and γ_t = −2 β √(k_t m*). No history. Source: SPEC §3.
 
-use super::{NormalInput, NormalOutput};
+use super::{NormalInput, NormalModel, NormalOutput};
+use crate::real::{Coef, Mask, Real};
 
 /// How the Hooke stiffness is set.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -24,26 +25,41 @@ pub enum HookeStiffness {
 }
 
 impl HookeStiffness {
-    /// k_n for a contact with effective radius, mass and modulus.
+    /// k_n of a contact with R*, m* and E*, N/m.
     #[inline]
     pub fn k_n(&self, radius: f64, mass: f64, youngs: f64) -> f64 {
-        match *self {
-            HookeStiffness::Given(k) => k,
-            HookeStiffness::FromImpactVelocity(v) => {
-                let a = radius.sqrt() * youngs;
-                16.0 / 15.0 * a * (15.0 * mass * v * v / (16.0 * a)).powf(0.2)
-            }
-        }
+        k_n(&Coef::of(&NormalModel::Hooke(*self)), radius, mass, youngs)
     }
 }
 
-/// Evaluates the linear law for one contact.
-#[inline]
-pub fn evaluate(k: &HookeStiffness, inp: &NormalInput) -> NormalOutput {
-    let k_n = k.k_n(inp.radius, inp.mass, inp.youngs);
+/// k_n of each lane's contact (every lane's law is Hooke), N/m: the given one, or the rule of
+/// the characteristic velocity (computed only if some lane uses it).
+#[inline(always)]
+pub fn k_n<T: Real>(m: &Coef<'_, T, NormalModel>, radius: T, mass: T, youngs: T) -> T {
+    let given = m.mask(|q| matches!(q, NormalModel::Hooke(HookeStiffness::Given(_))));
+    let k = m.num(|q| match q {
+        NormalModel::Hooke(HookeStiffness::Given(k)) => *k,
+        _ => 0.0,
+    });
+    if !given.not().any() {
+        return k;
+    }
+    let v = m.num(|q| match q {
+        NormalModel::Hooke(HookeStiffness::FromImpactVelocity(v)) => *v,
+        _ => 0.0,
+    });
+    let a = radius.sqrt() * youngs;
+    let derived = T::splat(16.0 / 15.0) * a * (T::splat(15.0) * mass * v * v / (T::splat(16.0) * a)).powf(0.2);
+    T::select(given, k, derived)
+}
+
+/// Evaluates the linear law for each lane's contact (every lane's law is Hooke).
+#[inline(always)]
+pub fn evaluate<T: Real>(m: &Coef<'_, T, NormalModel>, inp: &NormalInput<T>) -> NormalOutput<T> {
+    let k_n = k_n(m, inp.radius, inp.mass, inp.youngs);
     let elastic = k_n * inp.overlap;
-    let gamma_n = -2.0 * inp.beta * (k_n * inp.mass).sqrt();
-    let k_t = k_n * 4.0 * inp.shear / inp.youngs;
+    let gamma_n = T::splat(-2.0) * inp.beta * (k_n * inp.mass).sqrt();
+    let k_t = k_n * T::splat(4.0) * inp.shear / inp.youngs;
     let gamma_t = gamma_n * inp.damping_ratio_t; // = −2 β √(k_t m*)
     NormalOutput { force: elastic - gamma_n * inp.normal_velocity, elastic, tangential_stiffness: k_t, tangential_damping: gamma_t }
 }

@@ -7,6 +7,8 @@
 pub mod hertz;
 pub mod hooke;
 
+use crate::real::{Coef, Real};
+
 /// Which normal force law a material pair uses.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum NormalModel {
@@ -16,17 +18,17 @@ pub enum NormalModel {
     Hooke(hooke::HookeStiffness),
 }
 
-/// What a normal model returns for one contact.
+/// What a normal model returns for a contact (or one per lane).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NormalOutput {
+pub struct NormalOutput<T: Real = f64> {
     /// Total normal force along n (elastic + damping), N; negative = attractive.
-    pub force: f64,
+    pub force: T,
     /// Elastic part only, N.
-    pub elastic: f64,
+    pub elastic: T,
     /// Tangential stiffness S_t to pair with this normal law, N/m.
-    pub tangential_stiffness: f64,
+    pub tangential_stiffness: T,
     /// Tangential damping coefficient γ_t (≥ 0), N·s/m.
-    pub tangential_damping: f64,
+    pub tangential_damping: T,
 }
 
 /// Damping ratio β = ln e / √(ln² e + π²) of a restitution coefficient e ∈ (0, 1].
@@ -37,23 +39,23 @@ pub fn damping_beta(restitution: f64) -> f64 {
 
 /// Inputs shared by the normal models for one contact.
 #[derive(Debug, Clone, Copy)]
-pub struct NormalInput {
+pub struct NormalInput<T: Real = f64> {
     /// Overlap δ > 0, m.
-    pub overlap: f64,
+    pub overlap: T,
     /// Normal component of the relative velocity, v·n (negative while approaching), m/s.
-    pub normal_velocity: f64,
+    pub normal_velocity: T,
     /// Effective radius R*, m.
-    pub radius: f64,
+    pub radius: T,
     /// Effective mass m*, kg.
-    pub mass: f64,
+    pub mass: T,
     /// Effective Young's modulus E*, Pa.
-    pub youngs: f64,
+    pub youngs: T,
     /// Effective shear modulus G*, Pa.
-    pub shear: f64,
+    pub shear: T,
     /// √(4G*/E*), see [`crate::material::EffectiveModuli::damping_ratio_t`].
-    pub damping_ratio_t: f64,
+    pub damping_ratio_t: T,
     /// Damping ratio β of the pair's restitution (≤ 0).
-    pub beta: f64,
+    pub beta: T,
 }
 
 impl NormalModel {
@@ -67,16 +69,31 @@ impl NormalModel {
         }
     }
 
-    /// Evaluates the model. `no_tension` clips the total force at zero.
+    /// Whether two pairs use the same law (Hooke with any stiffness rule counts as one): the
+    /// contacts of a group of lanes must.
+    #[inline(always)]
+    pub fn same_law(&self, o: &NormalModel) -> bool {
+        matches!((self, o), (NormalModel::Hertz, NormalModel::Hertz) | (NormalModel::Hooke(_), NormalModel::Hooke(_)))
+    }
+
+    /// Evaluates the model of one contact. `no_tension` clips the total force at zero.
     #[inline(always)]
     pub fn evaluate(&self, inp: &NormalInput, no_tension: bool) -> NormalOutput {
-        let mut out = match self {
-            NormalModel::Hertz => hertz::evaluate(inp),
-            NormalModel::Hooke(k) => hooke::evaluate(k, inp),
-        };
+        let mut out = evaluate(&Coef::of(self), inp);
         if no_tension && out.force < 0.0 {
             out.force = 0.0;
         }
         out
+    }
+}
+
+/// The normal law of each lane's contact (every lane's pair uses the same law:
+/// [`NormalModel::same_law`]; the Hooke stiffness rule may differ).
+#[inline(always)]
+pub fn evaluate<T: Real>(m: &Coef<'_, T, NormalModel>, inp: &NormalInput<T>) -> NormalOutput<T> {
+    debug_assert!(m.all(|q| q.same_law(m.each[0])), "lanes of one normal law");
+    match m.each[0] {
+        NormalModel::Hertz => hertz::evaluate(inp),
+        NormalModel::Hooke(_) => hooke::evaluate(m, inp),
     }
 }

@@ -4,10 +4,9 @@
 //! fully mobilised: M_k ← M_m M_k/‖M_k‖ and no dashpot; otherwise M_d = −C_r ω_r.
 //! M = M_k + M_d. Units: k_r N·m/rad, M_m N·m, C_r N·m·s/rad, ω_r rad/s, Δt s.
 
-use super::{in_plane, MuUnit};
-use crate::contact::lanes::{self, Simd, F, V, W};
+use super::{MuUnit, Springs};
 use crate::math::Vec3;
-
+use crate::real::{rotate_into_plane, Coef, Mask, Real, Vector};
 /// How the rolling stiffness k_r is computed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum RollingStiffness {
@@ -25,33 +24,67 @@ impl RollingStiffness {
     /// The names users type.
     pub const KEYS: &'static [&'static str] = &["seed", "ai2011", "iwashita"];
 
-    /// k_r for radius `r` (R_r, or R_p for C-modified), N·m/rad.
+    /// k_r of one contact by this rule (`p`'s other coefficients) for radius `r` (R_r, or R_p
+    /// for C-modified), N·m/rad.
     #[inline(always)]
     pub fn k_r(&self, p: &EpsdParams, r: f64, normal_load: f64, k_n: f64, s_t: f64) -> f64 {
-        match self {
-            RollingStiffness::Seed => 2.0 * p.j_n * r * normal_load,
-            RollingStiffness::Ai2011 => {
-                let a = p.unit.arm_radius(r);
-                2.25 * k_n * p.mu_r * p.mu_r * a * a
-            }
-            RollingStiffness::Iwashita => s_t * r * r,
+        k_r(&Coef::of(&EpsdParams { stiffness: *self, ..*p }), r, normal_load, k_n, s_t)
+    }
+}
+
+/// k_r of each lane's contact for radius `r` (R_r, or R_p for C-modified), N·m/rad. Lanes of
+/// different rules each get their own (all are computed then).
+#[inline(always)]
+pub fn k_r<T: Real>(p: &Coef<'_, T, EpsdParams>, r: T, normal_load: T, k_n: T, s_t: T) -> T {
+    match p.one {
+        Some(q) => k_r_by(q.stiffness, p, r, normal_load, k_n, s_t),
+        None => {
+            let (seed, ai) = (p.mask(|q| q.stiffness == RollingStiffness::Seed), p.mask(|q| q.stiffness == RollingStiffness::Ai2011));
+            let by_seed = k_r_by(RollingStiffness::Seed, p, r, normal_load, k_n, s_t);
+            let by_ai = k_r_by(RollingStiffness::Ai2011, p, r, normal_load, k_n, s_t);
+            let by_iwashita = k_r_by(RollingStiffness::Iwashita, p, r, normal_load, k_n, s_t);
+            T::select(seed, by_seed, T::select(ai, by_ai, by_iwashita))
         }
     }
+}
 
-    /// [`RollingStiffness::k_r`] of `N` contacts of the same parameters (the same bits).
-    #[inline(always)]
-    pub fn k_r_lanes<const N: usize>(&self, p: &EpsdParams, r: F<N>, normal_load: F<N>, k_n: F<N>, s_t: F<N>) -> F<N>
-    where
-        W<N>: Simd<N>,
-    {
-        match self {
-            RollingStiffness::Seed => F::splat(2.0 * p.j_n) * r * normal_load,
-            RollingStiffness::Ai2011 => {
-                let a = if p.unit == MuUnit::Length { F::splat(1.0) } else { r };
-                F::splat(2.25) * k_n * F::splat(p.mu_r) * F::splat(p.mu_r) * a * a
-            }
-            RollingStiffness::Iwashita => s_t * r * r,
+/// k_r of each lane by rule `s`.
+///
+/// (A function, not a closure: everything the force loop's vector copy calls must be inlined
+/// into it, and a closure is not always.)
+#[inline(always)]
+fn k_r_by<T: Real>(s: RollingStiffness, p: &Coef<'_, T, EpsdParams>, r: T, normal_load: T, k_n: T, s_t: T) -> T {
+    match s {
+        RollingStiffness::Seed => p.num(|q| 2.0 * q.j_n) * r * normal_load,
+        RollingStiffness::Ai2011 => {
+            let a = arm(p, r);
+            let mu = p.num(|q| q.mu_r);
+            T::splat(2.25) * k_n * mu * mu * a * a
         }
+        RollingStiffness::Iwashita => s_t * r * r,
+    }
+}
+
+/// The radius μ_r multiplies in each lane: `r`, or 1 where μ_r is a length
+/// ([`MuUnit::arm_radius`]).
+#[inline(always)]
+pub fn arm<T: Real, X: HasUnit>(p: &Coef<'_, T, X>, r: T) -> T {
+    match p.one {
+        Some(q) if q.unit() == MuUnit::Length => T::splat(1.0),
+        Some(_) => r,
+        None => T::select(p.mask(|q| q.unit() == MuUnit::Length), T::splat(1.0), r),
+    }
+}
+
+/// Coefficients that say what their μ_r multiplies.
+pub trait HasUnit {
+    /// The reading of μ_r.
+    fn unit(&self) -> MuUnit;
+}
+
+impl HasUnit for EpsdParams {
+    fn unit(&self) -> MuUnit {
+        self.unit
     }
 }
 
@@ -77,51 +110,33 @@ pub struct EpsdHistory {
     pub spring: Vec3,
 }
 
-/// One EPSD update: returns the torque and updates the spring.
-#[inline(always)]
-pub fn update(h: &mut EpsdHistory, n: &Vec3, omega_r: &Vec3, k_r: f64, m_max: f64, c_r: f64, dt: f64) -> Vec3 {
-    let mut mk = in_plane(&h.spring, n) - omega_r * (k_r * dt);
-    let len2 = mk.norm_squared();
-    // The root only for a capped spring (m_max ≥ 0, so len ≥ m_max ⟺ len² ≥ m_max²).
-    let torque = if len2 >= m_max * m_max {
-        let len = len2.sqrt();
-        mk *= if len > 0.0 { m_max / len } else { 0.0 };
-        mk
-    } else {
-        mk - omega_r * c_r
-    };
-    h.spring = mk;
-    torque
+impl Springs for EpsdHistory {
+    type Regs<T: Real> = T::V;
+    #[inline(always)]
+    fn gather<T: Real>(h: T::Arr<&EpsdHistory>) -> T::V {
+        T::gather(T::arr(|l| &h[l].spring))
+    }
+    #[inline(always)]
+    fn scatter<T: Real>(r: T::V, h: &mut T::Arr<&mut EpsdHistory>) {
+        T::scatter(r, T::project(h, |h| &mut h.spring));
+    }
 }
 
-/// [`update`] of `N` springs side by side (the same bits in each lane; the root only if some
+/// One EPSD update of each lane's spring `mk`: returns the torque (the root only if some
 /// lane's spring is fully mobilised).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn update_lanes<const N: usize>(
-    prev: [&EpsdHistory; N],
-    next: &mut [&mut EpsdHistory; N],
-    n: &V<N>,
-    omega_r: &V<N>,
-    k_r: F<N>,
-    m_max: F<N>,
-    c_r: F<N>,
-    dt: F<N>,
-) -> V<N>
-where
-    W<N>: Simd<N>,
-{
-    let spring = V::gather(std::array::from_fn(|l| &prev[l].spring));
-    let mut mk = lanes::rotate_into_plane(&spring, n) - omega_r.scale(k_r * dt);
-    let len2 = mk.norm_squared();
+pub fn update<T: Real>(mk: &mut T::V, n: &T::V, omega_r: &T::V, k_r: T, m_max: T, c_r: T, dt: T) -> T::V {
+    let mut m = rotate_into_plane::<T>(mk, n) - omega_r.scale(k_r * dt);
+    let len2 = m.norm_squared();
+    // Capped where len ≥ m_max ⟺ len² ≥ m_max² (m_max ≥ 0).
     let capped = len2.ge(m_max * m_max);
-    let mut torque = mk - omega_r.scale(c_r);
+    let mut torque = m - omega_r.scale(c_r);
     if capped.any() {
         let len = len2.sqrt();
-        mk = capped.select3(mk.scale(len.gt(F::splat(0.0)).select(m_max / len, F::splat(0.0))), mk);
-        torque = capped.select3(mk, torque);
+        m = T::V::select(capped, m.scale(T::select(len.gt(T::splat(0.0)), m_max / len, T::splat(0.0))), m);
+        torque = T::V::select(capped, m, torque);
     }
-    mk.store(next.each_mut().map(|h| &mut h.spring));
+    *mk = m;
     torque
 }
 

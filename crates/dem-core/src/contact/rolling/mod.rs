@@ -71,6 +71,7 @@ macro_rules! rolling_boilerplate {
 }
 
 mod epsd;
+mod history;
 mod registry;
 mod slider;
 pub mod type_a;
@@ -81,264 +82,168 @@ pub mod type_d;
 pub mod type_e;
 pub mod type_f;
 
-use crate::contact::lanes::{RollingLanes, Simd, V, W};
-use crate::contact::tangential::mindlin::TangentialHistory;
-use crate::math::{rotate_into_plane, Vec3};
-pub use epsd::{EpsdHistory, EpsdParams, RollingStiffness};
+use crate::real::{Coef, Real, Vector};
+pub use epsd::{EpsdHistory, EpsdParams, HasUnit, RollingStiffness};
+pub use history::{PairHistories, RollingHistory, Springs, Stored};
 pub use registry::{ModelInfo, ParamInfo, ParamValue, REGISTRY};
 pub use slider::{SliderHistory, SliderParams};
 
-/// The two bodies of a contact, as the rolling models see them.
+/// The two bodies of a contact (of each lane's), as the rolling models see them.
 #[derive(Debug, Clone, Copy)]
-pub struct Bodies {
+pub struct Bodies<T: Real = f64> {
     /// ω_i, rad/s.
-    pub omega_i: Vec3,
+    pub omega_i: T::V,
     /// ω_j, rad/s (the wall's angular velocity at walls).
-    pub omega_j: Vec3,
+    pub omega_j: T::V,
     /// R_i, m.
-    pub radius_i: f64,
+    pub radius_i: T,
     /// R_j, m (∞ at walls).
-    pub radius_j: f64,
+    pub radius_j: T,
     /// m_i, kg.
-    pub mass_i: f64,
+    pub mass_i: T,
     /// m_j, kg (∞ at walls).
-    pub mass_j: f64,
+    pub mass_j: T,
     /// I_i, kg·m².
-    pub inertia_i: f64,
+    pub inertia_i: T,
     /// I_j, kg·m² (∞ at walls).
-    pub inertia_j: f64,
-    /// Whether j is a wall.
+    pub inertia_j: T,
+    /// Whether j is a wall (in every lane: wall contacts are evaluated one at a time).
     pub wall: bool,
 }
 
-/// What a rolling model sees of one contact (the bodies' fields read through `Deref`).
+/// What a rolling model sees of a contact, or of one per lane (the bodies' fields read
+/// through `Deref`).
 #[derive(Debug, Clone, Copy)]
-pub struct RollingInput {
+pub struct RollingInput<T: Real = f64> {
     /// Unit normal n (from j, or the wall, to i).
-    pub normal: Vec3,
+    pub normal: T::V,
     /// The two bodies.
-    pub bodies: Bodies,
+    pub bodies: Bodies<T>,
     /// R_r: R* for a pair, R_i at a wall, m.
-    pub radius: f64,
+    pub radius: T,
     /// m*, kg.
-    pub mass: f64,
+    pub mass: T,
     /// F_N = max(0, F_n·n), N.
-    pub normal_load: f64,
+    pub normal_load: T,
     /// k_n = F_el/δ, N/m.
-    pub normal_stiffness: f64,
+    pub normal_stiffness: T,
     /// Tangential stiffness S_t, N/m.
-    pub tangential_stiffness: f64,
+    pub tangential_stiffness: T,
     /// Time the springs advance by, s.
-    pub dt: f64,
+    pub dt: T,
 }
 
-impl std::ops::Deref for RollingInput {
-    type Target = Bodies;
-    fn deref(&self) -> &Bodies {
+impl<T: Real> std::ops::Deref for RollingInput<T> {
+    type Target = Bodies<T>;
+    fn deref(&self) -> &Bodies<T> {
         &self.bodies
     }
 }
 
-impl RollingInput {
+impl<T: Real> RollingInput<T> {
     /// ω_r: the rolling part of ω_i − ω_j.
-    #[inline]
-    pub fn relative_rolling(&self) -> Vec3 {
-        rolling_part(&(self.omega_i - self.omega_j), &self.normal)
+    #[inline(always)]
+    pub fn relative_rolling(&self) -> T::V {
+        rolling_part::<T>(&(self.omega_i - self.omega_j), &self.normal)
+    }
+
+    /// Lane `l`, as one contact.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> RollingInput {
+        let b = &self.bodies;
+        RollingInput {
+            normal: self.normal.lane(l),
+            bodies: Bodies {
+                omega_i: b.omega_i.lane(l),
+                omega_j: b.omega_j.lane(l),
+                radius_i: b.radius_i.lane(l),
+                radius_j: b.radius_j.lane(l),
+                mass_i: b.mass_i.lane(l),
+                mass_j: b.mass_j.lane(l),
+                inertia_i: b.inertia_i.lane(l),
+                inertia_j: b.inertia_j.lane(l),
+                wall: b.wall,
+            },
+            radius: self.radius.lane(l),
+            mass: self.mass.lane(l),
+            normal_load: self.normal_load.lane(l),
+            normal_stiffness: self.normal_stiffness.lane(l),
+            tangential_stiffness: self.tangential_stiffness.lane(l),
+            dt: self.dt.lane(l),
+        }
     }
 }
 
 /// The rolling part (perpendicular to n) of an angular velocity.
-#[inline]
-pub fn rolling_part(w: &Vec3, n: &Vec3) -> Vec3 {
-    w - n * w.dot(n)
+#[inline(always)]
+pub fn rolling_part<T: Real>(w: &T::V, n: &T::V) -> T::V {
+    crate::real::tangential_part::<T>(w, n)
 }
 
-/// Torques of a rolling model, N·m.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct RollingTorque {
+/// Torques of a rolling model (of a contact, or one per lane), N·m.
+#[derive(Debug, Clone, Copy)]
+pub struct RollingTorque<T: Real = f64> {
     /// On particle i.
-    pub on_i: Vec3,
+    pub on_i: T::V,
     /// On particle j (ignored at walls).
-    pub on_j: Vec3,
+    pub on_j: T::V,
 }
 
-impl RollingTorque {
+impl<T: Real> Default for RollingTorque<T> {
+    fn default() -> Self {
+        RollingTorque { on_i: T::V::zeros(), on_j: T::V::zeros() }
+    }
+}
+
+impl PartialEq for RollingTorque {
+    fn eq(&self, o: &RollingTorque) -> bool {
+        self.on_i == o.on_i && self.on_j == o.on_j
+    }
+}
+
+impl<T: Real> RollingTorque<T> {
     /// M on i and the reaction −M on j.
-    #[inline]
-    pub fn pair(m: Vec3) -> Self {
+    #[inline(always)]
+    pub fn pair(m: T::V) -> Self {
         RollingTorque { on_i: m, on_j: -m }
     }
 }
 
-/// Per-contact rolling state, one typed variant per family of models.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-pub enum RollingHistory {
-    /// No state.
-    #[default]
-    None,
-    /// One spring torque (model C).
-    Epsd(EpsdHistory),
-    /// One spring torque per particle (model C-modified).
-    EpsdPair(type_c_modified::EpsdPairHistory),
-    /// A rolling displacement (models E and F).
-    Slider(SliderHistory),
-}
-
-/// The force loop's buffer of particle-pair histories, one typed vector per family of rolling
-/// models: a contact carries the tangential spring and only what its model needs (24 B with
-/// models none, A, B, D; 48 B with C, E, F; 72 B with C-modified; 80 B for mixed models).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub enum PairHistories {
-    /// Models without rolling history.
-    Plain(Vec<(TangentialHistory, ())>),
-    /// Model C.
-    Epsd(Vec<(TangentialHistory, EpsdHistory)>),
-    /// Model C-modified.
-    EpsdPair(Vec<(TangentialHistory, type_c_modified::EpsdPairHistory)>),
-    /// Models E and F.
-    Slider(Vec<(TangentialHistory, SliderHistory)>),
-    /// Mixed models.
-    Any(Vec<(TangentialHistory, RollingHistory)>),
-}
-
-impl Default for PairHistories {
-    fn default() -> Self {
-        PairHistories::Plain(Vec::new())
-    }
-}
-
-impl PairHistories {
-    /// Number of contacts held.
-    pub fn len(&self) -> usize {
-        match self {
-            PairHistories::Plain(v) => v.len(),
-            PairHistories::Epsd(v) => v.len(),
-            PairHistories::EpsdPair(v) => v.len(),
-            PairHistories::Slider(v) => v.len(),
-            PairHistories::Any(v) => v.len(),
-        }
-    }
-
-    /// Whether it holds none.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Tangential spring and rolling state of contact `k`.
-    pub fn get(&self, k: usize) -> (TangentialHistory, RollingHistory) {
-        match self {
-            PairHistories::Plain(v) => (v[k].0, RollingHistory::None),
-            PairHistories::Epsd(v) => (v[k].0, RollingHistory::Epsd(v[k].1)),
-            PairHistories::EpsdPair(v) => (v[k].0, RollingHistory::EpsdPair(v[k].1)),
-            PairHistories::Slider(v) => (v[k].0, RollingHistory::Slider(v[k].1)),
-            PairHistories::Any(v) => v[k],
-        }
-    }
-
-    /// Gives back unused capacity.
-    pub fn shrink_to_fit(&mut self) {
-        match self {
-            PairHistories::Plain(v) => v.shrink_to_fit(),
-            PairHistories::Epsd(v) => v.shrink_to_fit(),
-            PairHistories::EpsdPair(v) => v.shrink_to_fit(),
-            PairHistories::Slider(v) => v.shrink_to_fit(),
-            PairHistories::Any(v) => v.shrink_to_fit(),
-        }
-    }
-
-    /// Bytes of the buffer's capacity.
-    pub fn bytes(&self) -> usize {
-        fn b<T>(v: &Vec<T>) -> usize {
-            v.capacity() * size_of::<T>()
-        }
-        match self {
-            PairHistories::Plain(v) => b(v),
-            PairHistories::Epsd(v) => b(v),
-            PairHistories::EpsdPair(v) => b(v),
-            PairHistories::Slider(v) => b(v),
-            PairHistories::Any(v) => b(v),
-        }
-    }
-}
-
-/// A rolling history that has its own vector in [`PairHistories`].
-pub trait Stored: Copy + Default + Send + Sync {
-    /// The vector, if `b` holds this type.
-    fn get(b: &PairHistories) -> Option<&Vec<(TangentialHistory, Self)>>;
-    /// The vector, replacing `b` by an empty one of this type if it holds another.
-    fn get_mut(b: &mut PairHistories) -> &mut Vec<(TangentialHistory, Self)>;
-}
-
-macro_rules! stored {
-    ($t:ty, $variant:ident) => {
-        impl Stored for $t {
-            #[inline(always)]
-            fn get(b: &PairHistories) -> Option<&Vec<(TangentialHistory, Self)>> {
-                match b {
-                    PairHistories::$variant(v) => Some(v),
-                    _ => None,
-                }
-            }
-            #[inline(always)]
-            fn get_mut(b: &mut PairHistories) -> &mut Vec<(TangentialHistory, Self)> {
-                if !matches!(b, PairHistories::$variant(_)) {
-                    *b = PairHistories::$variant(Vec::new());
-                }
-                match b {
-                    PairHistories::$variant(v) => v,
-                    _ => unreachable!("just set"),
-                }
-            }
-        }
-    };
-}
-
-stored!((), Plain);
-stored!(EpsdHistory, Epsd);
-stored!(type_c_modified::EpsdPairHistory, EpsdPair);
-stored!(SliderHistory, Slider);
-stored!(RollingHistory, Any);
-
 /// A rolling-resistance model: parameters and per-contact input in, typed history updated,
 /// torque out. Implementations are zero-sized markers used as generic parameters.
+///
+/// The model's law, [`RollingModel::law`], is written once for one contact and for several
+/// side by side ([`crate::real`]); [`RollingModel::torque`] is its one-contact form.
 pub trait RollingModel: Send + Sync {
     /// Coefficients.
     type Params: Copy + std::fmt::Debug;
     /// Per-contact state.
-    type History: Stored;
+    type History: Springs;
     /// The parameters in `spec`, if it is this model.
     fn params(spec: &RollingSpec) -> Option<&Self::Params>;
     /// Reads the typed history (a history of another model starts afresh).
     fn load(h: &RollingHistory) -> Self::History;
     /// Wraps the typed history.
     fn store(h: Self::History) -> RollingHistory;
-    /// Evaluates the torque and updates the history.
-    fn torque(p: &Self::Params, c: &RollingInput, h: &mut Self::History) -> RollingTorque;
+    /// The torques of each lane's contact, its springs `h` updated.
+    fn law<T: Real>(p: &Coef<'_, T, Self::Params>, c: &RollingInput<T>, h: &mut <Self::History as Springs>::Regs<T>) -> RollingTorque<T>;
+    /// Evaluates the torque of one contact and updates its history.
+    #[inline(always)]
+    fn torque(p: &Self::Params, c: &RollingInput, h: &mut Self::History) -> RollingTorque {
+        let mut regs = Self::History::gather::<f64>([&*h]);
+        let t = Self::law(&Coef::of(p), c, &mut regs);
+        Self::History::scatter::<f64>(regs, &mut [h]);
+        t
+    }
     /// Elastic energy held by the history's springs after an update, J (0 for models without
     /// springs). Used by the energy ledger only.
     #[inline(always)]
     fn stored_energy(_p: &Self::Params, _c: &RollingInput, _h: &Self::History) -> f64 {
         0.0
     }
-    /// Whether the model has a lane form ([`RollingModel::torque_lanes`]); the force loop
-    /// evaluates the contacts of models without one one at a time.
-    const HAS_LANES: bool = false;
-    /// [`RollingModel::torque`] of `N` contacts side by side (see [`crate::contact::lanes`]),
-    /// giving the same bits in each lane: the torques on i and on j. The springs are read from
-    /// `prev` and written to `next` (the accepted and the new buffer: nothing read was just
-    /// stored, so the loads never wait on a store).
-    #[inline(always)]
-    fn torque_lanes<const N: usize>(
-        _p: [&Self::Params; N],
-        _c: &RollingLanes<N>,
-        _prev: [&Self::History; N],
-        _next: &mut [&mut Self::History; N],
-    ) -> (V<N>, V<N>)
-    where
-        W<N>: Simd<N>,
-    {
-        unreachable!("the force loop calls the lane form only of models that have one")
-    }
+    /// Whether the force loop evaluates this model's contacts side by side (every model but
+    /// the per-contact dispatch of mixed models, [`AnyRolling`]).
+    const HAS_LANES: bool = true;
 }
 
 /// What μ_r is multiplied by to give the torque arm of a model's cap (SPEC §5; the issue on
@@ -385,6 +290,12 @@ pub struct FrictionParams {
     pub mu_r: f64,
     /// What μ_r multiplies.
     pub unit: MuUnit,
+}
+
+impl epsd::HasUnit for FrictionParams {
+    fn unit(&self) -> MuUnit {
+        self.unit
+    }
 }
 
 /// The rolling-resistance model of a material pair, with its coefficients.
@@ -494,16 +405,8 @@ impl RollingModel for NoRolling {
         RollingHistory::None
     }
     #[inline(always)]
-    fn torque(_: &(), _: &RollingInput, _: &mut ()) -> RollingTorque {
+    fn law<T: Real>(_: &Coef<'_, T, ()>, _: &RollingInput<T>, _: &mut ()) -> RollingTorque<T> {
         RollingTorque::default()
-    }
-    const HAS_LANES: bool = true;
-    #[inline(always)]
-    fn torque_lanes<const N: usize>(_: [&(); N], _: &RollingLanes<N>, _: [&(); N], _: &mut [&mut (); N]) -> (V<N>, V<N>)
-    where
-        W<N>: Simd<N>,
-    {
-        (V::zeros(), V::zeros())
     }
 }
 
@@ -537,6 +440,16 @@ impl RollingModel for AnyRolling {
     fn store(h: RollingHistory) -> RollingHistory {
         h
     }
+    /// Each lane's own model, one lane at a time (the force loop runs mixed models one contact
+    /// at a time: this is for completeness).
+    fn law<T: Real>(p: &Coef<'_, T, RollingSpec>, c: &RollingInput<T>, h: &mut T::Arr<RollingHistory>) -> RollingTorque<T> {
+        let mut out = T::arr(|_| RollingTorque::default());
+        for l in 0..T::LANES {
+            out[l] = Self::torque(p.each[l], &c.lane(l), &mut h[l]);
+        }
+        RollingTorque { on_i: T::V::from_fn(|l| out[l].on_i), on_j: T::V::from_fn(|l| out[l].on_j) }
+    }
+    const HAS_LANES: bool = false;
     fn torque(spec: &RollingSpec, c: &RollingInput, h: &mut RollingHistory) -> RollingTorque {
         match spec {
             RollingSpec::None => {
@@ -563,26 +476,10 @@ impl RollingModel for AnyRolling {
     }
 }
 
-/// Unit vector of `w`, or zero for a zero vector.
-#[inline]
-pub(crate) fn unit_or_zero(w: &Vec3) -> Vec3 {
-    let n = w.norm();
-    if n > 0.0 {
-        w / n
-    } else {
-        Vec3::zeros()
-    }
-}
-
-/// A spring history rotated into the tangent plane of `n` (length kept).
-#[inline]
-pub(crate) fn in_plane(h: &Vec3, n: &Vec3) -> Vec3 {
-    rotate_into_plane(h, n)
-}
-
 #[cfg(test)]
 pub(crate) mod test_support {
     use super::*;
+    pub use crate::math::Vec3;
 
     /// A pair of equal spheres (R = 5 mm, ρ = 2500) pressed with F_N = 1 N along n = z.
     pub fn pair_input(omega_i: Vec3, omega_j: Vec3, dt: f64) -> RollingInput {

@@ -5,9 +5,10 @@
 //! ξ_r ← −(F_r + γ_roll v_roll)/k_roll. Torque M = R_r n × F_r on i, −M on j.
 //! Units: k_roll N/m, γ_roll N·s/m, ξ_r m, F_r N.
 
-use super::{in_plane, MuUnit, RollingInput, RollingTorque};
+use super::epsd::HasUnit;
+use super::{MuUnit, RollingInput, RollingTorque, Springs};
 use crate::math::Vec3;
-
+use crate::real::{rotate_into_plane, Coef, Mask, Real, Vector};
 /// Coefficients of models E and F.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SliderParams {
@@ -31,26 +32,56 @@ pub struct SliderHistory {
     pub spring: Vec3,
 }
 
-/// One spring-slider update with dashpot coefficient `gamma` (0 for E).
+impl HasUnit for SliderParams {
+    fn unit(&self) -> MuUnit {
+        self.unit
+    }
+}
+
+impl Springs for SliderHistory {
+    type Regs<T: Real> = T::V;
+    #[inline(always)]
+    fn gather<T: Real>(h: T::Arr<&SliderHistory>) -> T::V {
+        T::gather(T::arr(|l| &h[l].spring))
+    }
+    #[inline(always)]
+    fn scatter<T: Real>(r: T::V, h: &mut T::Arr<&mut SliderHistory>) {
+        T::scatter(r, T::project(h, |h| &mut h.spring));
+    }
+}
+
+/// One spring-slider update of each lane's rolling displacement `xi_r`, with a dashpot
+/// (`DASHPOT`, model F: γ_roll, or 2 η_r √(m* k_roll)) or without (model E).
 #[inline(always)]
-pub fn update(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory, gamma: impl Fn(f64) -> f64) -> RollingTorque {
+pub fn update<T: Real, const DASHPOT: bool>(p: &Coef<'_, T, SliderParams>, c: &RollingInput<T>, xi_r: &mut T::V) -> RollingTorque<T> {
     let n = c.normal;
-    let v_roll = c.relative_rolling().cross(&n) * c.radius;
-    let k = p.k_roll.unwrap_or(c.tangential_stiffness);
-    let g = gamma(k);
-    let mut xi = in_plane(&h.spring, &n) + v_roll * c.dt;
-    let mut f = -xi * k - v_roll * g;
-    let cap = match p.unit {
-        MuUnit::PerRadius => p.mu_r * c.normal_load,
-        MuUnit::Length => p.mu_r * c.normal_load / c.radius,
+    let v_roll = c.relative_rolling().cross(&n).scale(c.radius);
+    let k = T::select(p.mask(|q| q.k_roll.is_some()), p.num(|q| q.k_roll.unwrap_or(0.0)), c.tangential_stiffness);
+    let g = if DASHPOT {
+        T::select(p.mask(|q| q.gamma_roll.is_some()), p.num(|q| q.gamma_roll.unwrap_or(0.0)), p.num(|q| 2.0 * q.eta_r) * (c.mass * k).sqrt())
+    } else {
+        T::splat(0.0)
+    };
+    let mut xi = rotate_into_plane::<T>(xi_r, &n) + v_roll.scale(c.dt);
+    let mut f = -xi.scale(k) - v_roll.scale(g);
+    // μ_r F_N, or μ_r F_N / R_r with μ_r a length.
+    let per = p.num(|q| q.mu_r) * c.normal_load;
+    let cap = match p.one {
+        Some(q) if q.unit == MuUnit::Length => per / c.radius,
+        Some(_) => per,
+        None => T::select(p.mask(|q| q.unit == MuUnit::Length), per / c.radius, per),
     };
     let f2 = f.norm_squared();
-    if f2 > cap * cap {
-        f *= if f2 > 0.0 { cap / f2.sqrt() } else { 0.0 };
-        xi = if k > 0.0 { -(f + v_roll * g) / k } else { Vec3::zeros() };
+    let slid = f2.gt(cap * cap);
+    if slid.any() {
+        let zero = T::splat(0.0);
+        let scaled = f.scale(T::select(f2.gt(zero), cap / f2.sqrt(), zero));
+        let back = T::V::select(k.gt(zero), (-(scaled + v_roll.scale(g))).div(k), T::V::zeros());
+        f = T::V::select(slid, scaled, f);
+        xi = T::V::select(slid, back, xi);
     }
-    h.spring = xi;
-    RollingTorque::pair(n.cross(&f) * c.radius)
+    *xi_r = xi;
+    RollingTorque::pair(n.cross(&f).scale(c.radius))
 }
 
 /// Elastic energy of the rolling displacement: ½ k_roll |ξ_r|², J.

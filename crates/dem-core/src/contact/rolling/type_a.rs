@@ -6,7 +6,9 @@
 //! direction of ω_r only, never on its magnitude (a viscous variant is a different model, B).
 //! Source: SPEC §5; Ai et al. (2011) model type A.
 
-use super::{unit_or_zero, FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
+use super::epsd::arm;
+use super::{FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
+use crate::real::{unit_or_zero, Coef, Real, Vector};
 
 /// Marker of model A.
 #[derive(Debug, Clone, Copy)]
@@ -15,9 +17,9 @@ pub struct TypeA;
 impl RollingModel for TypeA {
     rolling_boilerplate!(A, FrictionParams, none);
     #[inline(always)]
-    fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
-        let dir = unit_or_zero(&c.relative_rolling());
-        RollingTorque::pair(-dir * (p.mu_r * p.unit.arm_radius(c.radius) * c.normal_load))
+    fn law<T: Real>(p: &Coef<'_, T, FrictionParams>, c: &RollingInput<T>, _: &mut ()) -> RollingTorque<T> {
+        let dir = unit_or_zero::<T>(&c.relative_rolling());
+        RollingTorque::pair((-dir).scale(p.num(|q| q.mu_r) * arm(p, c.radius) * c.normal_load))
     }
 }
 

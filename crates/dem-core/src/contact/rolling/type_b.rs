@@ -5,7 +5,9 @@
 //! Parameters: μ_r in **s/m** (required): the torque grows with the rolling speed R_r ω_r, so
 //! μ_r carries the inverse of a velocity. History: none. Source: SPEC §5.
 
+use super::epsd::arm;
 use super::{FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
+use crate::real::{Coef, Real, Vector};
 
 /// Marker of model B.
 #[derive(Debug, Clone, Copy)]
@@ -14,8 +16,8 @@ pub struct TypeB;
 impl RollingModel for TypeB {
     rolling_boilerplate!(B, FrictionParams, none);
     #[inline(always)]
-    fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
-        RollingTorque::pair(-c.relative_rolling() * (p.mu_r * p.unit.arm_radius(c.radius) * c.radius * c.normal_load))
+    fn law<T: Real>(p: &Coef<'_, T, FrictionParams>, c: &RollingInput<T>, _: &mut ()) -> RollingTorque<T> {
+        RollingTorque::pair((-c.relative_rolling()).scale(p.num(|q| q.mu_r) * arm(p, c.radius) * c.radius * c.normal_load))
     }
 }
 

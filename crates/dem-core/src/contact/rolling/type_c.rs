@@ -11,8 +11,8 @@
 //! History: the spring torque M_k (N·m, tangent plane). Source: SPEC §5; the seed paper eq. 6–10.
 
 use super::epsd::{self, EpsdHistory, EpsdParams};
-use super::{MuUnit, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
-use crate::contact::lanes::{self, RollingLanes, Simd, F, V, W};
+use super::{RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
+use crate::real::{Coef, Mask, Real};
 
 /// Marker of model C.
 #[derive(Debug, Clone, Copy)]
@@ -21,51 +21,24 @@ pub struct TypeC;
 impl RollingModel for TypeC {
     rolling_boilerplate!(C, EpsdParams, Epsd(EpsdHistory));
     #[inline(always)]
-    fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory) -> RollingTorque {
-        let k_r = p.stiffness.k_r(p, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
+    fn law<T: Real>(p: &Coef<'_, T, EpsdParams>, c: &RollingInput<T>, h: &mut T::V) -> RollingTorque<T> {
+        let k_r = epsd::k_r(p, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
         // The dashpot (skipped when η_r = 0, as in LIGGGHTS' epsd2).
-        let c_r = if p.eta_r == 0.0 {
-            0.0
+        let eta_r = p.num(|q| q.eta_r);
+        let no_dashpot = eta_r.eq(T::splat(0.0));
+        let c_r = if no_dashpot.not().any() {
+            let one = T::splat(1.0);
+            let inv_i = one / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + one / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
+            T::select(no_dashpot, T::splat(0.0), T::splat(2.0) * eta_r * (k_r / inv_i).sqrt())
         } else {
-            let inv_i = 1.0 / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + 1.0 / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
-            2.0 * p.eta_r * (k_r / inv_i).sqrt()
+            T::splat(0.0)
         };
-        let m_max = p.mu_r * p.unit.arm_radius(c.radius) * c.normal_load;
+        let m_max = p.num(|q| q.mu_r) * epsd::arm(p, c.radius) * c.normal_load;
         RollingTorque::pair(epsd::update(h, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt))
     }
     #[inline(always)]
     fn stored_energy(p: &EpsdParams, c: &RollingInput, h: &EpsdHistory) -> f64 {
         epsd::spring_energy(h, p.stiffness.k_r(p, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness))
-    }
-    const HAS_LANES: bool = true;
-    #[inline(always)]
-    fn torque_lanes<const N: usize>(p: [&EpsdParams; N], c: &RollingLanes<N>, prev: [&EpsdHistory; N], next: &mut [&mut EpsdHistory; N]) -> (V<N>, V<N>)
-    where
-        W<N>: Simd<N>,
-    {
-        let one = lanes::uniform(p);
-        let k_r = match one {
-            Some(q) => q.stiffness.k_r_lanes(q, c.radius, c.normal_load, c.normal_stiffness, c.tangential_stiffness),
-            None => {
-                F::from_fn(|l| p[l].stiffness.k_r(p[l], c.radius.lane(l), c.normal_load.lane(l), c.normal_stiffness.lane(l), c.tangential_stiffness.lane(l)))
-            }
-        };
-        let eta_r = lanes::gather(p, one, |q| q.eta_r);
-        let no_dashpot = eta_r.eq(F::splat(0.0));
-        let c_r = if no_dashpot.not().any() {
-            let inv_i = F::splat(1.0) / (c.inertia_i + c.mass_i * c.radius_i * c.radius_i) + F::splat(1.0) / (c.inertia_j + c.mass_j * c.radius_j * c.radius_j);
-            no_dashpot.select(F::splat(0.0), F::splat(2.0) * eta_r * (k_r / inv_i).sqrt())
-        } else {
-            F::splat(0.0)
-        };
-        let arm = match one {
-            Some(q) if q.unit == MuUnit::Length => F::splat(1.0),
-            Some(_) => c.radius,
-            None => F::from_fn(|l| p[l].unit.arm_radius(c.radius.lane(l))),
-        };
-        let m_max = lanes::gather(p, one, |q| q.mu_r) * arm * c.normal_load;
-        let m = epsd::update_lanes(prev, next, &c.normal, &c.relative_rolling(), k_r, m_max, c_r, c.dt);
-        (m, -m)
     }
 }
 

@@ -12,8 +12,8 @@
 //! body *are* resisted (each particle's own ω is non-zero), unlike models A, B, C, E, F.
 
 use super::epsd::{self, EpsdHistory, EpsdParams};
-use super::{rolling_part, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
-use crate::math::Vec3;
+use super::{rolling_part, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque, Springs};
+use crate::real::{Coef, Mask, Real, Vector};
 
 /// Marker of model C-modified.
 #[derive(Debug, Clone, Copy)]
@@ -28,23 +28,41 @@ pub struct EpsdPairHistory {
     pub j: EpsdHistory,
 }
 
+impl Springs for EpsdPairHistory {
+    type Regs<T: Real> = [T::V; 2];
+    #[inline(always)]
+    fn gather<T: Real>(h: T::Arr<&EpsdPairHistory>) -> [T::V; 2] {
+        [T::gather(T::arr(|l| &h[l].i.spring)), T::gather(T::arr(|l| &h[l].j.spring))]
+    }
+    #[inline(always)]
+    fn scatter<T: Real>([i, j]: [T::V; 2], h: &mut T::Arr<&mut EpsdPairHistory>) {
+        T::scatter(i, T::project(h, |h| &mut h.i.spring));
+        T::scatter(j, T::project(h, |h| &mut h.j.spring));
+    }
+}
+
+/// The torque on one particle of each lane's contact: its own angular velocity `omega`,
+/// radius `r` and mass `m`, its own spring `mk`.
 #[inline(always)]
-fn own(p: &EpsdParams, c: &RollingInput, h: &mut EpsdHistory, omega: &Vec3, r: f64, m: f64) -> Vec3 {
-    let k_r = p.stiffness.k_r(p, r, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
-    let inertia = 0.4 * m * r * r;
-    let c_r = if p.eta_r == 0.0 { 0.0 } else { 2.0 * p.eta_r * (inertia * k_r).sqrt() };
-    epsd::update(h, &c.normal, &rolling_part(omega, &c.normal), k_r, p.mu_r * p.unit.arm_radius(r) * c.normal_load, c_r, c.dt)
+fn own<T: Real>(p: &Coef<'_, T, EpsdParams>, c: &RollingInput<T>, mk: &mut T::V, omega: &T::V, r: T, m: T) -> T::V {
+    let k_r = epsd::k_r(p, r, c.normal_load, c.normal_stiffness, c.tangential_stiffness);
+    let inertia = T::splat(0.4) * m * r * r;
+    let eta_r = p.num(|q| q.eta_r);
+    let no_dashpot = eta_r.eq(T::splat(0.0));
+    let c_r = if no_dashpot.not().any() { T::select(no_dashpot, T::splat(0.0), T::splat(2.0) * eta_r * (inertia * k_r).sqrt()) } else { T::splat(0.0) };
+    let m_max = p.num(|q| q.mu_r) * epsd::arm(p, r) * c.normal_load;
+    epsd::update(mk, &c.normal, &rolling_part::<T>(omega, &c.normal), k_r, m_max, c_r, c.dt)
 }
 
 impl RollingModel for TypeCModified {
     rolling_boilerplate!(CModified, EpsdParams, EpsdPair(EpsdPairHistory));
     #[inline(always)]
-    fn torque(p: &EpsdParams, c: &RollingInput, h: &mut EpsdPairHistory) -> RollingTorque {
+    fn law<T: Real>(p: &Coef<'_, T, EpsdParams>, c: &RollingInput<T>, [hi, hj]: &mut [T::V; 2]) -> RollingTorque<T> {
         if c.wall {
             let w = c.omega_i - c.omega_j;
-            return RollingTorque { on_i: own(p, c, &mut h.i, &w, c.radius_i, c.mass_i), on_j: Vec3::zeros() };
+            return RollingTorque { on_i: own(p, c, hi, &w, c.radius_i, c.mass_i), on_j: T::V::zeros() };
         }
-        RollingTorque { on_i: own(p, c, &mut h.i, &c.omega_i, c.radius_i, c.mass_i), on_j: own(p, c, &mut h.j, &c.omega_j, c.radius_j, c.mass_j) }
+        RollingTorque { on_i: own(p, c, hi, &c.omega_i, c.radius_i, c.mass_i), on_j: own(p, c, hj, &c.omega_j, c.radius_j, c.mass_j) }
     }
     #[inline(always)]
     fn stored_energy(p: &EpsdParams, c: &RollingInput, h: &EpsdPairHistory) -> f64 {

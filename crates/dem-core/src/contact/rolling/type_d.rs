@@ -7,8 +7,9 @@
 //! Parameters: μ_r (dimensionless, required). History: none. Two spheres rotating together as
 //! one rigid body are resisted (each gets −μ_r R_p F_N along its own spin). Source: SPEC §5.
 
-use super::{rolling_part, unit_or_zero, FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
-use crate::math::Vec3;
+use super::epsd::arm;
+use super::{rolling_part, FrictionParams, RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
+use crate::real::{unit_or_zero, Coef, Real, Vector};
 
 /// Marker of model D.
 #[derive(Debug, Clone, Copy)]
@@ -17,14 +18,21 @@ pub struct TypeD;
 impl RollingModel for TypeD {
     rolling_boilerplate!(D, FrictionParams, none);
     #[inline(always)]
-    fn torque(p: &FrictionParams, c: &RollingInput, _: &mut ()) -> RollingTorque {
-        let n = &c.normal;
-        let own = |w: &Vec3, r: f64| -unit_or_zero(&rolling_part(w, n)) * (p.mu_r * p.unit.arm_radius(r) * c.normal_load);
+    fn law<T: Real>(p: &Coef<'_, T, FrictionParams>, c: &RollingInput<T>, _: &mut ()) -> RollingTorque<T> {
         if c.wall {
-            return RollingTorque { on_i: own(&(c.omega_i - c.omega_j), c.radius_i), on_j: Vec3::zeros() };
+            return RollingTorque { on_i: own(p, c, &(c.omega_i - c.omega_j), c.radius_i), on_j: T::V::zeros() };
         }
-        RollingTorque { on_i: own(&c.omega_i, c.radius_i), on_j: own(&c.omega_j, c.radius_j) }
+        RollingTorque { on_i: own(p, c, &c.omega_i, c.radius_i), on_j: own(p, c, &c.omega_j, c.radius_j) }
     }
+}
+
+/// The torque on one particle (of each lane's contact) spinning at `w`, of radius `r`.
+///
+/// (A function, not a closure: everything the force loop's vector copy calls must be inlined
+/// into it, and a closure is not always.)
+#[inline(always)]
+fn own<T: Real>(p: &Coef<'_, T, FrictionParams>, c: &RollingInput<T>, w: &T::V, r: T) -> T::V {
+    (-unit_or_zero::<T>(&rolling_part::<T>(w, &c.normal))).scale(p.num(|q| q.mu_r) * arm(p, r) * c.normal_load)
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@
 
 use super::slider::{self, SliderHistory, SliderParams};
 use super::{RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
+use crate::real::{Coef, Real};
 
 /// Marker of model E.
 #[derive(Debug, Clone, Copy)]
@@ -17,8 +18,8 @@ pub struct TypeE;
 impl RollingModel for TypeE {
     rolling_boilerplate!(E, SliderParams, Slider(SliderHistory));
     #[inline(always)]
-    fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
-        slider::update(p, c, h, |_| 0.0)
+    fn law<T: Real>(p: &Coef<'_, T, SliderParams>, c: &RollingInput<T>, h: &mut T::V) -> RollingTorque<T> {
+        slider::update::<T, false>(p, c, h)
     }
     #[inline(always)]
     fn stored_energy(p: &SliderParams, c: &RollingInput, h: &SliderHistory) -> f64 {

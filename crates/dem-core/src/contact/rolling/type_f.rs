@@ -9,6 +9,7 @@
 
 use super::slider::{self, SliderHistory, SliderParams};
 use super::{RollingHistory, RollingInput, RollingModel, RollingSpec, RollingTorque};
+use crate::real::{Coef, Real};
 
 /// Marker of model F.
 #[derive(Debug, Clone, Copy)]
@@ -17,8 +18,8 @@ pub struct TypeF;
 impl RollingModel for TypeF {
     rolling_boilerplate!(F, SliderParams, Slider(SliderHistory));
     #[inline(always)]
-    fn torque(p: &SliderParams, c: &RollingInput, h: &mut SliderHistory) -> RollingTorque {
-        slider::update(p, c, h, |k| p.gamma_roll.unwrap_or_else(|| 2.0 * p.eta_r * (c.mass * k).sqrt()))
+    fn law<T: Real>(p: &Coef<'_, T, SliderParams>, c: &RollingInput<T>, h: &mut T::V) -> RollingTorque<T> {
+        slider::update::<T, true>(p, c, h)
     }
     #[inline(always)]
     fn stored_energy(p: &SliderParams, c: &RollingInput, h: &SliderHistory) -> f64 {

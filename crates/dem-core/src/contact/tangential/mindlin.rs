@@ -9,7 +9,8 @@
 //! F_N = max(0, F_n) in N. History: [`TangentialHistory`], the spring elongation ξ in m, stored
 //! in the global frame, lying in the tangent plane, for the particle with the smaller id as i.
 
-use crate::math::{rotate_into_plane, Vec3};
+use crate::math::Vec3;
+use crate::real::{rotate_into_plane, Mask, Real, Vector};
 
 /// Per-contact tangential spring: elongation ξ in metres (global frame, tangent plane).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -18,23 +19,23 @@ pub struct TangentialHistory {
     pub spring: Vec3,
 }
 
-/// One evaluation of the tangential force.
+/// One evaluation of the tangential force (of a contact, or one per lane).
 #[derive(Debug, Clone, Copy)]
-pub struct TangentialInput {
+pub struct TangentialInput<T: Real = f64> {
     /// Unit normal n (from j to i).
-    pub normal: Vec3,
+    pub normal: T::V,
     /// Tangential relative velocity v_t at the contact point, m/s.
-    pub velocity: Vec3,
+    pub velocity: T::V,
     /// S_t, N/m.
-    pub stiffness: f64,
+    pub stiffness: T,
     /// γ_t ≥ 0, N·s/m.
-    pub damping: f64,
+    pub damping: T,
     /// μ_s, dimensionless.
-    pub friction: f64,
+    pub friction: T,
     /// F_N ≥ 0, N.
-    pub normal_load: f64,
+    pub normal_load: T,
     /// Time increment that elongates the spring, s (0 when forces are re-evaluated in place).
-    pub dt: f64,
+    pub dt: T,
 }
 
 /// Updates `hist` and returns the tangential force on particle i, N.
@@ -45,31 +46,44 @@ pub fn evaluate(hist: &mut TangentialHistory, inp: &TangentialInput) -> Vec3 {
 
 /// What one tangential update did, for energy accounting.
 #[derive(Debug, Clone, Copy)]
-pub struct TangentialOutput {
+pub struct TangentialOutput<T: Real = f64> {
     /// Force on particle i, N.
-    pub force: Vec3,
+    pub force: T::V,
+    /// The spring ξ after the update, m.
+    pub spring: T::V,
     /// |ξ|² of the history carried in (rotated into the plane, length kept), m².
-    pub loaded_sq: f64,
+    pub loaded_sq: T,
     /// Whether the Coulomb slider acted.
-    pub slipped: bool,
+    pub slipped: T::Mask,
 }
 
-/// [`evaluate`], also returning the spring lengths the energy ledger needs. The spring force
-/// is always −S_t ξ (after the update) and the dashpot −γ_t v_t; the slider shortens ξ.
+/// [`evaluate`], also returning the spring lengths the energy ledger needs.
 #[inline(always)]
 pub fn evaluate_detailed(hist: &mut TangentialHistory, inp: &TangentialInput) -> TangentialOutput {
-    let loaded = rotate_into_plane(&hist.spring, &inp.normal);
-    let mut xi = loaded + inp.velocity * inp.dt;
-    let mut f = -xi * inp.stiffness - inp.velocity * inp.damping;
+    let out = update(&hist.spring, inp);
+    hist.spring = out.spring;
+    out
+}
+
+/// The Mindlin update of the spring `spring` (one per lane). The spring force is always −S_t ξ
+/// (after the update) and the dashpot −γ_t v_t; the slider shortens ξ (the root only if some
+/// lane slides).
+#[inline(always)]
+pub fn update<T: Real>(spring: &T::V, inp: &TangentialInput<T>) -> TangentialOutput<T> {
+    let loaded = rotate_into_plane::<T>(spring, &inp.normal);
+    let mut xi = loaded + inp.velocity.scale(inp.dt);
+    let mut f = -xi.scale(inp.stiffness) - inp.velocity.scale(inp.damping);
     let cap = inp.friction * inp.normal_load;
     let f2 = f.norm_squared();
-    let slipped = f2 > cap * cap;
-    if slipped {
-        f *= if f2 > 0.0 { cap / f2.sqrt() } else { 0.0 };
-        xi = if inp.stiffness > 0.0 { -(f + inp.velocity * inp.damping) / inp.stiffness } else { Vec3::zeros() };
+    let slipped = f2.gt(cap * cap);
+    if slipped.any() {
+        let zero = T::splat(0.0);
+        let scaled = f.scale(T::select(f2.gt(zero), cap / f2.sqrt(), zero));
+        let back = T::V::select(inp.stiffness.gt(zero), (-(scaled + inp.velocity.scale(inp.damping))).div(inp.stiffness), T::V::zeros());
+        f = T::V::select(slipped, scaled, f);
+        xi = T::V::select(slipped, back, xi);
     }
-    hist.spring = xi;
-    TangentialOutput { force: f, loaded_sq: loaded.norm_squared(), slipped }
+    TangentialOutput { force: f, spring: xi, loaded_sq: loaded.norm_squared(), slipped }
 }
 
 #[cfg(test)]
