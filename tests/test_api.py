@@ -11,7 +11,7 @@ import demcal
 from conftest import jittered_lattice
 
 
-def test_particles_round_trip_and_are_copies(glass_sim):
+def test_particles_round_trip_and_are_read_only_copies(glass_sim):
     sim, m, _ = glass_sim
     x = np.array([[0.0, 0.0, 0.1], [0.1, 0.0, 0.1]])
     ids = sim.add_particles(x, np.array([0.01, 0.02]), material=m, velocities=[[1, 0, 0], [0, 2, 0]])
@@ -21,7 +21,10 @@ def test_particles_round_trip_and_are_copies(glass_sim):
     np.testing.assert_allclose(sim.masses, 2500.0 * 4 / 3 * math.pi * np.array([0.01, 0.02]) ** 3, rtol=1e-15)
     assert sim.positions.shape == (2, 3) and sim.radii.shape == (2,)
     p = sim.positions
-    p[:] = 0.0
+    with pytest.raises(ValueError, match="read-only"):
+        p[:] = 0.0  # a write to a copy would do nothing: it raises
+    q = p.copy()
+    q[:] = 0.0
     assert sim.positions[0, 2] == 0.1, "getters return copies"
     assert sim.kinetic_energy() == pytest.approx((0.5 * sim.masses[0] * 1.0 + 0.5 * sim.masses[1] * 4.0, 0.0), rel=1e-14)
 
@@ -174,8 +177,9 @@ def test_repr_and_version():
 
 
 def test_timings_account_for_the_run_by_phase(glass_sim):
-    # The phase clocks add up to the wall time of the steps (less the per-call overhead) and
-    # count every step; reset starts them again.
+    # The phase clocks add up to their total, which is inside the wall time of the steps, and
+    # count every step; reset starts them again. (How much of the wall time the phases cover is
+    # a timing, not asserted here: the benchmarks print it, e.g. `polydisperse.py`.)
     import time
 
     sim, m, w = glass_sim
@@ -183,21 +187,15 @@ def test_timings_account_for_the_run_by_phase(glass_sim):
     sim.add_particles(jittered_lattice(6, 0.0225, seed=2) + [0.0, 0.0, 0.0112], np.full(216, 0.01), material=m)
     sim.step(1)
     phases = ["neighbor", "pairs", "walls", "reduce", "integrate", "other"]
-    # The call's overhead includes waking a worker of the pool, which on a loaded machine can
-    # take milliseconds: the best of three runs is compared.
-    shares = []
-    for _ in range(3):
-        sim.timings(reset=True)
-        t0 = time.perf_counter()
-        sim.step(400)
-        wall = time.perf_counter() - t0
-        t = sim.timings()
-        assert t["steps"] == 400
-        assert all(t[k] >= 0.0 for k in phases) and t["pairs"] > 0.0 and t["integrate"] > 0.0
-        assert t["total"] == pytest.approx(sum(t[k] for k in phases), rel=1e-12)
-        assert t["total"] <= wall, f"phases {t['total']:.4f} s of {wall:.4f} s"
-        shares.append(t["total"] / wall)
-    assert max(shares) > 0.5, f"the phases took {shares} of the wall time"
+    sim.timings(reset=True)
+    t0 = time.perf_counter()
+    sim.step(400)
+    wall = time.perf_counter() - t0
+    t = sim.timings()
+    assert t["steps"] == 400
+    assert all(t[k] >= 0.0 for k in phases) and t["pairs"] > 0.0 and t["integrate"] > 0.0
+    assert t["total"] == pytest.approx(sum(t[k] for k in phases), rel=1e-12)
+    assert t["total"] <= wall, f"phases {t['total']:.4f} s of {wall:.4f} s"
     sim.timings(reset=True)
     assert sim.timings()["steps"] == 0 and sim.timings()["total"] == 0.0
 
