@@ -4,7 +4,7 @@
 //! fully mobilised: M_k ← M_m M_k/‖M_k‖ and no dashpot; otherwise M_d = −C_r ω_r.
 //! M = M_k + M_d. Units: k_r N·m/rad, M_m N·m, C_r N·m·s/rad, ω_r rad/s, Δt s.
 
-use super::{MuUnit, Springs};
+use super::MuUnit;
 use crate::math::Vec3;
 use crate::real::{rotate_into_plane, Coef, Mask, Real, Vector};
 /// How the rolling stiffness k_r is computed.
@@ -108,18 +108,6 @@ pub struct EpsdParams {
 pub struct EpsdHistory {
     /// M_k, N·m.
     pub spring: Vec3,
-}
-
-impl Springs for EpsdHistory {
-    type Regs<T: Real> = T::V;
-    #[inline(always)]
-    fn gather<T: Real>(h: T::Arr<&EpsdHistory>) -> T::V {
-        T::gather(T::arr(|l| &h[l].spring))
-    }
-    #[inline(always)]
-    fn scatter<T: Real>(r: T::V, h: &mut T::Arr<&mut EpsdHistory>) {
-        T::scatter(r, T::project(h, |h| &mut h.spring));
-    }
 }
 
 /// One EPSD update of each lane's spring `mk`: returns the torque (the root only if some

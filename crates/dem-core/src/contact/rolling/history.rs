@@ -146,6 +146,25 @@ pub trait Springs: Stored {
     fn scatter<T: Real>(r: Self::Regs<T>, h: &mut T::Arr<&mut Self>);
 }
 
+/// The springs of a history that is one vector `spring` (models C, E and F).
+macro_rules! one_spring {
+    ($($t:ty),*) => {$(
+        impl Springs for $t {
+            type Regs<T: Real> = T::V;
+            #[inline(always)]
+            fn gather<T: Real>(h: T::Arr<&$t>) -> T::V {
+                T::gather(T::arr(|l| &h[l].spring))
+            }
+            #[inline(always)]
+            fn scatter<T: Real>(r: T::V, h: &mut T::Arr<&mut $t>) {
+                T::scatter(r, T::project(h, |h| &mut h.spring));
+            }
+        }
+    )*};
+}
+
+one_spring!(EpsdHistory, SliderHistory);
+
 impl Springs for () {
     type Regs<T: Real> = ();
     #[inline(always)]

@@ -6,7 +6,7 @@
 //! Units: k_roll N/m, γ_roll N·s/m, ξ_r m, F_r N.
 
 use super::epsd::HasUnit;
-use super::{MuUnit, RollingInput, RollingTorque, Springs};
+use super::{MuUnit, RollingInput, RollingTorque};
 use crate::math::Vec3;
 use crate::real::{rotate_into_plane, Coef, Mask, Real, Vector};
 /// Coefficients of models E and F.
@@ -35,18 +35,6 @@ pub struct SliderHistory {
 impl HasUnit for SliderParams {
     fn unit(&self) -> MuUnit {
         self.unit
-    }
-}
-
-impl Springs for SliderHistory {
-    type Regs<T: Real> = T::V;
-    #[inline(always)]
-    fn gather<T: Real>(h: T::Arr<&SliderHistory>) -> T::V {
-        T::gather(T::arr(|l| &h[l].spring))
-    }
-    #[inline(always)]
-    fn scatter<T: Real>(r: T::V, h: &mut T::Arr<&mut SliderHistory>) {
-        T::scatter(r, T::project(h, |h| &mut h.spring));
     }
 }
 

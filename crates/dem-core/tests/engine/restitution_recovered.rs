@@ -1,8 +1,7 @@
 //! Chung & Ooi (2011) test 3: the restitution coefficient recovered from an impact, for the
 //! Hertz model with and without tension, and the linear model's exact restitution and duration.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::contact::normal::damping_beta;
 use dem_core::{HookeStiffness, Material, NormalModel, Vec3};
 

@@ -3,8 +3,7 @@
 //! rolling heap and a bed stirred by a moving wall; and the dissipation of a normal impact is
 //! the analytical (1 − e²) of the impact energy.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::contact::rolling::ParamValue;
 use dem_core::energy::Energy;
 use dem_core::{AabbBox, InteractionParams, Material, Motion, NormalModel, Plane, RollingSpec, Simulation, Translate, Vec3};

@@ -11,8 +11,7 @@
 //!
 //! On an incline of angle θ a resisting torque μ_r R N holds the sphere iff tan θ ≤ μ_r.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::contact::rolling::{ParamValue, RollingSpec};
 use dem_core::{InteractionParams, Material, NormalModel, Plane, Simulation, Vec3};
 

@@ -5,8 +5,7 @@
 //! per cent of the load during impacts, more for rolling dashpots). A run that keeps no pair
 //! forces gives the same bits and reports NaN for them.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::contact::rolling::MuUnit;
 use dem_core::contact::rolling::{EpsdParams, RollingStiffness};
 use dem_core::world::Partner;

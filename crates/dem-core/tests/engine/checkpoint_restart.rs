@@ -2,8 +2,7 @@
 //! contact histories, wall poses and loads, and the energy ledger, in a scene with a moving box,
 //! a rotating mesh, a plane and a rolling model with history (C-modified).
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::contact::rolling::ParamValue;
 use dem_core::{AabbBox, DemError, InteractionParams, Material, Motion, NormalModel, Plane, RollingSpec, Rotate, Simulation, Translate, Vec3};
 

@@ -3,8 +3,7 @@
 //! Tolerance: 1 % on t* (the Mindlin spring makes the transition a few steps wide), 0.2 % on
 //! the rolling speed.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::{Material, Plane, Simulation, Vec3};
 
 #[test]

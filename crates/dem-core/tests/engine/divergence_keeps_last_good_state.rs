@@ -1,8 +1,7 @@
 //! A step that makes the state non-finite stops with an error naming the step and the particle,
 //! and leaves the state of the start of that step in place.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::{DemError, Material, Simulation, Vec3};
 
 #[test]

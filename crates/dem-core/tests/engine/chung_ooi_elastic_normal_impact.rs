@@ -3,8 +3,7 @@
 //! Maximum overlap, maximum force and contact duration must agree with the closed-form Hertz
 //! solution within 0.5 % at Δt ≈ t_c/1000 (the contact duration is interpolated between steps).
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::{Material, Vec3};
 
 #[test]

@@ -2,8 +2,7 @@
 //! same speeds, same materials): an oblique, spinning Hertz–Mindlin impact gives the same
 //! dimensionless rebound at λ = 10⁻⁶ (micron particles), 1 and 10³ to 1e-9 relative.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::{Material, Vec3};
 
 fn rebound(lambda: f64) -> (f64, f64, f64, f64) {

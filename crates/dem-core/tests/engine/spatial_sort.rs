@@ -2,8 +2,7 @@
 //! histories follow, the physics is that of the unsorted run to rounding, and the bits do not
 //! depend on the thread count.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::contact::rolling::ParamValue;
 use dem_core::{AabbBox, Material, Motion, Partner, RollingSpec, Simulation, Vec3};
 use std::collections::HashMap;

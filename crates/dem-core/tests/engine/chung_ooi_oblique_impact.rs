@@ -6,8 +6,7 @@
 //! v_t/v_n ≥ 3.5 μ (1+e). Tolerance: 1 % of the incident speed for velocities, 1 % of the
 //! rigid-body spin.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::{Material, Vec3};
 
 // Test 4 material: aluminium oxide sphere, R = 2.55 mm, E = 380 GPa, ν = 0.23, ρ = 4000 kg/m³,

@@ -3,8 +3,7 @@
 //! differently, and pairs them differently into its two-contact lanes), and for each compiled
 //! copy of the pair loop (the baseline and the AVX or AVX-512 ones the processor picks).
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::contact::rolling::MuUnit;
 use dem_core::contact::rolling::{EpsdParams, RollingSpec, RollingStiffness};
 use dem_core::{Material, Simulation, Vec3};

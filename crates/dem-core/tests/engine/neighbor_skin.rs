@@ -2,8 +2,7 @@
 //! it: a bed settled with a thin and with a thick skin has the same contacts to rounding and
 //! chaos (the order of the sums differs), and far fewer rebuilds with the thick one.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::{Material, Simulation, Vec3};
 
 /// 400 spheres of diameter ratio 3 poured into an open box, stepped `steps` with `skin`.

@@ -2,8 +2,7 @@
 //! moving together: no slip, so no tangential force and no change of spin. Spinning in the
 //! same sense they slip, and friction acts (the control that shows the test can fail).
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::{Material, Simulation, Vec3};
 
 fn pair(w_i: Vec3, w_j: Vec3) -> Simulation {

@@ -5,8 +5,7 @@
 //! list every few steps. It never touches the pair, so the pair's motion must be bit-identical
 //! with and without it; a history dropped, reset or mixed up at a rebuild would change it.
 
-mod common;
-use common::*;
+use crate::common::*;
 use dem_core::contact::rolling::MuUnit;
 use dem_core::contact::rolling::{EpsdParams, RollingStiffness};
 use dem_core::{InteractionParams, Material, NormalModel, RollingSpec, Simulation, Vec3};
