@@ -1,6 +1,6 @@
 """Heap angle and residual kinetic energy against mu_r for every rolling model.
 
-A small poured heap (``demcal.heap.poured_heap``) per model and mu_r, the comparison the seed
+A small poured heap (``demcal.scenes.poured_heap``) per model and mu_r, the comparison the seed
 paper makes in its Figures 7 and 8 (C against C-modified at equal mu_r). Prints a table, writes
 it as Markdown and CSV, and plots angle and residual energy against mu_r (PNG, if matplotlib is
 installed). Never asserts on anything: the tests do that.
@@ -17,7 +17,7 @@ import warnings
 from pathlib import Path
 
 import demcal
-from demcal.heap import poured_heap
+from demcal.scenes.poured_heap import poured_heap
 
 #: mu_r values per model. B's mu_r is in s/m (viscous), the others are dimensionless.
 SWEEP = {

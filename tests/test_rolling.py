@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import demcal
-from demcal.heap import poured_heap
+from demcal.scenes.poured_heap import poured_heap
 
 
 def test_available_lists_every_model_with_units_and_defaults():

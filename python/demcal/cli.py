@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
+from typing import Any
 
 from demcal import __version__
 
@@ -23,39 +25,99 @@ def _verify(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+class CliError(Exception):
+    """A bad command line: printed as one line, exit status 2."""
+
+
+def _scene_options(args: argparse.Namespace, scene: str, flags: dict[str, str]) -> dict[str, Any]:
+    """The scene's keywords from ``--config FILE``, then the named flags given (`flags`: option
+    dest → scene keyword), then each ``--set key=value``: checked against the scene's
+    signature, with its types, before anything runs."""
+    from demcal.scenes.registry import check_options
+
+    kw: dict[str, Any] = {}
+    if args.config is not None:
+        kw.update(_read_scene_config(args.config, scene))
+    for dest, key in flags.items():
+        v = getattr(args, dest, None)
+        if v is not None and v is not False:
+            kw[key] = v
+    for item in args.set or []:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
+            raise CliError(f"--set {item!r}: must be key=value (a scene keyword, e.g. --set youngs_modulus=1e7)")
+        kw[key.strip()] = _yaml_value(text)
+    return check_options(scene, kw, where="")
+
+
+def _yaml_value(text: str) -> Any:
+    """A ``--set`` value as YAML reads it (numbers, true/false, lists, mappings), else the text."""
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def _read_scene_config(path: str, scene: str) -> dict[str, Any]:
+    """A scene config file: a YAML mapping of the scene's keywords (the schema of a
+    calibration's ``scene_options``; an optional ``scene:`` key must name this scene)."""
+    import yaml
+
+    from demcal.scenes.registry import get_scene
+
+    p = Path(path)
+    if not p.is_file():
+        raise CliError(f"--config {path}: no such file")
+    try:
+        raw = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as e:
+        raise CliError(f"--config {path}: not valid YAML ({str(e).splitlines()[0]})") from e
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise CliError(f"--config {path}: must be a mapping of scene keywords, got {type(raw).__name__}")
+    named = raw.pop("scene", None)
+    if named is not None and get_scene(str(named)) is not get_scene(scene):
+        raise CliError(f"--config {path}: scene = {named}, but this command runs {scene}")
+    rig = raw.get("rig")
+    if isinstance(rig, str) and rig.endswith((".yaml", ".yml")) and not Path(rig).is_absolute():
+        raw["rig"] = str((p.parent / rig).resolve())
+    return raw
+
+
+def _out_folder(path: str) -> Path:
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {path}: is a file, must be a folder (it is created if missing)")
+    return out
+
+
+_DRAWDOWN_FLAGS = {"mu_r": "mu_r", "mu_s": "mu_s", "rolling": "rolling", "rig": "rig", "convention": "convention", "mu_r_unit": "mu_r_unit",
+                   "n_particles": "n_particles", "scale": "scale", "seed": "seed", "t_max": "t_max", "quick": "quick", "fill": "fill",
+                   "bed_cache": "bed_cache", "threads": "threads"}
+_LIFTING_FLAGS = {"mu_r": "mu_r", "mu_s": "mu_s", "rolling": "rolling", "n_particles": "n_particles", "seed": "seed", "t_max": "t_max",
+                  "quick": "quick", "threads": "threads"}
+
+
 def _drawdown(args: argparse.Namespace) -> int:
     import warnings
-    from pathlib import Path
 
     from demcal.scenes import DrawDown
     from demcal.vtk import VtkWriter
 
-    from demcal.errors import ParameterError
-
-    kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads, rig=args.rig,
-                    convention=args.convention, mu_r_unit=args.mu_r_unit, fill=args.fill)
-    if args.bed_cache is not None:
-        kw["bed_cache"] = args.bed_cache
-    if args.quick:
-        kw.update(DrawDown.QUICK)
-    if args.scale is not None:
-        kw["scale"] = args.scale
-    if args.n_particles is not None:
-        kw["n_particles"] = args.n_particles
-    if args.t_max is not None:
-        kw["t_max"] = args.t_max
+    kw = _scene_options(args, "drawdown", _DRAWDOWN_FLAGS)
+    out = _out_folder(args.out)
+    if not args.vtk_every > 0:
+        raise CliError(f"--vtk-every {args.vtk_every}: must be > 0 (simulated seconds between frames)")
     warnings.simplefilter("ignore", demcal_errors().TimeStepWarning)
-    try:
-        scene = DrawDown(**kw)
-    except ParameterError as e:
-        print(f"demcal drawdown: error: {e}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
+    scene = DrawDown(**kw)
     vtk = VtkWriter(out / "vtk") if not args.no_vtk else None
     # The scene's warnings are its result's notes: printed once, after the table.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
-        result = scene.run(progress=not args.no_progress, vtk=vtk)
+        result = scene.run(progress=not args.no_progress, vtk=vtk, vtk_every=args.vtk_every)
         scene.write(result, out)
     print(result.table())
     notes = list(result.warnings) + [str(w.message) for w in caught if str(w.message) not in result.warnings]
@@ -66,27 +128,20 @@ def _drawdown(args: argparse.Namespace) -> int:
     return 0
 
 
-def _heap(args: argparse.Namespace) -> int:
+def _lifting_cylinder(args: argparse.Namespace) -> int:
     import json
     import warnings
-    from pathlib import Path
 
     from demcal.scenes import LiftingCylinder
 
+    kw = _scene_options(args, "lifting-cylinder", _LIFTING_FLAGS)
+    out = _out_folder(args.out)
     warnings.simplefilter("ignore", demcal_errors().TimeStepWarning)
-    kw: dict = dict(mu_r=args.mu_r, mu_s=args.mu_s, rolling=args.rolling, seed=args.seed, threads=args.threads)
-    if args.n_particles is not None:
-        kw["n_particles"] = args.n_particles
-    elif args.quick:
-        kw.update(LiftingCylinder.QUICK)
-    if args.t_max is not None:
-        kw["t_max"] = args.t_max
     result = LiftingCylinder(**kw).run(progress=not args.no_progress)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "criteria.json").write_text(json.dumps(result.criteria(), indent=2, default=float))
     print(result.table())
-    for w in result.warnings:
+    for w in dict.fromkeys(result.warnings):
         print(f"note: {w}")
     print(f"wrote {out / 'criteria.json'}")
     return 0
@@ -106,11 +161,35 @@ def _calibrate(args: argparse.Namespace) -> int:
 
         cfg.executor = replace(cfg.executor, workers=args.workers)
     try:
-        calibrate(cfg, args.out, progress=not args.quiet)
+        res = calibrate(cfg, args.out, progress=not args.quiet)
     except KeyboardInterrupt:
         return 130
-    print(f"wrote {args.out}/trials.csv, best.json, acceptable_region.csv and the plots")
+    from pathlib import Path
+
+    out = Path(args.out)
+    if res.runs > 0 and res.failed == res.runs:
+        why = _first_error(out / "trials.csv")
+        print(f"demcal calibrate: error: every one of the {res.runs} runs failed; the first: {why} (the runs are in {out / 'trials.csv'})",
+              file=sys.stderr)
+        return 1
+    names = ["trials.csv", "best.json", "acceptable_region.csv"]
+    written = [str(out / n) for n in names if (out / n).exists()] + list(res.plots)
+    print("wrote " + ", ".join(written))
     return 0
+
+
+def _first_error(trials: Path) -> str:
+    """The error column of the first failed row of a trials table."""
+    import csv
+
+    try:
+        with trials.open() as f:
+            for row in csv.DictReader(f):
+                if row.get("status") != "ok" and row.get("error"):
+                    return str(row["error"])
+    except OSError:
+        pass
+    return "(no error recorded)"
 
 
 def demcal_errors():  # imported lazily so `demcal --version` stays instant
@@ -126,43 +205,43 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("verify", help="run the single-contact verification benchmarks (Chung & Ooi 2011) and print the table")
     p.add_argument("--only", nargs="+", metavar="NAME", help="benchmarks to run (default: all)")
     p.set_defaults(func=_verify)
-    d = sub.add_parser("drawdown", help="run the draw-down test (SPEC §8) and measure its four criteria")
-    d.add_argument("--mu-r", type=float, default=0.0007, help="rolling friction (default 0.0007 m, the seed's calibrated value)")
-    d.add_argument("--mu-s", type=float, default=0.75, help="sliding friction (default 0.75)")
-    d.add_argument("--rolling", default="C-modified", help="rolling model key (default C-modified)")
-    d.add_argument("--rig", default="seed", help="rig: a preset (seed, magdeburg, magdeburg-closed, seed-filled) or a YAML file "
+    # What every scene command takes: its keywords from a file and from --set, and the run's outputs.
+    scene_common = argparse.ArgumentParser(add_help=False)
+    scene_common.add_argument("--config", default=None, metavar="FILE", help="YAML file of the scene's keywords (the schema of a "
+                              "calibration's scene_options), applied first")
+    scene_common.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="set any scene keyword (e.g. "
+                              "--set youngs_modulus=1e7 --set dt=1e-4), applied last; repeatable")
+    scene_common.add_argument("--mu-r", type=float, default=None, help="rolling friction (default 0.0007, the seed's calibrated value)")
+    scene_common.add_argument("--mu-s", type=float, default=None, help="sliding friction (default 0.75)")
+    scene_common.add_argument("--rolling", default=None, help="rolling model key (default C-modified; demcal.rolling.available())")
+    scene_common.add_argument("--n-particles", type=int, default=None, help="particle count")
+    scene_common.add_argument("--seed", type=int, default=None, help="random seed of the PSD sampling and filling (default 0)")
+    scene_common.add_argument("--t-max", type=float, default=None, help="longest simulated time, s")
+    scene_common.add_argument("--threads", type=int, default=None, help="engine threads (default all cores)")
+    scene_common.add_argument("--no-progress", action="store_true", help="no progress bar")
+    d = sub.add_parser("drawdown", parents=[scene_common], help="run the draw-down test (SPEC §8) and measure its four criteria")
+    d.add_argument("--rig", default=None, help="rig: a preset (seed, magdeburg, magdeburg-closed, seed-filled) or a YAML file "
                    "(docs/drawdown.md; default seed)")
-    d.add_argument("--convention", default="seed", choices=["seed", "per-radius"],
+    d.add_argument("--convention", default=None, choices=["seed", "per-radius"],
                    help="how mu_r is read: seed = a length, cap mu_r F_N (default; the seed's reading, docs/drawdown.md), "
                    "per-radius = dimensionless, cap mu_r R F_N")
     d.add_argument("--mu-r-unit", default=None, choices=["1", "m", "s/m", "s"],
                    help="what mu_r is, overriding the convention: 1 = per radius (cap mu_r R F_N), m = a length (cap mu_r F_N)")
-    d.add_argument("--n-particles", type=int, default=None, help="particle count (default: the rig's fill, 32370 for seed, x scale^2)")
     d.add_argument("--scale", type=float, default=None, help="shrink the box width and heights (default 1, seed-sized)")
-    d.add_argument("--seed", type=int, default=0, help="random seed of the PSD sampling and filling")
-    d.add_argument("--t-max", type=float, default=None, help="longest simulated time, s (default 40)")
     d.add_argument("--quick", action="store_true", help="a scaled scene (scale 0.4, about 5200 particles) for a first look")
-    d.add_argument("--fill", default="rain", choices=["rain", "pour"], help="how the upper box is filled: rain (two layers at a time, "
+    d.add_argument("--fill", default=None, choices=["rain", "pour"], help="how the upper box is filled: rain (two layers at a time, "
                    "each left to rest; default) or pour (a continuous stream, about 3x less simulated time)")
     d.add_argument("--bed-cache", default=None, metavar="DIR", help="keep the filled, settled bed in DIR and reuse it on the next run "
                    "with the same rig, PSD, material, fill and seed (see docs/drawdown.md)")
-    d.add_argument("--threads", type=int, default=None, help="engine threads (default all cores)")
     d.add_argument("--out", default="out/drawdown", help="output folder (default out/drawdown)")
     d.add_argument("--no-vtk", action="store_true", help="skip the ParaView output")
-    d.add_argument("--no-progress", action="store_true", help="no progress bar")
+    d.add_argument("--vtk-every", type=float, default=0.5, help="simulated seconds between ParaView frames (default 0.5)")
     d.set_defaults(func=_drawdown)
-    h = sub.add_parser("heap", help="run the lifting-cylinder heap test and measure the heap angle all around")
-    h.add_argument("--mu-r", type=float, default=0.0007)
-    h.add_argument("--mu-s", type=float, default=0.75)
-    h.add_argument("--rolling", default="C-modified")
-    h.add_argument("--n-particles", type=int, default=None, help="particle count (default 2000)")
-    h.add_argument("--seed", type=int, default=0)
-    h.add_argument("--t-max", type=float, default=None)
+    h = sub.add_parser("lifting-cylinder", aliases=["heap"], parents=[scene_common],
+                       help="run the lifting-cylinder test and measure the heap angle all around ('heap' is the old name)")
     h.add_argument("--quick", action="store_true", help="800 particles")
-    h.add_argument("--threads", type=int, default=None)
-    h.add_argument("--out", default="out/heap")
-    h.add_argument("--no-progress", action="store_true")
-    h.set_defaults(func=_heap)
+    h.add_argument("--out", default="out/lifting-cylinder", help="output folder (default out/lifting-cylinder)")
+    h.set_defaults(func=_lifting_cylinder)
     c = sub.add_parser("calibrate", help="find contact parameters (e.g. mu_r, mu_s) that match lab criteria (docs/calibration.md)")
     c.add_argument("--config", required=True, help="YAML config: scene, parameters, targets, budget, executor")
     c.add_argument("--out", default="out/calibration", help="output folder; an existing trials.csv there is resumed")
@@ -176,7 +255,13 @@ def main(argv: list[str] | None = None) -> int:
         unknown = [n for n in args.only if n not in BENCHMARKS]
         if unknown:
             parser.error(f"--only: unknown benchmark(s) {', '.join(unknown)}; valid: {', '.join(BENCHMARKS)}")
-    result: int = args.func(args)
+    from demcal.errors import ParameterError
+
+    try:
+        result: int = args.func(args)
+    except (ParameterError, CliError) as e:
+        print(f"demcal {args.command}: error: {e}", file=sys.stderr)
+        return 2
     return result
 
 

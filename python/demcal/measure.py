@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Profile", "Flank", "surface_profile", "flank_angles", "mass_in_region", "flow_rate"]
+__all__ = ["Profile", "Flank", "surface_profile", "flank_angles", "mass_in_region", "flow_rate", "radial_heap_angle"]
 
 
 @dataclass
@@ -164,3 +164,33 @@ def flow_rate(t: np.ndarray, m: np.ndarray, window: tuple[float, float] = (0.2, 
     ss_tot = float(((m[sel] - m[sel].mean()) ** 2).sum())
     r2 = 1.0 - float(((m[sel] - pred) ** 2).sum()) / ss_tot if ss_tot > 0 else float("nan")
     return float(slope), float(intercept), r2
+
+
+def radial_heap_angle(positions: np.ndarray, radii: np.ndarray, bin_width: float,
+                      window: tuple[float, float] = (0.15, 0.85)) -> tuple[float, float, float]:
+    """Angle (degrees), height and fit R² of an axisymmetric heap centred on the z axis.
+
+    The fit window is relative to the height above one mean diameter, the top of the single
+    layer that spheres rolling off the heap leave on the floor, so that layer is not taken for
+    the heap's flank."""
+    r = np.hypot(positions[:, 0], positions[:, 1])
+    top = positions[:, 2] + radii
+    bins = np.floor(r / bin_width).astype(int)
+    n_bins = int(bins.max()) + 1
+    surface = np.full(n_bins, -np.inf)
+    np.maximum.at(surface, bins, top)
+    centres = (np.arange(n_bins) + 0.5) * bin_width
+    ok = np.isfinite(surface)
+    centres, surface = centres[ok], surface[ok]
+    height = float(surface.max())
+    base = 2.0 * float(radii.mean())
+    span = height - base
+    sel = (surface >= base + window[0] * span) & (surface <= base + window[1] * span)
+    if sel.sum() < 3:
+        return float("nan"), height, float("nan")
+    slope, intercept = np.polyfit(centres[sel], surface[sel], 1)
+    pred = slope * centres[sel] + intercept
+    ss_res = float(((surface[sel] - pred) ** 2).sum())
+    ss_tot = float(((surface[sel] - surface[sel].mean()) ** 2).sum())
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else float("nan")
+    return math.degrees(math.atan(-slope)), height, r2

@@ -15,33 +15,22 @@ from pathlib import Path
 from typing import Any, Callable
 
 from demcal.errors import parameter_error
+from demcal.scenes.registry import check_options, get_scene, scene_names
 
 __all__ = ["CalibrationConfig", "Parameter", "Target", "ExecutorSpec", "load_config", "SCENES", "scene_criteria"]
-
-#: Criteria each built-in scene reports (the names of its ``criteria.json``).
-SCENE_CRITERIA = {
-    "drawdown": ["beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg", "phi_dd_deg", "phi_dd_left_deg", "phi_dd_right_deg",
-                 "m_dd_kg", "mdot_dd_kg_s", "mdot_2s_kg_s", "falling_mass_kg", "beta_geometry_bound", "max_overlap_ratio",
-                 "simulated_time_s", "n_particles", "fill_time_s", "bed_from_cache"],
-    "heap": ["angle_deg", "angle_spread_deg", "height_m", "max_overlap_ratio", "simulated_time_s"],
-}
 
 TOP_KEYS = {"scene", "scene_options", "parameters", "targets", "budget", "replicates", "noise_replicates", "seed", "executor", "strategy",
             "start", "initial_points"}
 
 
-def _scene_class(name: str) -> Any:
-    from demcal.scenes import DrawDown, LiftingCylinder
-
-    return {"drawdown": DrawDown, "heap": LiftingCylinder}[name]
-
-
-SCENES = ("drawdown", "heap")
+#: The built-in scenes' names (aliases included), from :mod:`demcal.scenes.registry`.
+SCENES = scene_names()
 
 
 def scene_criteria(scene: str) -> list[str] | None:
     """The criteria a scene reports, or None for a user function (any name it returns)."""
-    return SCENE_CRITERIA.get(scene)
+    info = get_scene(scene)
+    return None if info is None else list(info.criteria)
 
 
 def resolve_function(spec: str) -> Callable[..., dict[str, float]]:
@@ -50,7 +39,7 @@ def resolve_function(spec: str) -> Callable[..., dict[str, float]]:
     try:
         f = getattr(importlib.import_module(mod), name)
     except (ImportError, AttributeError) as e:
-        raise parameter_error("scene", spec, f"cannot import the scene function ({e}); use drawdown, heap or 'module:function'") from e
+        raise parameter_error("scene", spec, f"cannot import the scene function ({e}); use drawdown, lifting-cylinder or 'module:function'") from e
     if not callable(f):
         raise parameter_error("scene", spec, "is not callable")
     return f
@@ -58,9 +47,9 @@ def resolve_function(spec: str) -> Callable[..., dict[str, float]]:
 
 def scene_keywords(scene: str) -> set[str] | None:
     """Keyword arguments a scene accepts (None: a user function taking **kwargs)."""
-    if scene in SCENES:
-        sig = inspect.signature(_scene_class(scene).__init__)
-        return {p for p in sig.parameters if p != "self"} | {"quick"}
+    info = get_scene(scene)
+    if info is not None:
+        return set(info.parameters())
     f = resolve_function(scene)
     sig = inspect.signature(f)
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()):
@@ -225,6 +214,11 @@ def load_config(source: str | os.PathLike[str] | dict[str, Any]) -> CalibrationC
     options = dict(_mapping("scene_options", raw.get("scene_options") or {}))
     if accepted is not None:
         _unknown("scene_options", options, accepted - {"seed", "threads"})
+    if get_scene(scene) is not None:
+        # Types checked (and YAML's strings such as 1e7 read as numbers) before anything runs;
+        # bed_cache is the calibration's own (checked below).
+        typed = check_options(scene, {k: v for k, v in options.items() if k != "bed_cache"}, where="scene_options.")
+        options = {**typed, **({"bed_cache": options["bed_cache"]} if "bed_cache" in options else {})}
     if scene == "drawdown" and "rig" in options:
         from demcal.scenes.rig import Rig
 

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from demcal.errors import parameter_error
+from demcal.scenes.registry import get_scene
 
 __all__ = ["TrialSpec", "run_trial", "TrialTable", "Trial"]
 
@@ -69,10 +70,9 @@ def _scene_criteria(spec: TrialSpec) -> dict[str, float]:
     quick = bool(kw.pop("quick", False))
     kw.update(spec.params)
     kw["seed"] = spec.seed
-    if spec.scene in ("drawdown", "heap"):
-        from demcal.scenes import DrawDown, LiftingCylinder
-
-        cls = DrawDown if spec.scene == "drawdown" else LiftingCylinder
+    info = get_scene(spec.scene)
+    if info is not None:
+        cls = info.load()
         if quick:
             kw = {**cls.QUICK, **kw}
         kw["threads"] = spec.threads

@@ -154,6 +154,10 @@ class DrawDown:
 
     #: The settings of ``demcal drawdown --quick`` (and of ``quick: true`` in a calibration).
     QUICK = dict(scale=0.4, t_max=15.0, settle_time=1.0)
+    #: What :meth:`DrawDownResult.criteria` reports that a calibration can target or record.
+    CRITERIA = ("beta_dd_deg", "beta_dd_left_deg", "beta_dd_right_deg", "phi_dd_deg", "phi_dd_left_deg", "phi_dd_right_deg",
+                "m_dd_kg", "mdot_dd_kg_s", "mdot_2s_kg_s", "falling_mass_kg", "beta_geometry_bound", "max_overlap_ratio",
+                "simulated_time_s", "n_particles", "fill_time_s", "bed_from_cache")
 
     def __init__(self, *, rig: Rig | str | Mapping[str, Any] | None = None, mu_r: float = 0.0007, mu_s: float = 0.75,
                  rolling: str = "C-modified", convention: str = "seed", mu_r_unit: str | None = None, mu_s_wall: float | None = None, mu_r_wall: float | None = None,

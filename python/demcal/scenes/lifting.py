@@ -66,14 +66,18 @@ def tube(radius: float, height: float, n: int = 48) -> tuple[np.ndarray, np.ndar
 class LiftingCylinder:
     """The lifting-cylinder scene; geometry, material and model are keywords."""
 
-    #: The settings of ``demcal heap --quick`` (and of ``quick: true`` in a calibration).
+    #: The settings of ``demcal lifting-cylinder --quick`` (and of ``quick: true`` in a calibration).
     QUICK = dict(n_particles=800)
+    #: What :meth:`HeapTestResult.criteria` reports that a calibration can target or record.
+    CRITERIA = ("angle_deg", "angle_spread_deg", "height_m", "max_overlap_ratio", "simulated_time_s")
 
     def __init__(self, *, mu_r: float = 0.0007, mu_s: float = 0.75, rolling: str = "C-modified", psd: PSD = SEED_PELLETS,
                  n_particles: int = 2000, density: float = 7860.0, youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25,
                  restitution: float = 0.75, dt: float = 1.7e-4, cylinder_radius: float = 0.1, cylinder_height: float = 0.4,
                  lift_speed: float = 0.05, sectors: int = 8, t_max: float = 20.0, settle_time: float = 2.0, seed: int = 0,
-                 threads: int | None = None) -> None:
+                 threads: int | None = None, quick: bool = False) -> None:
+        if quick and n_particles == 2000:
+            n_particles = self.QUICK["n_particles"]
         for name, v in (("cylinder_radius", cylinder_radius), ("cylinder_height", cylinder_height), ("lift_speed", lift_speed),
                         ("dt", dt), ("t_max", t_max), ("density", density), ("youngs_modulus", youngs_modulus)):
             if not (math.isfinite(v) and v > 0):
@@ -135,6 +139,10 @@ class LiftingCylinder:
         settle(sim, k["settle_time"])
         top = float((sim.positions[:, 2] + sim.radii).max())
         lift_time = (top + dmax) / k["lift_speed"]
+        if sim.time + lift_time > k["t_max"]:
+            need = sim.time + lift_time + k["settle_time"]
+            raise _error("t_max", k["t_max"], f"must leave time to lift the cylinder: the fill and settling took {sim.time:.2f} s simulated "
+                         f"and the lift takes {lift_time:.2f} s (give about {math.ceil(need)} or more)")
         sim.set_wall_motion(cyl, demcal.motion.Translate((0, 0, k["lift_speed"]), start=sim.time, stop=sim.time + lift_time))
         sim.run(min(lift_time, k["t_max"] - sim.time))
         settled = settle(sim, max(0.0, k["t_max"] - sim.time))

@@ -2,9 +2,10 @@
 
 Polydisperse spheres are poured in small batches from just above the top of the growing heap
 onto a rough floor, then left to settle; the heap's angle and residual motion depend on the
-rolling-resistance model. The heap angle is measured from particle data: the top
-surface (highest z + R) in radial bins one diameter wide, fitted by a straight line over 15–85 %
-of the heap height, which leaves out the toe and the apex.
+rolling-resistance model. The heap angle is measured from particle data
+(:func:`demcal.measure.radial_heap_angle`): the top surface (highest z + R) in radial bins one
+diameter wide, fitted by a straight line over 15–85 % of the heap height, which leaves out the
+toe and the apex.
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from demcal._core import RollingModel, Simulation
+from demcal.measure import radial_heap_angle
 
-__all__ = ["HeapResult", "poured_heap", "radial_heap_angle"]
+__all__ = ["HeapResult", "poured_heap"]
 
 
 @dataclass
@@ -38,36 +40,6 @@ class HeapResult:
     """(time, kinetic energy) samples."""
     n_particles: int = 0
     wall_time: float = 0.0
-
-
-def radial_heap_angle(positions: np.ndarray, radii: np.ndarray, bin_width: float,
-                      window: tuple[float, float] = (0.15, 0.85)) -> tuple[float, float, float]:
-    """Angle (degrees), height and fit R² of an axisymmetric heap centred on the z axis.
-
-    The fit window is relative to the height above one mean diameter, the top of the single
-    layer that spheres rolling off the heap leave on the floor, so that layer is not taken for
-    the heap's flank."""
-    r = np.hypot(positions[:, 0], positions[:, 1])
-    top = positions[:, 2] + radii
-    bins = np.floor(r / bin_width).astype(int)
-    n_bins = int(bins.max()) + 1
-    surface = np.full(n_bins, -np.inf)
-    np.maximum.at(surface, bins, top)
-    centres = (np.arange(n_bins) + 0.5) * bin_width
-    ok = np.isfinite(surface)
-    centres, surface = centres[ok], surface[ok]
-    height = float(surface.max())
-    base = 2.0 * float(radii.mean())
-    span = height - base
-    sel = (surface >= base + window[0] * span) & (surface <= base + window[1] * span)
-    if sel.sum() < 3:
-        return float("nan"), height, float("nan")
-    slope, intercept = np.polyfit(centres[sel], surface[sel], 1)
-    pred = slope * centres[sel] + intercept
-    ss_res = float(((surface[sel] - pred) ** 2).sum())
-    ss_tot = float(((surface[sel] - surface[sel].mean()) ** 2).sum())
-    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else float("nan")
-    return math.degrees(math.atan(-slope)), height, r2
 
 
 def _batch(rng: np.random.Generator, k: int, radius: float, spread: float, disc: float, z: float,
