@@ -261,6 +261,52 @@ def test_vtk_output(tmp_path, glass_sim):
     assert walls.get("NumberOfPolys") == str(2 + 12 + len(t))
 
 
+def _decode(array: ET.Element, compressed: bool) -> np.ndarray:
+    """A base64 binary DataArray of VTK XML (UInt64 header), decoded as its own reader would:
+    the byte count (or zlib's block table), then the little-endian values."""
+    import base64
+    import zlib
+
+    text = array.text or ""
+    dtype = {"Float64": "<f8", "Int64": "<i8"}[array.get("type")]
+    if compressed:
+        header = np.frombuffer(base64.b64decode(text[:44]), dtype="<u8")  # 4 UInt64 = 32 bytes = 44 base64 characters
+        assert header[0] == 1
+        raw = zlib.decompress(base64.b64decode(text[44:]))
+        assert len(raw) == header[1]
+    else:
+        data = base64.b64decode(text)
+        n = int(np.frombuffer(data[:8], dtype="<u8")[0])
+        raw = data[8:8 + n]
+        assert len(data) == 8 + n
+    a = np.frombuffer(raw, dtype=dtype)
+    comps = int(array.get("NumberOfComponents"))
+    return a.reshape(-1, comps) if comps > 1 else a
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_vtk_files_are_binary_and_hold_the_state_bit_for_bit(tmp_path, glass_sim, compress):
+    sim, m, w = glass_sim
+    sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
+    sim.add_particles([[0, 0, 0.0099], [0.0199, 0, 0.0099], [0.2, 0, 0.05]], [0.01, 0.01, 0.01], material=m)
+    sim.step(5)
+    with demcal.vtk.VtkWriter(tmp_path, compress=compress) as out:
+        out.write(sim)
+        out.write(sim)  # the same time again: replaces the frame, a series lists each time once
+    assert len(ET.parse(tmp_path / "particles.pvd").getroot().findall(".//DataSet")) == 1
+    root = ET.parse(tmp_path / "particles_00000.vtp").getroot()
+    assert root.get("header_type") == "UInt64" and (root.get("compressor") == "vtkZLibDataCompressor") == compress
+    arrays = {d.get("Name"): d for d in root.iter("DataArray")}
+    assert all(d.get("format") == "binary" for d in arrays.values())
+    points = root.find(".//Points/DataArray")
+    np.testing.assert_array_equal(_decode(points, compress), sim.positions)
+    for name, want in (("velocity", sim.velocities), ("radius", sim.radii), ("diameter", 2 * sim.radii), ("mass", sim.masses),
+                       ("id", sim.ids)):
+        np.testing.assert_array_equal(_decode(arrays[name], compress), want)
+    # The two touching spheres have one particle contact each; the lone one none (walls not counted).
+    np.testing.assert_array_equal(_decode(arrays["coordination"], compress), [1, 1, 0])
+
+
 @pytest.mark.parametrize("cells", [1, 16])
 def test_history_carries_across_triangles(cells):
     """A sphere rolling to rest under model C crosses many shared edges of a fine mesh; its

@@ -21,7 +21,7 @@ __all__ = ["Check", "run_all", "format_table", "BENCHMARKS"]
 HERTZ_TIME_INTEGRAL = 1.4716106
 
 #: Rebound e_out of the Hertz model with ``no_tension`` for input e, from an independent RK4
-#: quadrature of the dimensionless impact ODE (``crates/dem-core/tests/restitution_recovered.rs``
+#: quadrature of the dimensionless impact ODE (``crates/dem-core/tests/engine/restitution_recovered.rs``
 #: computes it afresh and compares the engine with it).
 NO_TENSION_TABLE = {0.2: 0.32486, 0.4: 0.47201, 0.6: 0.63229, 0.8: 0.80810}
 

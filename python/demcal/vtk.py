@@ -5,13 +5,17 @@
 ...     sim.run(0.01); writer.write(sim)
 >>> writer.close()                                  # writes out/run/particles.pvd and walls.pvd
 
-Particles carry id, radius, velocity, angular_velocity, material and force; walls carry their
-wall id and material per triangle, at their current positions.
+The files are VTK XML in base64 binary (``compress=True``: zlib-compressed blocks too), which
+ParaView reads directly. Particles carry id, radius, diameter, mass, velocity, angular_velocity,
+material, force and coordination (particle contacts); walls carry their wall id and material per
+triangle, at their current positions.
 """
 
 from __future__ import annotations
 
+import base64
 import os
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -19,51 +23,81 @@ import numpy as np
 
 from demcal._core import Simulation
 
-__all__ = ["VtkWriter", "write_particles", "write_walls"]
+__all__ = ["VtkWriter", "write_particles", "write_walls", "coordination"]
 
 
-def _array(name: str, a: np.ndarray) -> str:
-    a = np.asarray(a)
+def _array(name: str, a: np.ndarray, compress: bool = False) -> str:
+    """A DataArray in VTK's base64 binary format: a UInt64 byte count (or, compressed, zlib's
+    block header), then the little-endian data."""
+    a = np.ascontiguousarray(a)
     comps = 1 if a.ndim == 1 else a.shape[1]
-    kind = "Int64" if np.issubdtype(a.dtype, np.integer) else "Float64"
-    body = " ".join(map(repr, a.ravel().tolist())) if kind == "Int64" else " ".join(f"{x:.9g}" for x in a.ravel())
-    return f'<DataArray type="{kind}" Name="{name}" NumberOfComponents="{comps}" format="ascii">{body}</DataArray>'
+    if np.issubdtype(a.dtype, np.integer):
+        kind, a = "Int64", a.astype("<i8", copy=False)
+    else:
+        kind, a = "Float64", a.astype("<f8", copy=False)
+    raw = a.tobytes()
+    if compress:
+        packed = zlib.compress(raw, 6)
+        # One block: [number of blocks, block size, last block size, compressed size of each].
+        header = np.array([1, len(raw), len(raw), len(packed)], dtype="<u8").tobytes()
+        body = base64.b64encode(header).decode() + base64.b64encode(packed).decode()
+    else:
+        body = base64.b64encode(np.array([len(raw)], dtype="<u8").tobytes() + raw).decode()
+    return f'<DataArray type="{kind}" Name="{name}" NumberOfComponents="{comps}" format="binary">{body}</DataArray>'
 
 
 def _polydata(points: np.ndarray, point_data: dict[str, np.ndarray], polys: np.ndarray | None = None,
-              cell_data: dict[str, np.ndarray] | None = None) -> str:
+              cell_data: dict[str, np.ndarray] | None = None, compress: bool = False) -> str:
     n = len(points)
-    out = ['<?xml version="1.0"?>', '<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">', "<PolyData>"]
+    compressor = ' compressor="vtkZLibDataCompressor"' if compress else ""
+    out = ['<?xml version="1.0"?>',
+           f'<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64"{compressor}>', "<PolyData>"]
     n_polys = 0 if polys is None else len(polys)
     out.append(f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n if polys is None else 0}" NumberOfPolys="{n_polys}">')
-    out.append(f"<Points>{_array('Points', np.asarray(points, float).reshape(-1, 3))}</Points>")
+    out.append(f"<Points>{_array('Points', np.asarray(points, float).reshape(-1, 3), compress)}</Points>")
     if point_data:
-        out.append("<PointData>" + "".join(_array(k, v) for k, v in point_data.items()) + "</PointData>")
+        out.append("<PointData>" + "".join(_array(k, v, compress) for k, v in point_data.items()) + "</PointData>")
     if cell_data:
-        out.append("<CellData>" + "".join(_array(k, v) for k, v in cell_data.items()) + "</CellData>")
+        out.append("<CellData>" + "".join(_array(k, v, compress) for k, v in cell_data.items()) + "</CellData>")
     if polys is None:
-        out.append(f"<Verts>{_array('connectivity', np.arange(n, dtype=np.int64))}{_array('offsets', np.arange(1, n + 1, dtype=np.int64))}</Verts>")
+        conn, offsets = np.arange(n, dtype=np.int64), np.arange(1, n + 1, dtype=np.int64)
+        out.append(f"<Verts>{_array('connectivity', conn, compress)}{_array('offsets', offsets, compress)}</Verts>")
     else:
         p = np.asarray(polys, dtype=np.int64)
-        out.append(f"<Polys>{_array('connectivity', p.ravel())}{_array('offsets', 3 * np.arange(1, len(p) + 1, dtype=np.int64))}</Polys>")
+        offsets = 3 * np.arange(1, len(p) + 1, dtype=np.int64)
+        out.append(f"<Polys>{_array('connectivity', p.ravel(), compress)}{_array('offsets', offsets, compress)}</Polys>")
     out += ["</Piece>", "</PolyData>", "</VTKFile>"]
     return "\n".join(out)
 
 
-def write_particles(sim: Simulation, path: str | os.PathLike[str]) -> None:
-    """Writes the particles of `sim` to a ``.vtp`` file."""
+def coordination(sim: Simulation) -> np.ndarray:
+    """Each particle's number of particle contacts (walls not counted), in row order."""
+    c = sim.contacts()
+    rows = np.searchsorted(sim.ids, c["i"])
+    n = np.bincount(rows, minlength=sim.n_particles)
+    j = np.asarray(c["j"])
+    pj = j[j >= 0]
+    return n - np.bincount(rows[j < 0], minlength=sim.n_particles) + np.bincount(np.searchsorted(sim.ids, pj), minlength=sim.n_particles)
+
+
+def write_particles(sim: Simulation, path: str | os.PathLike[str], compress: bool = False) -> None:
+    """Writes the particles of `sim` to a ``.vtp`` file (base64 binary; zlib-compressed with
+    `compress`)."""
     data = {
         "id": sim.ids,
         "radius": sim.radii,
+        "diameter": 2.0 * sim.radii,
+        "mass": sim.masses,
         "velocity": sim.velocities,
         "angular_velocity": sim.angular_velocities,
         "material": sim.materials,
         "force": sim.forces,
+        "coordination": coordination(sim),
     }
-    Path(path).write_text(_polydata(sim.positions, data))
+    Path(path).write_text(_polydata(sim.positions, data, compress=compress))
 
 
-def write_walls(sim: Simulation, path: str | os.PathLike[str], plane_size: float = 1.0) -> None:
+def write_walls(sim: Simulation, path: str | os.PathLike[str], plane_size: float = 1.0, compress: bool = False) -> None:
     """Writes every wall of `sim` (current positions) to one ``.vtp`` file."""
     pts, tris, wall, mat = [], [], [], []
     offset = 0
@@ -77,25 +111,30 @@ def write_walls(sim: Simulation, path: str | os.PathLike[str], plane_size: float
         offset += len(v)
     if not pts:
         pts, tris, wall, mat = [np.zeros((0, 3))], [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
-    Path(path).write_text(_polydata(np.concatenate(pts), {}, np.concatenate(tris), {"wall": np.concatenate(wall), "material": np.concatenate(mat)}))
+    Path(path).write_text(_polydata(np.concatenate(pts), {}, np.concatenate(tris), {"wall": np.concatenate(wall), "material": np.concatenate(mat)}, compress))
 
 
 class VtkWriter:
     """Writes numbered ``.vtp`` snapshots of particles and walls into a folder and keeps
     ``particles.pvd`` and ``walls.pvd`` collections (time-stamped) up to date."""
 
-    def __init__(self, folder: str | os.PathLike[str], plane_size: float = 1.0) -> None:
+    def __init__(self, folder: str | os.PathLike[str], plane_size: float = 1.0, compress: bool = False) -> None:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         self.plane_size = plane_size
+        self.compress = compress
         self.frames: list[tuple[float, str, str]] = []
 
     def write(self, sim: Simulation) -> None:
-        """One snapshot at the simulation's current time."""
-        k = len(self.frames)
-        p, w = f"particles_{k:05d}.vtp", f"walls_{k:05d}.vtp"
-        write_particles(sim, self.folder / p)
-        write_walls(sim, self.folder / w, self.plane_size)
+        """One snapshot at the simulation's current time (a second snapshot at the same time
+        replaces the first: a series lists each time once)."""
+        if self.frames and self.frames[-1][0] == sim.time:
+            _, p, w = self.frames.pop()
+        else:
+            k = len(self.frames)
+            p, w = f"particles_{k:05d}.vtp", f"walls_{k:05d}.vtp"
+        write_particles(sim, self.folder / p, self.compress)
+        write_walls(sim, self.folder / w, self.plane_size, self.compress)
         self.frames.append((sim.time, p, w))
         self._collections()
 
