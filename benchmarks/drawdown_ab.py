@@ -8,7 +8,7 @@ and noisy.
 
     maturin build --release -o /tmp/wa   # on each commit, then: pip install --target DIR wheel
     python benchmarks/drawdown_ab.py --a /tmp/site_old --b /tmp/site_new --rounds 3
-    python benchmarks/drawdown_ab.py --a ... --b ... --scale 1.0 --rounds 1   # seed size
+    python benchmarks/drawdown_ab.py --a ... --b ... --scale 1.0 --t-max 14 --rounds 2   # seed size, 4 s of discharge
 
 Prints, per run: wall time of the run (the bed from the cache, then the discharge), the
 discharge's particle-steps per second, and a digest of the criteria (the two builds must give
@@ -55,13 +55,17 @@ def main() -> None:
     ap.add_argument("--scale", type=float, default=0.4, help="rig scale (0.4 = the quick scene, 1.0 = seed size)")
     ap.add_argument("--rolling", default="C-modified")
     ap.add_argument("--bed-cache", type=Path, default=None, help="folder of cached beds (default: a new temporary one)")
+    ap.add_argument("--t-max", type=float, default=None, help="end every run at this simulated time, s (a part of the discharge: "
+                    "the seed-sized run to the end takes half an hour a build here)")
     args = ap.parse_args()
     beds = args.bed_cache or Path(tempfile.mkdtemp(prefix="ab_beds_"))
     scene: dict[str, object] = {"quick": True} if args.scale == 0.4 else {"scale": args.scale}
     kw: dict[str, object] = dict(scene, fill="pour", bed_cache=str(beds), rolling=args.rolling)
-    print(f"draw-down scale {args.scale}, rolling {args.rolling}, beds in {beds}")
+    if args.t_max is not None:
+        kw["t_max"] = args.t_max
+    print(f"draw-down scale {args.scale}, rolling {args.rolling}, t_max {args.t_max or 'the scene default'}, beds in {beds}", flush=True)
     first = run(args.a, kw)
-    print(f"bed built by A: {first['wall_s']:.1f} s (not counted)")
+    print(f"bed built by A: {first['wall_s']:.1f} s (not counted)", flush=True)
     times: dict[str, list[float]] = {"A": [], "B": []}
     rates: dict[str, list[float]] = {"A": [], "B": []}
     digests: dict[str, set[object]] = {"A": set(), "B": set()}
