@@ -81,8 +81,8 @@ mod walls;
 
 use balance::PieceBalance;
 use force::ForceContext;
-use pairs::{Kinematics, Replays};
 pub use pairs::SIMD_DISPATCH;
+use pairs::{Kinematics, Replays};
 
 /// Converts the accepted pair histories to the type of rolling kind `kind` (after the
 /// interactions changed; a rolling state of another model starts afresh).
@@ -211,7 +211,6 @@ pub struct Simulation {
     #[serde(skip)]
     balance: PieceBalance,
 }
-
 
 /// Default of [`Simulation::set_skin`]: the skin is 0.2 of the smallest radius.
 pub const SKIN: f64 = 0.2;
@@ -682,5 +681,4 @@ impl Simulation {
     pub fn suggest_dt(&self, v_impact: f64) -> Result<DtSuggestion> {
         suggest_dt(self, v_impact)
     }
-
 }

@@ -26,6 +26,4 @@ impl ForceContext<'_> {
         // `prepare` has checked every pair in use.
         self.params.get(a, b).expect("interaction checked in prepare")
     }
-
 }
-

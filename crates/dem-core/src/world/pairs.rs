@@ -635,6 +635,4 @@ impl ForceContext<'_> {
             if E { ContactEnergy::of(&detail, &forces, &s.angular_velocity[i], &s.angular_velocity[j], None, self.dt) } else { ContactEnergy::default() };
         (PairForces::from_forces(&forces), energy)
     }
-
 }
-

@@ -77,7 +77,14 @@ impl Simulation {
     /// finite. `half` is what the step's first half did in its pass, when it did
     /// ([`Simulation::step_in_pool`]): the weights are then in `state.force` already, and it
     /// tested the list's staleness.
-    pub(super) fn evaluate_forces(&mut self, state: &mut ParticleState, spring_dt: f64, kick: Option<f64>, half: Option<HalfStep>, team: &Team) -> Result<bool> {
+    pub(super) fn evaluate_forces(
+        &mut self,
+        state: &mut ParticleState,
+        spring_dt: f64,
+        kick: Option<f64>,
+        half: Option<HalfStep>,
+        team: &Team,
+    ) -> Result<bool> {
         let time = self.time + spring_dt;
         let Simulation {
             list,
@@ -348,4 +355,3 @@ impl Simulation {
         self.step_n(n)
     }
 }
-

@@ -6,14 +6,18 @@ use super::*;
 /// How many particles ahead the wall loop fetches a particle's state.
 pub(super) const WALL_LOOKAHEAD: usize = 4;
 
-
 impl ForceContext<'_> {
     /// The wall contacts of the current state with rolling model `R`, into `blocks` by particle
     /// and wall.
     ///
     /// Their pieces are handed to `pass(pieces, work)`, which runs them (with the pair loop's:
     /// see [`ForceContext::evaluate_pairs`]); its result is returned.
-    pub(super) fn evaluate_walls<R: RollingModel, T>(&self, mask: &[u64], blocks: &mut Vec<WallBlock>, pass: impl FnOnce(usize, &(dyn Fn(usize) + Sync)) -> T) -> T {
+    pub(super) fn evaluate_walls<R: RollingModel, T>(
+        &self,
+        mask: &[u64],
+        blocks: &mut Vec<WallBlock>,
+        pass: impl FnOnce(usize, &(dyn Fn(usize) + Sync)) -> T,
+    ) -> T {
         let n = self.parts.len();
         blocks.resize_with(n.div_ceil(WALL_BLOCK), WallBlock::default);
         if self.walls.is_empty() {
@@ -196,6 +200,4 @@ impl ForceContext<'_> {
             }
         }
     }
-
 }
-
