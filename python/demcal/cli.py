@@ -29,17 +29,17 @@ class CliError(Exception):
     """A bad command line: printed as one line, exit status 2."""
 
 
-def _scene_options(args: argparse.Namespace, scene: str, flags: dict[str, str]) -> dict[str, Any]:
-    """The scene's keywords from ``--config FILE``, then the named flags given (`flags`: option
-    dest → scene keyword), then each ``--set key=value``: checked against the scene's
-    signature, with its types, before anything runs."""
+def _scene_options(args: argparse.Namespace, scene: str, flags: tuple[str, ...]) -> dict[str, Any]:
+    """The scene's keywords from ``--config FILE``, then the named flags given (`flags`: the
+    scene keywords that have an option of the same name), then each ``--set key=value``:
+    checked against the scene's signature, with its types, before anything runs."""
     from demcal.scenes.registry import check_options
 
     kw: dict[str, Any] = {}
     if args.config is not None:
         kw.update(_read_scene_config(args.config, scene))
-    for dest, key in flags.items():
-        v = getattr(args, dest, None)
+    for key in flags:
+        v = getattr(args, key, None)
         if v is not None and v is not False:
             kw[key] = v
     for item in args.set or []:
@@ -94,11 +94,9 @@ def _out_folder(path: str) -> Path:
     return out
 
 
-_DRAWDOWN_FLAGS = {"mu_r": "mu_r", "mu_s": "mu_s", "rolling": "rolling", "rig": "rig", "convention": "convention", "mu_r_unit": "mu_r_unit",
-                   "n_particles": "n_particles", "scale": "scale", "seed": "seed", "t_max": "t_max", "quick": "quick", "fill": "fill",
-                   "bed_cache": "bed_cache", "threads": "threads"}
-_LIFTING_FLAGS = {"mu_r": "mu_r", "mu_s": "mu_s", "rolling": "rolling", "n_particles": "n_particles", "seed": "seed", "t_max": "t_max",
-                  "quick": "quick", "threads": "threads"}
+_DRAWDOWN_FLAGS = ("mu_r", "mu_s", "rolling", "rig", "convention", "mu_r_unit", "n_particles", "scale", "seed", "t_max", "quick",
+                   "fill", "bed_cache", "threads")
+_LIFTING_FLAGS = ("mu_r", "mu_s", "rolling", "n_particles", "seed", "t_max", "quick", "threads")
 
 
 def _drawdown(args: argparse.Namespace) -> int:

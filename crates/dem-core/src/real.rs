@@ -69,8 +69,6 @@ pub trait Real: Copy + Debug + Add<Output = Self> + Sub<Output = Self> + Mul<Out
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// Lane `l` is `f(l)`.
     fn arr<X>(f: impl FnMut(usize) -> X) -> Self::Arr<X>;
-    /// `f` of each lane's item.
-    fn map<X, Y>(a: Self::Arr<X>, f: impl FnMut(X) -> Y) -> Self::Arr<Y>;
     /// `f` of each lane's `&mut X`, borrowed from `a`.
     fn project<'b, X: 'b, Y: 'b>(a: &'b mut Self::Arr<&mut X>, f: impl Fn(&'b mut X) -> &'b mut Y) -> Self::Arr<&'b mut Y>;
     /// Lane `l` of the result is `*v[l]` (straight from memory into registers).
@@ -191,10 +189,6 @@ impl Real for f64 {
     #[inline(always)]
     fn arr<X>(mut f: impl FnMut(usize) -> X) -> [X; 1] {
         [f(0)]
-    }
-    #[inline(always)]
-    fn map<X, Y>([a]: [X; 1], mut f: impl FnMut(X) -> Y) -> [Y; 1] {
-        [f(a)]
     }
     #[inline(always)]
     fn project<'b, X: 'b, Y: 'b>([a]: &'b mut [&mut X; 1], f: impl Fn(&'b mut X) -> &'b mut Y) -> [&'b mut Y; 1] {

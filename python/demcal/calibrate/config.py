@@ -7,6 +7,7 @@ and the value, as a :class:`demcal.ParameterError`.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import inspect
 import math
 import os
@@ -292,6 +293,9 @@ def load_config(source: str | os.PathLike[str] | dict[str, Any]) -> CalibrationC
         raise parameter_error("executor.address", address, "must be a scheduler address such as tcp://host:8786")
     if kind == "local" and address is not None:
         raise parameter_error("executor.address", address, "only for kind: dask")
+    if kind == "dask" and importlib.util.find_spec("distributed") is None:
+        # Refused here, before the output folder is written, not when the first batch starts.
+        raise parameter_error("executor.kind", kind, "needs the optional extra: pip install demcal[cluster]")
     strategy = raw.get("strategy", "gp")
     if strategy not in ("gp", "grid"):
         raise parameter_error("strategy", strategy, "must be gp (surrogate-guided) or grid (the seed's trial and error)")

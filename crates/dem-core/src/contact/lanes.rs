@@ -469,10 +469,6 @@ where
         std::array::from_fn(f)
     }
     #[inline(always)]
-    fn map<X, Y>(a: [X; N], f: impl FnMut(X) -> Y) -> [Y; N] {
-        a.map(f)
-    }
-    #[inline(always)]
     fn project<'b, X: 'b, Y: 'b>(a: &'b mut [&mut X; N], f: impl Fn(&'b mut X) -> &'b mut Y) -> [&'b mut Y; N] {
         a.each_mut().map(|x| f(&mut **x))
     }
