@@ -18,3 +18,11 @@ def drawdown_like(mu_r: float = 0.0007, mu_s: float = 0.75, seed: int = 0, noise
         "m_dd_kg": 75.0 - 12000.0 * mu_r - 18.0 * mu_s ** 2 + e[2],
         "mdot_dd_kg_s": 7.0 - 2000.0 * mu_r - 3.0 * mu_s + 0.1 * e[3],
     }
+
+
+def slow(mu_r: float = 0.0007, mu_s: float = 0.75, seed: int = 0, sleep: float = 30.0) -> dict:
+    """The toy after `sleep` seconds: a run that is still going when its calibration is killed."""
+    import time
+
+    time.sleep(sleep)
+    return drawdown_like(mu_r, mu_s, seed)

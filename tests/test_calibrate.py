@@ -244,7 +244,7 @@ def test_a_trial_table_of_another_calibration_is_refused(tmp_path):
         calibrate(toy_config(budget=2, replicates=0), tmp_path, executor=ex, progress=False)
         other = toy_config(budget=2, replicates=0)
         other["parameters"].pop("mu_s")
-        with pytest.raises(ParameterError, match="another calibration"):
+        with pytest.raises(ParameterError, match="another config"):
             calibrate(other, tmp_path, executor=ex, progress=False)
 
 
@@ -307,3 +307,174 @@ def test_cli_refuses_a_bad_config_before_running(tmp_path):
 def test_the_documented_example_configs_are_valid(name):
     cfg = load_config(Path(__file__).parent.parent / "docs" / "examples" / name)
     assert cfg.scene == "drawdown" and cfg.names == ["mu_r", "mu_s"] and len(cfg.targets) == 4
+
+
+# ---------------------------------------------------------------- nothing mixed, nothing lost
+
+def _small(**over):
+    """A calibration of four design points with a noisy toy (ms per run)."""
+    cfg = toy_config(budget=4, replicates=0, noise_replicates=0, scene_options={"noise": 0.1})
+    cfg.update(over)
+    return cfg
+
+
+@pytest.mark.parametrize("edit, change", [
+    (lambda c: c["scene_options"].update(noise=0.2), "scene_options.noise 0.1 → 0.2"),
+    (lambda c: c["parameters"]["mu_r"].update(max=0.003), "parameters.mu_r.max 0.002 → 0.003"),
+    (lambda c: c["parameters"]["mu_s"].update(resolution=0.1), "parameters.mu_s.resolution 0.05 → 0.1"),
+    (lambda c: c.update(seed=4), "seed 3 → 4"),
+])
+def test_resuming_with_a_config_that_changes_runs_is_refused_naming_the_change(tmp_path, edit, change):
+    with ThreadPoolExecutor(2) as ex:
+        calibrate(_small(), tmp_path, executor=ex, progress=False)
+    before = (tmp_path / "trials.csv").read_bytes(), (tmp_path / "config.json").read_bytes()
+    other = _small()
+    edit(other)
+    with ThreadPoolExecutor(2) as ex, pytest.raises(ParameterError) as e:
+        calibrate(other, tmp_path, executor=ex, progress=False)
+    msg = str(e.value)
+    assert e.value.parameter == "out" and change in msg and "--new" in msg and "\n" not in msg, msg
+    assert ((tmp_path / "trials.csv").read_bytes(), (tmp_path / "config.json").read_bytes()) == before
+
+
+def test_a_new_results_format_is_not_mixed_with_old_runs(tmp_path, monkeypatch):
+    with ThreadPoolExecutor(2) as ex:
+        calibrate(_small(), tmp_path, executor=ex, progress=False)
+    import demcal.fingerprint
+
+    monkeypatch.setattr(demcal.fingerprint, "RESULTS_FORMAT", demcal.fingerprint.RESULTS_FORMAT + 1)
+    with ThreadPoolExecutor(2) as ex, pytest.raises(ParameterError, match=r"results\.results_format 1 → 2"):
+        calibrate(_small(), tmp_path, executor=ex, progress=False)
+
+
+def test_new_starts_a_fresh_table_beside_the_old_one_and_resumes_it(tmp_path):
+    out = tmp_path / "cal"
+    with ThreadPoolExecutor(2) as ex:
+        calibrate(_small(), out, executor=ex, progress=False)
+        old = (out / "trials.csv").read_bytes()
+        other = _small(seed=5)
+        res = calibrate(other, out, executor=ex, progress=False, new=True)
+        fresh = Path(res.out)
+        assert fresh.parent == tmp_path and fresh.name.startswith("cal-") and fresh != out
+        assert (out / "trials.csv").read_bytes() == old
+        assert {x["seed"] for x in rows(fresh)} == {"5"} and len(rows(fresh)) == 4
+        again = calibrate(other, out, executor=ex, progress=False, new=True)  # the same fresh table, resumed
+    assert Path(again.out) == fresh and len(rows(fresh)) == 4
+
+
+def test_a_table_without_fingerprint_is_refused(tmp_path):
+    with ThreadPoolExecutor(2) as ex:
+        calibrate(_small(), tmp_path, executor=ex, progress=False)
+        (tmp_path / "fingerprint.json").unlink()
+        with pytest.raises(ParameterError, match="without a fingerprint.json"):
+            calibrate(_small(), tmp_path, executor=ex, progress=False)
+
+
+def test_targets_may_change_on_resume_and_the_report_says_so(tmp_path):
+    with ThreadPoolExecutor(2) as ex:
+        calibrate(_small(), tmp_path, executor=ex, progress=False)
+        first = json.loads((tmp_path / "config.json").read_text())
+        moved = _small(budget=6)
+        moved["targets"]["beta_dd_deg"]["mean"] += 1.0
+        moved["targets"].pop("mdot_dd_kg_s")
+        res = calibrate(moved, tmp_path, executor=ex, progress=False)
+    assert len(res.notes) == 1 and "targets.beta_dd_deg.mean" in res.notes[0] and "config.1.json" in res.notes[0], res.notes
+    assert "note: the config changed on resume" in res.table()
+    assert json.loads((tmp_path / "config.1.json").read_text()) == first
+    assert json.loads((tmp_path / "config.json").read_text())["targets"]["beta_dd_deg"]["mean"] == first["targets"]["beta_dd_deg"]["mean"] + 1.0
+    assert json.loads((tmp_path / "best.json").read_text())["notes"] == res.notes
+    r = rows(tmp_path)
+    assert len(r) == 6 and len({(x["mu_r"], x["mu_s"], x["seed"]) for x in r}) == 6
+
+
+def test_a_torn_last_line_is_moved_aside_at_every_cut(tmp_path):
+    """A crash can cut the table's last line at any byte: whatever the cut, the table reopens
+    well formed with every complete row, and the fragment is in trials.csv.rejected."""
+    from demcal.calibrate.trials import TrialTable
+
+    ref = tmp_path / "ref"
+    with ThreadPoolExecutor(2) as ex:
+        calibrate(_small(), ref, executor=ex, progress=False)
+    full = (ref / "trials.csv").read_bytes()
+    head = full[: full.rstrip(b"\n").rfind(b"\n") + 1]  # all but the last row
+    complete = len(rows(ref)) - 1
+    names, cols = ["mu_r", "mu_s"], ["beta_dd_deg", "phi_dd_deg", "m_dd_kg", "mdot_dd_kg_s"]
+    cuts = range(len(head), len(full))  # the cut keeps head and a prefix of the last row
+    for cut in cuts:
+        d = tmp_path / f"c{cut}"
+        d.mkdir()
+        (d / "trials.csv").write_bytes(full[:cut])
+        if cut > len(head):
+            with pytest.warns(RuntimeWarning, match="cut by a crash"):
+                t = TrialTable(d / "trials.csv", names, cols)
+            assert (d / "trials.csv.rejected").read_bytes().rstrip(b"\r\n") == full[len(head):cut].rstrip(b"\r\n")
+        else:
+            t = TrialTable(d / "trials.csv", names, cols)
+        assert len(t.trials) == complete and (d / "trials.csv").read_bytes() == head
+    assert len(cuts) > 100
+
+
+@pytest.mark.parametrize("fraction", [0.05, 0.3, 0.6, 0.97, 0.999])
+def test_a_calibration_resumes_after_a_torn_last_line_without_losing_or_duplicating_a_run(tmp_path, fraction):
+    ref = tmp_path / "ref"
+    with ThreadPoolExecutor(2) as ex:
+        calibrate(_small(), ref, executor=ex, progress=False)
+    full = (ref / "trials.csv").read_bytes()
+    head = full[: full.rstrip(b"\n").rfind(b"\n") + 1]
+    cut = len(head) + max(1, int(fraction * (len(full) - len(head))))
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in ("fingerprint.json", "config.json"):
+        (out / name).write_bytes((ref / name).read_bytes())
+    (out / "trials.csv").write_bytes(full[:cut])
+    with ThreadPoolExecutor(2) as ex, pytest.warns(RuntimeWarning, match="moved to"):
+        res = calibrate(_small(), out, executor=ex, progress=False)
+    r, want = rows(out), rows(ref)
+    assert [(x["mu_r"], x["mu_s"], x["seed"]) for x in r] == [(x["mu_r"], x["mu_s"], x["seed"]) for x in want]
+    assert all(x["beta_dd_deg"] == y["beta_dd_deg"] for x, y in zip(r, want))
+    assert any("trials.csv.rejected" in n for n in res.notes)
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit():
+            try:
+                if int((p / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.append(int(p.name))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_pool_workers_exit_when_the_calibration_is_killed(tmp_path):
+    import os
+    import signal
+    import time
+    import yaml
+
+    cfg = toy_config(scene="calib_toy:slow", budget=4, replicates=0)
+    cfg["targets"] = {k: {"mean": float(v["mean"]), "std": v["std"]} for k, v in cfg["targets"].items()}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg))
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+    p = subprocess.Popen([sys.executable, "-m", "demcal.cli", "calibrate", "--config", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o"), "--quiet"],
+                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        workers: list[int] = []
+        for _ in range(300):  # the pool's workers start (spawned: a fresh interpreter each)
+            workers = [c for c in _children(p.pid) if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+            if len(workers) == 2:
+                break
+            time.sleep(0.1)
+        assert len(workers) == 2, "the pool did not start"
+        time.sleep(1.0)  # the workers are running their first trial
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+    deadline = time.time() + 10.0
+    alive = workers
+    while alive and time.time() < deadline:
+        time.sleep(0.1)
+        alive = [w for w in workers if Path(f"/proc/{w}").exists() and b"spawn_main" in Path(f"/proc/{w}/cmdline").read_bytes()]
+    assert not alive, f"orphaned workers {alive} still run 10 s after their calibration was killed"

@@ -159,12 +159,15 @@ def _calibrate(args: argparse.Namespace) -> int:
 
         cfg.executor = replace(cfg.executor, workers=args.workers)
     try:
-        res = calibrate(cfg, args.out, progress=not args.quiet)
+        res = calibrate(cfg, args.out, progress=not args.quiet, new=args.new)
     except KeyboardInterrupt:
         return 130
+    except ParameterError as e:  # e.g. --out holds the runs of another config
+        print(f"demcal calibrate: error: {e}", file=sys.stderr)
+        return 2
     from pathlib import Path
 
-    out = Path(args.out)
+    out = Path(res.out)
     if res.runs > 0 and res.failed == res.runs:
         why = _first_error(out / "trials.csv")
         print(f"demcal calibrate: error: every one of the {res.runs} runs failed; the first: {why} (the runs are in {out / 'trials.csv'})",
@@ -245,6 +248,8 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--out", default="out/calibration", help="output folder; an existing trials.csv there is resumed")
     c.add_argument("--workers", type=int, default=None, help="override the executor's worker count")
     c.add_argument("--quiet", action="store_true", help="no live table")
+    c.add_argument("--new", action="store_true", help="if --out holds the runs of another config, start a fresh table beside it "
+                   "(OUT-<fingerprint>) instead of refusing")
     c.set_defaults(func=_calibrate)
     args = parser.parse_args(argv)
     if getattr(args, "only", None):

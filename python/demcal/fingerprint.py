@@ -4,7 +4,11 @@
 tuples, strings, numbers, booleans, None): keys sorted, floats written with ``repr`` (so the
 same float always gives the same text and two different floats never do), no whitespace. Two
 inputs with the same fingerprint are the same input; anything that changes a result must be in
-the hashed data. Used to key cached beds (``demcal.scenes.bed_cache``).
+the hashed data. Used to key cached beds (``demcal.scenes.bed_cache``) and to bind a
+calibration's trial table to its config (``demcal.calibrate.provenance``).
+
+``results_version()`` is what every fingerprint of a result carries besides its inputs: the
+package version and :data:`RESULTS_FORMAT`.
 """
 
 from __future__ import annotations
@@ -14,7 +18,12 @@ import json
 import math
 from typing import Any
 
-__all__ = ["canonical", "fingerprint"]
+__all__ = ["canonical", "fingerprint", "results_version", "RESULTS_FORMAT"]
+
+#: Bumped by any change that alters a result for the same inputs (the contact law, the
+#: integrator, a scene's fill or measurement, a default): runs of another results format are
+#: never mixed with this one's (calibration tables) or reused (cached beds).
+RESULTS_FORMAT = 1
 
 
 def _plain(obj: Any, where: str) -> Any:
@@ -43,3 +52,10 @@ def canonical(obj: Any) -> str:
 def fingerprint(obj: Any, length: int = 16) -> str:
     """The first `length` hex digits of the SHA-256 of ``canonical(obj)``."""
     return hashlib.sha256(canonical(obj).encode()).hexdigest()[:length]
+
+
+def results_version() -> dict[str, Any]:
+    """The engine's results version: the package version and :data:`RESULTS_FORMAT`."""
+    from demcal._core import __version__
+
+    return {"demcal": __version__, "results_format": RESULTS_FORMAT}

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import sys
@@ -14,6 +13,7 @@ from typing import Any, Callable
 import numpy as np
 
 from demcal.calibrate.config import CalibrationConfig, load_config
+from demcal.calibrate.provenance import bind_table
 from demcal.calibrate.search import GridSearch, criteria_matrix, initial_design, misfit, noise_estimate, propose, within
 from demcal.calibrate.trials import Trial, TrialSpec, TrialTable, run_trial
 
@@ -30,7 +30,8 @@ def make_executor(cfg: CalibrationConfig) -> tuple[Executor, Callable[[], None],
 
         # Spawned, not forked: the parent may hold engine threads (rayon) and a fork would copy
         # their locks mid-use.
-        ex = ProcessPoolExecutor(max_workers=spec.workers, mp_context=multiprocessing.get_context("spawn"))
+        ex = ProcessPoolExecutor(max_workers=spec.workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=exit_with_parent, initargs=(os.getpid(),))
         return ex, lambda: ex.shutdown(wait=False, cancel_futures=True), max(1, (os.cpu_count() or 1) // spec.workers)
     try:
         from distributed import Client, LocalCluster
@@ -53,6 +54,19 @@ def make_executor(cfg: CalibrationConfig) -> tuple[Executor, Callable[[], None],
             cluster.close()
 
     return client.get_executor(), close, threads
+
+
+def exit_with_parent(parent: int) -> None:
+    """A pool worker's initializer: the worker exits once its calibration process is gone (a
+    SIGKILLed ``demcal calibrate`` leaves no orphan running trials nobody will record)."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.25)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="demcal-parent-watch", daemon=True).start()
 
 
 class _Live:
@@ -80,7 +94,7 @@ def _tuple(cfg: CalibrationConfig, params: dict[str, float]) -> tuple[float, ...
 
 def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfig, out: str | os.PathLike[str],
               executor: Executor | None = None, progress: bool = True, on_trial: Callable[[Trial], None] | None = None,
-              threads: int | None = None) -> Any:
+              threads: int | None = None, new: bool = False) -> Any:
     """Finds the parameters whose criteria match the lab targets; see ``docs/calibration.md``.
 
     Every finished run is appended to ``out/trials.csv`` at once; calling again with the same
@@ -92,10 +106,12 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
     from demcal.calibrate.report import write_report
 
     cfg = config if isinstance(config, CalibrationConfig) else load_config(config)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(cfg.as_dict(), indent=2))
+    out, notes = bind_table(cfg, Path(out), new=new)
     table = TrialTable(out / "trials.csv", cfg.names, cfg.columns())
+    if table.rejected:
+        notes.append(f"{table.rejected} unreadable line(s) of trials.csv (a crash mid-write) were moved to trials.csv.rejected and run again")
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr, flush=True)
     close: Callable[[], None] = lambda: None  # noqa: E731
     if executor is None:
         executor, close, auto_threads = make_executor(cfg)
@@ -227,4 +243,4 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
         print(f"\ninterrupted: {len(table.trials)} finished trials are in {table.path}; run the same command to resume", file=sys.stderr)
         raise
     close()
-    return write_report(cfg, table, out, progress=progress)
+    return write_report(cfg, table, out, progress=progress, notes=notes)

@@ -35,6 +35,9 @@ class CalibrationResult:
     wall_time_s: float
     out: str
     plots: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    """What the calibration should say besides its numbers (a config changed on resume, a
+    repaired table)."""
 
     def table(self) -> str:
         lines = ["best parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in self.best_params.items())]
@@ -52,6 +55,7 @@ class CalibrationResult:
                          f"({100 * reg.get('fraction', math.nan):.1f} % of the box), {ext}")
         else:
             lines.append("acceptable region: empty on the grid (no parameter set is predicted consistent with the targets)")
+        lines += [f"note: {n}" for n in self.notes]
         return "\n".join(lines)
 
 
@@ -73,14 +77,15 @@ def _region(cfg: CalibrationConfig, model: Surrogate | None, runs_within: list[T
                     "variance = lab sd^2 + packing noise^2 + GP uncertainty^2), and the runs measured within the lab scatter"}, cand, ok
 
 
-def write_report(cfg: CalibrationConfig, table: TrialTable, out: Path, progress: bool = True) -> CalibrationResult:
+def write_report(cfg: CalibrationConfig, table: TrialTable, out: Path, progress: bool = True, notes: list[str] | None = None) -> CalibrationResult:
     targets = cfg.targets
     search = [t for t in table.trials if t.kind != "replicate"]
     ok = [t for t in search if t.ok]
     failed = sum(1 for t in table.trials if not t.ok)
     if not ok:
         res = CalibrationResult({}, {}, math.inf, {}, False, len(table.trials), failed, None, {"points": 0, "extent": {}}, {},
-                                float(sum(t.wall_time_s for t in table.trials if math.isfinite(t.wall_time_s))), str(out))
+                                float(sum(t.wall_time_s for t in table.trials if math.isfinite(t.wall_time_s))), str(out),
+                                notes=list(notes or []))
         (out / "best.json").write_text(json.dumps(asdict(res), indent=2, default=float))
         return res
     best = min(ok, key=lambda t: misfit(t.criteria, targets))
@@ -107,7 +112,7 @@ def write_report(cfg: CalibrationConfig, table: TrialTable, out: Path, progress:
         best_misfit=misfit(best.criteria, targets), best_z={t.name: float(v) for t, v in zip(targets, z)},
         within_scatter=within(best.criteria, targets), runs=len(table.trials), failed=failed, runs_to_within=runs_to,
         acceptable_region=region, noise=noise, wall_time_s=float(sum(t.wall_time_s for t in table.trials if math.isfinite(t.wall_time_s))),
-        out=str(out))
+        out=str(out), notes=list(notes or []))
     res.plots = _plots(cfg, table, out, model, best)
     (out / "best.json").write_text(json.dumps(asdict(res), indent=2, default=float))
     if progress:

@@ -108,34 +108,93 @@ def run_trial(spec: TrialSpec) -> Trial:
 
 
 class TrialTable:
-    """``trials.csv``: one row per finished trial, appended and synced as it finishes."""
+    """``trials.csv``: one row per finished trial, appended and synced as it finishes.
+
+    Opening an existing table repairs what a crash can leave: a last line without its line end
+    (the process died mid-write) or a row that does not parse is moved to ``trials.csv.rejected``
+    with a warning, so its trial runs again once and the table stays well formed. A table whose
+    parameters differ, or whose criteria columns lack one asked for, belongs to another
+    calibration and is refused."""
+
+    FIXED = ["trial", "kind", "seed", "status", "wall_time_s"]
 
     def __init__(self, path: str | os.PathLike[str], params: list[str], criteria: list[str]) -> None:
         self.path = Path(path)
         self.params = list(params)
         self.criteria = list(criteria)
-        self.header = ["trial", "kind", "seed", "status", "wall_time_s"] + self.params + self.criteria + ["misfit", "error"]
         self.trials: list[Trial] = []
-        if self.path.exists() and self.path.stat().st_size > 0:
-            self._read()
-        else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            with open(self.path, "w", newline="") as f:
-                csv.writer(f).writerow(self.header)
+        self.rejected = 0
+        if self.path.exists() and self.path.stat().st_size > 0 and self._read():
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.path, "w", newline="") as f:
+            csv.writer(f).writerow(self.header)
+            f.flush()
+            os.fsync(f.fileno())
 
-    def _read(self) -> None:
-        with open(self.path, newline="") as f:
-            rows = list(csv.reader(f))
-        if not rows or rows[0] != self.header:
+    @property
+    def header(self) -> list[str]:
+        return self.FIXED + self.params + self.criteria + ["misfit", "error"]
+
+    def _parse(self, header: list[str], line: bytes) -> Trial | None:
+        """The trial of one complete line, or None if it does not parse."""
+        try:
+            rows = list(csv.reader([line.decode("utf-8")]))
+            if len(rows) != 1 or len(rows[0]) != len(header):
+                return None
+            d = dict(zip(header, rows[0]))
+            num = lambda s: float(s) if s not in ("", "nan") else math.nan  # noqa: E731
+            return Trial(int(d["trial"]), d["kind"], int(d["seed"]), d["status"], num(d["wall_time_s"]),
+                         {p: float(d[p]) for p in self.params}, {c: num(d[c]) for c in self.criteria}, d["error"])
+        except (ValueError, KeyError, UnicodeDecodeError):
+            return None
+
+    def _read(self) -> bool:
+        """Reads the table (repairing it, see the class text); False if it holds not even a
+        complete header (a crash while it was created), to be started afresh."""
+        data = self.path.read_bytes()
+        lines = data.splitlines(keepends=True)
+        if not lines or not lines[0].endswith(b"\n"):
+            self._reject(lines, "a header cut by a crash")
+            return False
+        header = next(csv.reader([lines[0].decode("utf-8", errors="replace")]))
+        ours = self.FIXED + self.params
+        got = header[len(self.FIXED):-2] if len(header) >= len(ours) + 2 else []
+        if header[:len(ours)] != ours or header[-2:] != ["misfit", "error"] or not set(self.criteria) <= set(got[len(self.params):]):
             raise parameter_error("out", str(self.path), "holds a trial table of another calibration (different parameters or criteria); "
                                   "use a new --out folder")
-        for r in rows[1:]:
-            if len(r) != len(self.header):
-                continue  # a line cut by a crash mid-write: the trial is run again
-            d = dict(zip(self.header, r))
-            num = lambda s: float(s) if s not in ("", "nan") else math.nan  # noqa: E731
-            self.trials.append(Trial(int(d["trial"]), d["kind"], int(d["seed"]), d["status"], num(d["wall_time_s"]),
-                                     {p: float(d[p]) for p in self.params}, {c: num(d[c]) for c in self.criteria}, d["error"]))
+        self.criteria = got[len(self.params):]  # the table's order (targets may have changed since)
+        good, bad = [lines[0]], []
+        for line in lines[1:]:
+            t = self._parse(header, line) if line.endswith(b"\n") else None
+            if t is None:
+                bad.append(line)
+            else:
+                good.append(line)
+                self.trials.append(t)
+        if bad:
+            torn = "" if bad[-1].endswith(b"\n") else " (the last cut by a crash mid-write)"
+            self._reject(bad, f"{len(bad)} unreadable line(s){torn}")
+            tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+            with open(tmp, "wb") as f:
+                f.write(b"".join(good))
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, self.path)
+        return True
+
+    def _reject(self, lines: list[bytes], what: str) -> None:
+        """Moves `lines` to ``<table>.rejected`` (appended) with a warning."""
+        if not lines:
+            return
+        rej = self.path.with_name(self.path.name + ".rejected")
+        with open(rej, "ab") as f:
+            for line in lines:
+                f.write(line if line.endswith(b"\n") else line + b"\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self.rejected += len(lines)
+        warnings.warn(f"{self.path}: {what} moved to {rej}; the trial(s) will run again", RuntimeWarning, stacklevel=3)
 
     def append(self, t: Trial, misfit: float) -> None:
         row = [t.trial, t.kind, t.seed, t.status, f"{t.wall_time_s:.3f}"] + [repr(t.params[p]) for p in self.params]

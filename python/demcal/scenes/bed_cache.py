@@ -25,9 +25,9 @@ import warnings
 from pathlib import Path
 from typing import Any, Iterator
 
-from demcal._core import Simulation, __version__
+from demcal._core import Simulation
 from demcal.errors import DemError
-from demcal.fingerprint import canonical, fingerprint
+from demcal.fingerprint import canonical, fingerprint, results_version
 
 __all__ = ["BedCache", "BED_FORMAT"]
 
@@ -43,12 +43,12 @@ class BedCache:
 
     @staticmethod
     def key(inputs: dict[str, Any]) -> str:
-        """The bed's key: the fingerprint of its inputs, the demcal version and the format."""
+        """The bed's key: the fingerprint of its inputs, the results version and the format."""
         return fingerprint(BedCache._stamped(inputs))
 
     @staticmethod
     def _stamped(inputs: dict[str, Any]) -> dict[str, Any]:
-        return {"inputs": inputs, "demcal": __version__, "bed_format": BED_FORMAT}
+        return {"inputs": inputs, **results_version(), "bed_format": BED_FORMAT}
 
     def path(self, key: str) -> Path:
         return self.folder / f"bed-{key}.ckpt"
