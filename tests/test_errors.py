@@ -84,8 +84,8 @@ def test_unknown_material_ids():
 @pytest.mark.parametrize(
     "positions, radii, extra, name",
     [
-        ([[0, 0, 0]], [0.0], {}, "radius"),
-        ([[0, 0, 0]], [-0.1], {}, "radius"),
+        ([[0, 0, 0]], [0.0], {}, "radii"),
+        ([[0, 0, 0]], [-0.1], {}, "radii"),
         ([[0, 0, math.nan]], [0.1], {}, "positions"),
         ([[0, 0, math.inf]], [0.1], {}, "positions"),
         ([[0, 0]], [0.1], {}, "positions"),

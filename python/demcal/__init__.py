@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from demcal import motion, rolling, vtk
 from demcal._core import Simulation, __version__
-from demcal.errors import CheckpointError, DemError, GeometryError, GeometryWarning, ParameterError, SimulationDiverged, TimeStepWarning
+from demcal.errors import (CheckpointError, DemError, EngineFault, GeometryError, GeometryWarning, ParameterError, SimulationBusy,
+                           SimulationDiverged, TimeStepWarning)
 
 __all__ = [
     "Simulation",
@@ -21,6 +22,8 @@ __all__ = [
     "DemError",
     "ParameterError",
     "SimulationDiverged",
+    "SimulationBusy",
+    "EngineFault",
     "TimeStepWarning",
     "__version__",
 ]

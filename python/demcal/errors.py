@@ -3,12 +3,14 @@
 Every error the engine raises is a :class:`DemError`. Bad parameters raise
 :class:`ParameterError`, which is also a :class:`ValueError`, with ``parameter`` and ``value``
 attributes; a run that diverges raises :class:`SimulationDiverged` naming the step and the
-particle, and the simulation keeps the state it had before the failing step.
+particle, and the simulation keeps the state it had before the failing step. No Rust panic
+reaches Python as such: one becomes an :class:`EngineFault`.
 """
 
 from __future__ import annotations
 
-__all__ = ["DemError", "ParameterError", "GeometryError", "SimulationDiverged", "CheckpointError", "TimeStepWarning", "GeometryWarning", "parameter_error"]
+__all__ = ["DemError", "ParameterError", "GeometryError", "SimulationDiverged", "CheckpointError", "SimulationBusy", "EngineFault",
+           "TimeStepWarning", "GeometryWarning", "parameter_error"]
 
 
 class DemError(Exception):
@@ -54,6 +56,17 @@ class CheckpointError(DemError, OSError):
     """
 
     path: str
+
+
+class SimulationBusy(DemError, RuntimeError):
+    """Another thread is stepping or using this simulation: one simulation runs one call at a
+    time (step different simulations from different threads instead). Nothing was changed."""
+
+
+class EngineFault(DemError, RuntimeError):
+    """An internal error in the engine (a Rust panic: a bug, please report it). The simulation
+    it happened in refuses every further step, change and save, so its broken state is never
+    written; its arrays can still be read, and a checkpoint written before is intact."""
 
 
 class TimeStepWarning(UserWarning):

@@ -121,6 +121,22 @@ pub struct EnergyLedger {
 }
 
 impl EnergyLedger {
+    /// Whether every term is finite.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.elastic_normal,
+            self.elastic_tangential,
+            self.elastic_rolling,
+            self.wall_work,
+            self.normal_damping,
+            self.tangential_damping,
+            self.friction,
+            self.rolling,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
+    }
+
     /// Books the sums of an accepted evaluation.
     pub fn commit(&mut self, s: &ContactEnergy) {
         self.normal_damping += s.normal_damping;

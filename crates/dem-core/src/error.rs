@@ -48,6 +48,20 @@ pub enum DemError {
         /// What went wrong.
         reason: String,
     },
+    /// Memory for `what` could not be had. Nothing was changed.
+    #[error("out of memory: {what} needs {bytes} more bytes than the system would give; nothing was changed")]
+    Memory {
+        /// What the memory was for (e.g. `100000000 particles`).
+        what: String,
+        /// The size of the refused allocation, bytes.
+        bytes: usize,
+    },
+}
+
+/// Room for `extra` more elements in `v`, or a [`DemError::Memory`] naming `what` (instead of
+/// the abort a failed allocation would be).
+pub fn try_room<T>(v: &mut Vec<T>, extra: usize, what: impl FnOnce() -> String) -> Result<()> {
+    v.try_reserve_exact(extra).map_err(|_| DemError::Memory { what: what(), bytes: extra.saturating_mul(std::mem::size_of::<T>()) })
 }
 
 impl DemError {

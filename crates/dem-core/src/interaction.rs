@@ -61,7 +61,12 @@ impl InteractionTable {
         self.table.insert(key(a, b), p);
     }
 
-    /// The interaction of `a` and `b`, if set.
+    /// Every interaction set, keyed by (lower, higher) material id.
+    pub fn iter(&self) -> impl Iterator<Item = (&(MaterialId, MaterialId), &InteractionParams)> {
+        self.table.iter()
+    }
+
+    /// The interaction of materials `a` and `b`, if set.
     pub fn get(&self, a: MaterialId, b: MaterialId) -> Option<&InteractionParams> {
         self.table.get(&key(a, b))
     }

@@ -16,6 +16,17 @@ pub fn rotate_into_plane(h: &Vec3, n: &Vec3) -> Vec3 {
     crate::real::rotate_into_plane::<f64>(h, n)
 }
 
+/// Whether every component of `v` is finite.
+#[inline]
+pub fn finite(v: &Vec3) -> bool {
+    v.iter().all(|c| c.is_finite())
+}
+
+/// Whether a pose is finite with a unit rotation (to rounding).
+pub fn finite_pose(p: &nalgebra::Isometry3<f64>) -> bool {
+    finite(&p.translation.vector) && p.rotation.coords.iter().all(|c| c.is_finite()) && (p.rotation.coords.norm() - 1.0).abs() < 1e-9
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

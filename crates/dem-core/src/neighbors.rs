@@ -351,6 +351,34 @@ impl NeighborList {
         self.built_at.extend_from_slice(pos);
     }
 
+    /// What a loaded list must satisfy for `n` particles and `walls` walls (see
+    /// [`crate::world::Simulation::load`]): every index in range, lengths that agree, a finite
+    /// skin. The first violation is described.
+    pub(crate) fn check(&self, n: usize, walls: usize) -> std::result::Result<(), String> {
+        if let Some((k, &(i, j))) = self.pairs.iter().enumerate().find(|(_, &(i, j))| i as usize >= n || j as usize >= n || i == j) {
+            return Err(format!("neighbour pair {k} = ({i}, {j}) with {n} particles"));
+        }
+        if !(self.first_pair.is_empty() || self.first_pair.len() == n) {
+            return Err(format!("{} first-pair entries for {n} particles", self.first_pair.len()));
+        }
+        if let Some(k) = self.first_pair.iter().position(|&f| f != NONE && f as usize >= self.pairs.len()) {
+            return Err(format!("first pair of particle {k} is {} of {} pairs", self.first_pair[k], self.pairs.len()));
+        }
+        if !(self.wall_mask.is_empty() || self.wall_mask.len() == n) || !(self.built_at.is_empty() || self.built_at.len() == n) {
+            return Err(format!("{} wall masks and {} build positions for {n} particles", self.wall_mask.len(), self.built_at.len()));
+        }
+        if self.wall_pose.len() > walls {
+            return Err(format!("{} wall poses for {walls} walls", self.wall_pose.len()));
+        }
+        if !self.built_at.iter().all(|x| x.iter().all(|c| c.is_finite())) || !self.wall_pose.iter().all(crate::math::finite_pose) {
+            return Err("non-finite build positions or wall poses".into());
+        }
+        if !(self.skin.is_finite() && self.skin >= 0.0) {
+            return Err(format!("skin {}", self.skin));
+        }
+        Ok(())
+    }
+
     /// The particles in the cell grid's order (see [`CellList::spatial_order`]).
     pub(crate) fn spatial_order(&mut self, pos: &[Vec3], radius: &[f64], out: &mut Vec<u32>) {
         self.cells.spatial_order(pos, radius, out);

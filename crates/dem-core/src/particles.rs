@@ -91,6 +91,26 @@ impl ParticleSet {
         self.id.is_empty()
     }
 
+    /// Room for `extra` more particles in every array, or a [`crate::DemError::Memory`].
+    pub fn try_reserve(&mut self, extra: usize) -> crate::Result<()> {
+        let what = || format!("{extra} more particles");
+        crate::error::try_room(&mut self.id, extra, what)?;
+        crate::error::try_room(&mut self.radius, extra, what)?;
+        crate::error::try_room(&mut self.mass, extra, what)?;
+        crate::error::try_room(&mut self.inertia, extra, what)?;
+        crate::error::try_room(&mut self.material, extra, what)?;
+        let s = &mut self.state;
+        for v in [&mut s.position, &mut s.velocity, &mut s.angular_velocity, &mut s.force, &mut s.torque] {
+            crate::error::try_room(v, extra, what)?;
+        }
+        Ok(())
+    }
+
+    /// The id the next particle will get (ids are never reused).
+    pub fn next_id(&self) -> u64 {
+        self.next_id
+    }
+
     /// Appends a sphere of the given density (inputs already validated) and returns its id.
     pub(crate) fn push(&mut self, p: &NewParticle, density: f64, material: MaterialId) -> ParticleId {
         let id = ParticleId(self.next_id);

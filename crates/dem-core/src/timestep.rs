@@ -57,8 +57,8 @@ impl DtSuggestion {
         let mut unstable = false;
         if dt > RAYLEIGH_FRACTION * self.rayleigh_time {
             why.push(format!(
-                "it is {:.0} % of the Rayleigh time of the smallest particle ({:.3e} s; at most {:.0} % is safe)",
-                100.0 * dt / self.rayleigh_time,
+                "it is {} % of the Rayleigh time of the smallest particle ({:.3e} s; at most {:.0} % is safe)",
+                rounded(100.0 * dt / self.rayleigh_time, 0),
                 self.rayleigh_time,
                 100.0 * RAYLEIGH_FRACTION
             ));
@@ -67,9 +67,11 @@ impl DtSuggestion {
         if steps < STEPS_PER_CONTACT {
             unstable |= steps < STABILITY_STEPS;
             why.push(format!(
-                "a collision of the smallest particles at {:.3} m/s lasts {:.3e} s, which this step resolves in only {:.1} steps \
+                "a collision of the smallest particles at {:.3} m/s lasts {:.3e} s, which this step resolves in only {} steps \
                  (at least {STEPS_PER_CONTACT:.0} are needed for the restitution and peak force to be right)",
-                self.impact_velocity, self.hertz_time, steps
+                self.impact_velocity,
+                self.hertz_time,
+                rounded(steps, 1)
             ));
         }
         if let Some(t) = self.rolling_time {
@@ -77,8 +79,9 @@ impl DtSuggestion {
             if steps < STEPS_PER_CONTACT {
                 unstable |= steps < STABILITY_STEPS;
                 why.push(format!(
-                    "the rolling spring (model C or C-modified) oscillates with a period of {t:.3e} s, only {steps:.1} steps: \
+                    "the rolling spring (model C or C-modified) oscillates with a period of {t:.3e} s, only {} steps: \
                      the rolling torque will {}",
+                    rounded(steps, 1),
                     if steps < STABILITY_STEPS { "grow without bound" } else { "ring and over- or undershoot" }
                 ));
             }
@@ -89,6 +92,16 @@ impl DtSuggestion {
             "The run may stay stable, but its results will be inaccurate."
         };
         Some(format!("dt = {dt:.3e} s is too large: {}. {verdict} Use dt <= {:.3e} s ({}-limited).", why.join("; "), self.recommended, self.limited_by))
+    }
+}
+
+/// `x` with `decimals` decimals below 10⁴, in scientific notation above (a percentage of 10⁹⁸ %
+/// is written 1.00e98, not as 99 digits).
+fn rounded(x: f64, decimals: usize) -> String {
+    if x.abs() >= 1e4 {
+        format!("{x:.2e}")
+    } else {
+        format!("{x:.decimals$}")
     }
 }
 

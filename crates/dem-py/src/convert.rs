@@ -6,18 +6,26 @@ use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 
 use crate::error::{param_err, Res};
+use dem_core::error::try_room;
 
 /// `obj` as an owned float64 array, via `numpy.asarray`, with its shape checked against `shape`
 /// (`None` = any length). Errors name the argument.
 pub(crate) fn float_array(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, shape: &[Option<usize>]) -> Res<numpy::ndarray::ArrayD<f64>> {
     let np = py.import("numpy")?;
-    let arr = np.call_method1("asarray", (obj,)).and_then(|a| a.call_method1("astype", ("float64",)));
+    let kw = pyo3::types::PyDict::new(py);
+    kw.set_item("copy", false)?;
+    let arr = np.call_method1("asarray", (obj,)).and_then(|a| a.call_method("astype", ("float64",), Some(&kw)));
     let arr = match arr {
         Ok(a) => a,
         Err(_) => return Err(param_err(name, obj.repr()?, "must be convertible to a float array")),
     };
     let arr = arr.downcast_into::<PyArrayDyn<f64>>().map_err(|_| param_err(name, "?", "must be a float array"))?;
-    let a = arr.readonly().as_array().to_owned();
+    let view = arr.readonly();
+    let view = view.as_array();
+    let mut flat = Vec::new();
+    try_room(&mut flat, view.len(), || format!("a copy of {name} ({} numbers)", view.len()))?;
+    flat.extend(view.iter().copied());
+    let a = numpy::ndarray::ArrayD::from_shape_vec(view.raw_dim(), flat).expect("the view's shape");
     let ok = a.ndim() == shape.len() && a.shape().iter().zip(shape).all(|(&got, want)| want.is_none_or(|w| w == got));
     if !ok {
         let want: Vec<String> = shape.iter().map(|s| s.map_or("N".to_string(), |v| v.to_string())).collect();
@@ -31,15 +39,18 @@ pub(crate) fn vec3(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> Res<Ve
     Ok(Vec3::new(a[0], a[1], a[2]))
 }
 
+/// `n` rows of 3 (zeros when `obj` is None), or a `MemoryError` if they do not fit.
 pub(crate) fn rows(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, n: usize) -> Res<Vec<Vec3>> {
+    let mut out = Vec::new();
+    try_room(&mut out, n, || format!("{n} {name}"))?;
     match obj {
-        None => Ok(vec![Vec3::zeros(); n]),
-        Some(o) if o.is_none() => Ok(vec![Vec3::zeros(); n]),
-        Some(o) => {
+        Some(o) if !o.is_none() => {
             let a = float_array(py, o, name, &[Some(n), Some(3)])?;
-            Ok(a.outer_iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect())
+            out.extend(a.outer_iter().map(|r| Vec3::new(r[0], r[1], r[2])));
         }
+        _ => out.resize(n, Vec3::zeros()),
     }
+    Ok(out)
 }
 
 pub(crate) fn wall_id(id: i64, n: usize) -> Res<WallId> {

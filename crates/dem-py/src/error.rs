@@ -9,6 +9,8 @@ pyo3::import_exception!(demcal.errors, ParameterError);
 pyo3::import_exception!(demcal.errors, GeometryError);
 pyo3::import_exception!(demcal.errors, SimulationDiverged);
 pyo3::import_exception!(demcal.errors, CheckpointError);
+pyo3::import_exception!(demcal.errors, SimulationBusy);
+pyo3::import_exception!(demcal.errors, EngineFault);
 
 /// An engine error, or a Python exception already raised.
 #[derive(Debug)]
@@ -17,6 +19,12 @@ pub enum Error {
     Dem(DemError),
     /// From Python (a conversion, a callback).
     Py(PyErr),
+    /// Another thread is using the simulation.
+    Busy,
+    /// A panic in the engine during this call (its message); the simulation is now faulted.
+    Panic(String),
+    /// The simulation was faulted by an earlier panic (its message).
+    Faulted(String),
 }
 
 /// The result of every binding.
@@ -44,6 +52,17 @@ impl From<Error> for PyErr {
     fn from(e: Error) -> PyErr {
         match e {
             Error::Py(e) => e,
+            Error::Busy => SimulationBusy::new_err(
+                "the simulation is busy: another thread is stepping or using it; wait for that call to return (one simulation runs one call at a time)",
+            ),
+            Error::Panic(why) => EngineFault::new_err(format!(
+                "internal error in the engine (a bug; please report it): {why}. The simulation refuses further steps, changes and saves; \
+                 its arrays can still be read, and the last checkpoint written before is intact"
+            )),
+            Error::Faulted(why) => EngineFault::new_err(format!(
+                "the simulation was stopped by an internal error in the engine ({why}): it refuses further steps, changes and saves; \
+                 load the last checkpoint to go on"
+            )),
             Error::Dem(e) => Python::with_gil(|py| exception(py, e).unwrap_or_else(|err| err)),
         }
     }
@@ -79,6 +98,7 @@ fn exception(py: Python<'_>, e: DemError) -> PyResult<PyErr> {
             err.value(py).setattr("path", path)?;
             err
         }
+        DemError::Memory { .. } => pyo3::exceptions::PyMemoryError::new_err(msg),
     };
     Ok(err)
 }

@@ -6,25 +6,106 @@
 
 use dem_core::walls::stl;
 use dem_core::walls::Motion as CoreMotion;
-use dem_core::{AabbBox, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, Partner, Plane, RollingSpec, Vec3};
+use dem_core::{AabbBox, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, Partner, Plane, RollingSpec, Vec3, WallShape};
 use numpy::ndarray::{Array1, Array2};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
+use std::panic::AssertUnwindSafe;
+use std::sync::{Mutex, TryLockError};
 use std::time::{Duration, Instant};
 
 use crate::convert::*;
 use crate::error::{param_err, Error, Res};
 use crate::motion::motion_of;
 use crate::rolling::RollingModel;
+use dem_core::error::try_room;
 
 /// A discrete element simulation of spheres. SI units, z up.
-#[pyclass(module = "demcal._core")]
+///
+/// The engine sits behind a lock: a second Python thread that calls a simulation while another
+/// steps it is told the simulation is busy (`SimulationBusy`). A Rust panic inside a call (a
+/// bug) becomes an `EngineFault`, and the simulation then refuses every further step, change
+/// and save, so a broken state is never written (its arrays can still be read).
+#[pyclass(module = "demcal._core", frozen)]
 pub struct Simulation {
+    engine: Mutex<Engine>,
+}
+
+/// The engine and, once a panic broke it, what the panic said.
+pub(crate) struct Engine {
     inner: dem_core::Simulation,
+    fault: Option<String>,
+}
+
+/// What a call may do to a simulation after a fault.
+#[derive(Clone, Copy, PartialEq)]
+enum Access {
+    /// Read its arrays and properties (allowed after a fault).
+    Read,
+    /// Step, change or save it (refused after a fault).
+    Write,
 }
 
 impl Simulation {
+    /// Runs `f` on the engine under the lock, with panics caught (see the class documentation).
+    fn with<T>(&self, access: Access, f: impl FnOnce(&mut Engine) -> Res<T>) -> Res<T> {
+        let mut guard = match self.engine.try_lock() {
+            Ok(g) => g,
+            Err(TryLockError::WouldBlock) => return Err(Error::Busy),
+            // Panics are caught below, so none poisons the lock; take it anyway.
+            Err(TryLockError::Poisoned(p)) => p.into_inner(),
+        };
+        if access == Access::Write {
+            if let Some(why) = &guard.fault {
+                return Err(Error::Faulted(why.clone()));
+            }
+        }
+        let engine = &mut *guard;
+        match std::panic::catch_unwind(AssertUnwindSafe(|| f(engine))) {
+            Ok(r) => r,
+            Err(payload) => {
+                let why = panic_message(payload.as_ref());
+                guard.fault = Some(why.clone());
+                Err(Error::Panic(why))
+            }
+        }
+    }
+
+    fn read<T>(&self, f: impl FnOnce(&mut Engine) -> Res<T>) -> Res<T> {
+        self.with(Access::Read, f)
+    }
+
+    fn write<T>(&self, f: impl FnOnce(&mut Engine) -> Res<T>) -> Res<T> {
+        self.with(Access::Write, f)
+    }
+
+    /// Wraps an engine simulation, on `threads` threads (None: $DEMCAL_NUM_THREADS, else all cores).
+    fn with_threads(mut inner: dem_core::Simulation, threads: Option<i64>) -> Res<Self> {
+        inner.set_threads(threads_of(threads)?)?;
+        Ok(Simulation { engine: Mutex::new(Engine { inner, fault: None }) })
+    }
+}
+
+/// The text of a panic's payload.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without a message".into())
+}
+
+/// The thread count a caller asked for, checked (None: $DEMCAL_NUM_THREADS, else all cores).
+fn threads_of(threads: Option<i64>) -> Res<Option<usize>> {
+    Ok(match threads {
+        Some(t) if t < 1 => return Err(param_err("threads", t, "must be >= 1 (or None for all cores)")),
+        Some(t) => Some(t as usize),
+        None => std::env::var("DEMCAL_NUM_THREADS").ok().and_then(|s| s.trim().parse::<usize>().ok()).filter(|&t| t >= 1),
+    })
+}
+
+impl Engine {
     /// Runs `n` steps with the GIL released, in chunks of about 0.1 s between which Ctrl-C is
     /// checked and `on_chunk(steps_done)` is called.
     fn run_steps(&mut self, py: Python<'_>, n: u64, mut on_chunk: impl FnMut(u64) -> PyResult<()>) -> Res<()> {
@@ -50,8 +131,9 @@ impl Simulation {
         Ok(())
     }
 
-    fn mesh(&mut self, py: Python<'_>, v: &[Vec3], t: &[[u32; 3]], mat: MaterialId, motion: CoreMotion, what: &str) -> Res<i64> {
-        let (id, report) = self.inner.add_mesh(v, t, mat, motion, what)?;
+    fn mesh(&mut self, py: Python<'_>, v: &[Vec3], t: &[[u32; 3]], mat: MaterialId, motion: CoreMotion, what: &str, max_overlap: Option<f64>) -> Res<i64> {
+        let limit = max_overlap.unwrap_or_else(|| self.inner.max_insert_overlap());
+        let (id, report) = self.inner.add_mesh_with_overlap(v, t, mat, motion, what, limit)?;
         if report.dropped_triangles > 0 {
             let cat = py.import("demcal.errors")?.getattr("GeometryWarning")?;
             let msg = format!(
@@ -63,17 +145,6 @@ impl Simulation {
             py.import("warnings")?.call_method1("warn", (msg, cat, 2))?;
         }
         Ok(id.0 as i64)
-    }
-
-    /// Wraps an engine simulation, on `threads` threads (None: $DEMCAL_NUM_THREADS, else all cores).
-    fn with_threads(mut inner: dem_core::Simulation, threads: Option<i64>) -> Res<Self> {
-        let threads = match threads {
-            Some(t) if t < 1 => return Err(param_err("threads", t, "must be >= 1 (or None for all cores)")),
-            Some(t) => Some(t as usize),
-            None => std::env::var("DEMCAL_NUM_THREADS").ok().and_then(|s| s.trim().parse::<usize>().ok()).filter(|&t| t >= 1),
-        };
-        inner.set_threads(threads)?;
-        Ok(Simulation { inner })
     }
 
     /// The engine's index of each row (row r = particle id r: ids are 0, 1, 2, ... and never
@@ -139,8 +210,10 @@ impl Simulation {
     /// Writes a checkpoint of the whole state (particles, walls and their motion, materials,
     /// interactions, contact histories, time, energy ledger) to `path`, atomically.
     fn save(&self, py: Python<'_>, path: std::path::PathBuf) -> Res<()> {
-        let inner = &self.inner;
-        py.allow_threads(|| inner.save(&path)).map_err(Error::from)
+        self.write(|this| {
+            let inner = &this.inner;
+            py.allow_threads(|| inner.save(&path)).map_err(Error::from)
+        })
     }
 
     /// A simulation from a checkpoint written by `save`; continuing it gives the same bits as
@@ -154,16 +227,18 @@ impl Simulation {
 
     /// Adds a material; returns its id.
     #[pyo3(signature = (density, youngs_modulus, poisson_ratio))]
-    fn add_material(&mut self, density: f64, youngs_modulus: f64, poisson_ratio: f64) -> Res<i64> {
-        let m = Material::new(density, youngs_modulus, poisson_ratio)?;
-        Ok(self.inner.add_material(m).0 as i64)
+    fn add_material(&self, density: f64, youngs_modulus: f64, poisson_ratio: f64) -> Res<i64> {
+        self.write(|this| {
+            let m = Material::new(density, youngs_modulus, poisson_ratio)?;
+            Ok(this.inner.add_material(m).0 as i64)
+        })
     }
 
     /// Sets the contact law between materials `m1` and `m2`.
     #[pyo3(signature = (m1, m2, restitution, sliding_friction, normal = "hertz", no_tension = false, rolling = None, k_n = None, characteristic_velocity = None))]
     #[allow(clippy::too_many_arguments)]
     fn set_interaction(
-        &mut self,
+        &self,
         m1: i64,
         m2: i64,
         restitution: f64,
@@ -174,32 +249,34 @@ impl Simulation {
         k_n: Option<f64>,
         characteristic_velocity: Option<f64>,
     ) -> Res<()> {
-        let n = self.inner.materials().len();
-        let a = material_id(m1, "m1", n)?;
-        let b = material_id(m2, "m2", n)?;
-        let normal = match (normal, k_n, characteristic_velocity) {
-            ("hertz", None, None) => NormalModel::Hertz,
-            ("hertz", _, _) => return Err(param_err("k_n", "given", "k_n and characteristic_velocity apply to normal='hooke' only")),
-            ("hooke", Some(k), None) => NormalModel::Hooke(HookeStiffness::Given(k)),
-            ("hooke", None, Some(v)) => NormalModel::Hooke(HookeStiffness::FromImpactVelocity(v)),
-            ("hooke", _, _) => return Err(param_err("k_n", format!("{k_n:?}"), "normal='hooke' needs exactly one of k_n or characteristic_velocity")),
-            (other, _, _) => return Err(param_err("normal", other, "unknown normal model; valid: hertz, hooke")),
-        };
-        let rolling = match rolling {
-            None => RollingSpec::None,
-            Some(r) if r.is_none() => RollingSpec::None,
-            Some(r) => {
-                if let Ok(m) = r.downcast::<RollingModel>() {
-                    m.borrow().spec
-                } else if let Ok(key) = r.extract::<String>() {
-                    RollingSpec::from_key(&key)?
-                } else {
-                    return Err(param_err("rolling", r.repr()?, "must be None, a key, or demcal.rolling.model(...)"));
+        self.write(|this| {
+            let n = this.inner.materials().len();
+            let a = material_id(m1, "m1", n)?;
+            let b = material_id(m2, "m2", n)?;
+            let normal = match (normal, k_n, characteristic_velocity) {
+                ("hertz", None, None) => NormalModel::Hertz,
+                ("hertz", _, _) => return Err(param_err("k_n", "given", "k_n and characteristic_velocity apply to normal='hooke' only")),
+                ("hooke", Some(k), None) => NormalModel::Hooke(HookeStiffness::Given(k)),
+                ("hooke", None, Some(v)) => NormalModel::Hooke(HookeStiffness::FromImpactVelocity(v)),
+                ("hooke", _, _) => return Err(param_err("k_n", format!("{k_n:?}"), "normal='hooke' needs exactly one of k_n or characteristic_velocity")),
+                (other, _, _) => return Err(param_err("normal", other, "unknown normal model; valid: hertz, hooke")),
+            };
+            let rolling = match rolling {
+                None => RollingSpec::None,
+                Some(r) if r.is_none() => RollingSpec::None,
+                Some(r) => {
+                    if let Ok(m) = r.downcast::<RollingModel>() {
+                        m.borrow().spec
+                    } else if let Ok(key) = r.extract::<String>() {
+                        RollingSpec::from_key(&key)?
+                    } else {
+                        return Err(param_err("rolling", r.repr()?, "must be None, a key, or demcal.rolling.model(...)"));
+                    }
                 }
-            }
-        };
-        let p = InteractionParams::new(restitution, sliding_friction, normal, no_tension, rolling)?;
-        self.inner.set_interaction(a, b, p).map_err(Error::from)
+            };
+            let p = InteractionParams::new(restitution, sliding_friction, normal, no_tension, rolling)?;
+            this.inner.set_interaction(a, b, p).map_err(Error::from)
+        })
     }
 
     /// Adds spheres; returns their ids. Refuses (ParameterError naming the row) a sphere that
@@ -207,7 +284,7 @@ impl Simulation {
     /// (default: the `max_insert_overlap` property, 5 %; `inf` disables the check).
     #[pyo3(signature = (positions, radii, material, velocities = None, angular_velocities = None, max_overlap = None))]
     fn add_particles<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         positions: &Bound<'py, PyAny>,
         radii: &Bound<'py, PyAny>,
@@ -216,329 +293,374 @@ impl Simulation {
         angular_velocities: Option<&Bound<'py, PyAny>>,
         max_overlap: Option<f64>,
     ) -> Res<Bound<'py, PyAny>> {
-        let mat = material_id(material, "material", self.inner.materials().len())?;
+        self.write(|this| {
+            let mat = material_id(material, "material", this.inner.materials().len())?;
 
-        let x = float_array(py, positions, "positions", &[None, Some(3)])?;
-        let n = x.shape()[0];
-        let r = float_array(py, radii, "radii", &[Some(n)])?;
-        let v = rows(py, velocities, "velocities", n)?;
-        let w = rows(py, angular_velocities, "angular_velocities", n)?;
-        let new: Vec<NewParticle> = (0..n)
-            .map(|k| NewParticle { position: Vec3::new(x[[k, 0]], x[[k, 1]], x[[k, 2]]), radius: r[k], velocity: v[k], angular_velocity: w[k] })
-            .collect();
-        let limit = max_overlap.unwrap_or_else(|| self.inner.max_insert_overlap());
-        let ids = self.inner.add_particles_with_overlap(&new, mat, limit)?;
-        Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any())
+            let x = float_array(py, positions, "positions", &[None, Some(3)])?;
+            let n = x.shape()[0];
+            let r = float_array(py, radii, "radii", &[Some(n)])?;
+            let v = rows(py, velocities, "velocities", n)?;
+            let w = rows(py, angular_velocities, "angular_velocities", n)?;
+            let mut new: Vec<NewParticle> = Vec::new();
+            try_room(&mut new, n, || format!("{n} particles"))?;
+            new.extend((0..n).map(|k| NewParticle {
+                position: Vec3::new(x[[k, 0]], x[[k, 1]], x[[k, 2]]),
+                radius: r[k],
+                velocity: v[k],
+                angular_velocity: w[k],
+            }));
+            let limit = max_overlap.unwrap_or_else(|| this.inner.max_insert_overlap());
+            let ids = this.inner.add_particles_with_overlap(&new, mat, limit)?;
+            Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any())
+        })
     }
 
     /// Adds an infinite plane through `point` whose `normal` points into the free side; returns
-    /// the wall id.
-    #[pyo3(signature = (point, normal, material))]
-    fn add_plane(&mut self, py: Python<'_>, point: &Bound<'_, PyAny>, normal: &Bound<'_, PyAny>, material: i64) -> Res<i64> {
-        let mat = material_id(material, "material", self.inner.materials().len())?;
-        let plane = Plane::new(vec3(py, point, "point")?, vec3(py, normal, "normal")?)?;
-        Ok(self.inner.add_plane(plane, mat)?.0 as i64)
+    /// the wall id. Every wall method refuses (ParameterError naming the particle) a wall that
+    /// overlaps an existing sphere by more than `max_overlap` of its radius (default: the
+    /// `max_insert_overlap` property; `inf` disables the check).
+    #[pyo3(signature = (point, normal, material, max_overlap = None))]
+    fn add_plane(&self, py: Python<'_>, point: &Bound<'_, PyAny>, normal: &Bound<'_, PyAny>, material: i64, max_overlap: Option<f64>) -> Res<i64> {
+        self.write(|this| {
+            let mat = material_id(material, "material", this.inner.materials().len())?;
+            let plane = Plane::new(vec3(py, point, "point")?, vec3(py, normal, "normal")?)?;
+            let limit = max_overlap.unwrap_or_else(|| this.inner.max_insert_overlap());
+            Ok(this.inner.add_wall_with_overlap(WallShape::Plane(plane), mat, CoreMotion::default(), limit)?.0 as i64)
+        })
     }
 
     /// Adds an axis-aligned box `lo`–`hi`; `inside=True` keeps particles in, `False` keeps them
     /// out. Returns the wall id.
-    #[pyo3(signature = (lo, hi, material, inside = true, motion = None))]
+    #[pyo3(signature = (lo, hi, material, inside = true, motion = None, max_overlap = None))]
     fn add_box(
-        &mut self,
+        &self,
         py: Python<'_>,
         lo: &Bound<'_, PyAny>,
         hi: &Bound<'_, PyAny>,
         material: i64,
         inside: bool,
         motion: Option<&Bound<'_, PyAny>>,
+        max_overlap: Option<f64>,
     ) -> Res<i64> {
-        let mat = material_id(material, "material", self.inner.materials().len())?;
-        let b = AabbBox::new(vec3(py, lo, "lo")?, vec3(py, hi, "hi")?, inside)?;
-        let motion = motion_of(motion)?;
-        Ok(self.inner.add_box(b, mat, motion)?.0 as i64)
+        self.write(|this| {
+            let mat = material_id(material, "material", this.inner.materials().len())?;
+            let b = AabbBox::new(vec3(py, lo, "lo")?, vec3(py, hi, "hi")?, inside)?;
+            let motion = motion_of(motion)?;
+            let limit = max_overlap.unwrap_or_else(|| this.inner.max_insert_overlap());
+            Ok(this.inner.add_wall_with_overlap(WallShape::Box(b), mat, motion, limit)?.0 as i64)
+        })
     }
 
     /// Adds a triangle mesh (vertices (N, 3) in m, triangles (M, 3) of vertex indices). Coincident
     /// vertices are merged and degenerate triangles dropped, with a `GeometryWarning` saying how
     /// many. Returns the wall id.
-    #[pyo3(signature = (vertices, triangles, material, motion = None))]
+    #[pyo3(signature = (vertices, triangles, material, motion = None, max_overlap = None))]
     fn add_mesh(
-        &mut self,
+        &self,
         py: Python<'_>,
         vertices: &Bound<'_, PyAny>,
         triangles: &Bound<'_, PyAny>,
         material: i64,
         motion: Option<&Bound<'_, PyAny>>,
+        max_overlap: Option<f64>,
     ) -> Res<i64> {
-        let mat = material_id(material, "material", self.inner.materials().len())?;
-        let v = vec3s_of(&float_array(py, vertices, "vertices", &[None, Some(3)])?);
-        let t = triangles_of(py, triangles)?;
-        let motion = motion_of(motion)?;
-        self.mesh(py, &v, &t, mat, motion, "triangles")
+        self.write(|this| {
+            let mat = material_id(material, "material", this.inner.materials().len())?;
+            let v = vec3s_of(&float_array(py, vertices, "vertices", &[None, Some(3)])?);
+            let t = triangles_of(py, triangles)?;
+            let motion = motion_of(motion)?;
+            this.mesh(py, &v, &t, mat, motion, "triangles", max_overlap)
+        })
     }
 
     /// Adds a triangle mesh read from an ASCII or binary STL file, scaled then offset.
-    #[pyo3(signature = (path, material, scale = 1.0, offset = None, motion = None))]
+    #[pyo3(signature = (path, material, scale = 1.0, offset = None, motion = None, max_overlap = None))]
     fn add_stl(
-        &mut self,
+        &self,
         py: Python<'_>,
         path: std::path::PathBuf,
         material: i64,
         scale: f64,
         offset: Option<&Bound<'_, PyAny>>,
         motion: Option<&Bound<'_, PyAny>>,
+        max_overlap: Option<f64>,
     ) -> Res<i64> {
-        let mat = material_id(material, "material", self.inner.materials().len())?;
-        if !(scale.is_finite() && scale > 0.0) {
-            return Err(param_err("scale", scale, "must be finite and > 0"));
-        }
-        let off = match offset {
-            Some(o) if !o.is_none() => vec3(py, o, "offset")?,
-            _ => Vec3::zeros(),
-        };
-        let motion = motion_of(motion)?;
-        let (v, t) = stl::read(&path)?;
-        let v: Vec<Vec3> = v.into_iter().map(|x| x * scale + off).collect();
-        self.mesh(py, &v, &t, mat, motion, &path.display().to_string())
+        self.write(|this| {
+            let mat = material_id(material, "material", this.inner.materials().len())?;
+            if !(scale.is_finite() && scale > 0.0) {
+                return Err(param_err("scale", scale, "must be finite and > 0"));
+            }
+            let off = match offset {
+                Some(o) if !o.is_none() => vec3(py, o, "offset")?,
+                _ => Vec3::zeros(),
+            };
+            let motion = motion_of(motion)?;
+            let (v, t) = stl::read(&path)?;
+            let v: Vec<Vec3> = v.into_iter().map(|x| x * scale + off).collect();
+            this.mesh(py, &v, &t, mat, motion, &path.display().to_string(), max_overlap)
+        })
     }
 
     /// Replaces a wall's prescribed motion (None: the wall stops); its current pose is kept.
     #[pyo3(signature = (wall_id, motion))]
-    fn set_wall_motion(&mut self, wall_id: i64, motion: Option<&Bound<'_, PyAny>>) -> Res<()> {
-        let w = self::wall_id(wall_id, self.inner.walls().len())?;
-        let m = motion_of(motion)?;
-        self.inner.set_wall_motion(w, m).map_err(Error::from)
+    fn set_wall_motion(&self, wall_id: i64, motion: Option<&Bound<'_, PyAny>>) -> Res<()> {
+        self.write(|this| {
+            let w = self::wall_id(wall_id, this.inner.walls().len())?;
+            let m = motion_of(motion)?;
+            this.inner.set_wall_motion(w, m).map_err(Error::from)
+        })
     }
 
     /// Force the particles exerted on a wall in the last step, N (array of 3).
     fn wall_force<'py>(&self, py: Python<'py>, wall_id: i64) -> Res<Bound<'py, PyAny>> {
-        let w = self::wall_id(wall_id, self.inner.walls().len())?;
-        let f = self.inner.wall_force(w)?;
-        Ok(Array1::from_vec(vec![f.x, f.y, f.z]).into_pyarray(py).into_any())
+        self.read(|this| {
+            let w = self::wall_id(wall_id, this.inner.walls().len())?;
+            let f = this.inner.wall_force(w)?;
+            Ok(Array1::from_vec(vec![f.x, f.y, f.z]).into_pyarray(py).into_any())
+        })
     }
 
     /// Torque of those forces about the point `about`, N·m (array of 3).
     #[pyo3(signature = (wall_id, about = None))]
     fn wall_torque<'py>(&self, py: Python<'py>, wall_id: i64, about: Option<&Bound<'py, PyAny>>) -> Res<Bound<'py, PyAny>> {
-        let w = self::wall_id(wall_id, self.inner.walls().len())?;
-        let c = match about {
-            Some(a) if !a.is_none() => vec3(py, a, "about")?,
-            _ => Vec3::zeros(),
-        };
-        let t = self.inner.wall_torque(w, c)?;
-        Ok(Array1::from_vec(vec![t.x, t.y, t.z]).into_pyarray(py).into_any())
+        self.read(|this| {
+            let w = self::wall_id(wall_id, this.inner.walls().len())?;
+            let c = match about {
+                Some(a) if !a.is_none() => vec3(py, a, "about")?,
+                _ => Vec3::zeros(),
+            };
+            let t = this.inner.wall_torque(w, c)?;
+            Ok(Array1::from_vec(vec![t.x, t.y, t.z]).into_pyarray(py).into_any())
+        })
     }
 
     /// Current vertex positions of a wall's surface (N, 3), m: a mesh's vertices, a box's eight
     /// corners, a plane's drawing square (side 1 m).
     fn wall_vertices<'py>(&self, py: Python<'py>, wall_id: i64) -> Res<Bound<'py, PyAny>> {
-        let w = self::wall_id(wall_id, self.inner.walls().len())?;
-        let (v, _) = self.inner.wall(w)?.surface(1.0);
-        Ok(vec3_array(py, v.into_iter()))
+        self.read(|this| {
+            let w = self::wall_id(wall_id, this.inner.walls().len())?;
+            let (v, _) = this.inner.wall(w)?.surface(1.0);
+            Ok(vec3_array(py, v.into_iter()))
+        })
     }
 
     /// A wall's surface as (vertices (N, 3), triangles (M, 3)), for output; planes are drawn as
     /// a square of side `plane_size` m.
     #[pyo3(signature = (wall_id, plane_size = 1.0))]
     fn wall_surface<'py>(&self, py: Python<'py>, wall_id: i64, plane_size: f64) -> Res<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let w = self::wall_id(wall_id, self.inner.walls().len())?;
-        let (v, t) = self.inner.wall(w)?.surface(plane_size);
-        let tri = Array2::from_shape_vec((t.len(), 3), t.iter().flatten().map(|&i| i as i64).collect()).expect("m×3");
-        Ok((vec3_array(py, v.into_iter()), tri.into_pyarray(py).into_any()))
+        self.read(|this| {
+            let w = self::wall_id(wall_id, this.inner.walls().len())?;
+            let (v, t) = this.inner.wall(w)?.surface(plane_size);
+            let tri = Array2::from_shape_vec((t.len(), 3), t.iter().flatten().map(|&i| i as i64).collect()).expect("m×3");
+            Ok((vec3_array(py, v.into_iter()), tri.into_pyarray(py).into_any()))
+        })
     }
 
     /// Material id of each wall.
     #[getter]
-    fn wall_materials<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        Array1::from_iter(self.inner.walls().iter().map(|w| w.material.0 as i64)).into_pyarray(py).into_any()
+    fn wall_materials<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
+        self.read(|this| Ok(Array1::from_iter(this.inner.walls().iter().map(|w| w.material.0 as i64)).into_pyarray(py).into_any()))
     }
 
     /// Advances `n` steps (GIL released; Ctrl-C stops between chunks).
     #[pyo3(signature = (n = 1))]
-    fn step(&mut self, py: Python<'_>, n: i64) -> Res<()> {
-        if n < 0 {
-            return Err(param_err("n", n, "must be >= 0"));
-        }
-        self.run_steps(py, n as u64, |_| Ok(()))
+    fn step(&self, py: Python<'_>, n: i64) -> Res<()> {
+        self.write(|this| {
+            if n < 0 {
+                return Err(param_err("n", n, "must be >= 0"));
+            }
+            this.run_steps(py, n as u64, |_| Ok(()))
+        })
     }
 
     /// Runs for `duration` seconds (rounded to whole steps), optionally with a progress bar.
     #[pyo3(signature = (duration, progress = false))]
-    fn run(&mut self, py: Python<'_>, duration: f64, progress: bool) -> Res<()> {
-        let n = self.inner.steps_for(duration)?;
-        if !progress {
-            return self.run_steps(py, n, |_| Ok(()));
-        }
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("total", n)?;
-        kwargs.set_item("unit", "step")?;
-        kwargs.set_item("desc", "demcal")?;
-        let bar = py.import("tqdm")?.getattr("tqdm")?.call((), Some(&kwargs))?;
-        let result = self.run_steps(py, n, |k| bar.call_method1("update", (k,)).map(|_| ()));
-        bar.call_method0("close")?;
-        result
+    fn run(&self, py: Python<'_>, duration: f64, progress: bool) -> Res<()> {
+        self.write(|this| {
+            let n = this.inner.steps_for(duration)?;
+            if !progress {
+                return this.run_steps(py, n, |_| Ok(()));
+            }
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("total", n)?;
+            kwargs.set_item("unit", "step")?;
+            kwargs.set_item("desc", "demcal")?;
+            let bar = py.import("tqdm")?.getattr("tqdm")?.call((), Some(&kwargs))?;
+            let result = this.run_steps(py, n, |k| bar.call_method1("update", (k,)).map(|_| ()));
+            bar.call_method0("close")?;
+            result
+        })
     }
 
     /// Simulated time, s.
     #[getter]
-    fn time(&self) -> f64 {
-        self.inner.time()
+    fn time(&self) -> Res<f64> {
+        self.read(|this| Ok(this.inner.time()))
     }
     /// Time step, s.
     #[getter]
-    fn dt(&self) -> f64 {
-        self.inner.dt()
+    fn dt(&self) -> Res<f64> {
+        self.read(|this| Ok(this.inner.dt()))
     }
     /// Steps completed.
     #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.steps()
+    fn steps(&self) -> Res<u64> {
+        self.read(|this| Ok(this.inner.steps()))
     }
     /// Gravity, m/s².
     #[getter]
     fn gravity<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyTuple>> {
-        let g = self.inner.gravity();
-        Ok(PyTuple::new(py, [g.x, g.y, g.z])?)
+        self.read(|this| {
+            let g = this.inner.gravity();
+            Ok(PyTuple::new(py, [g.x, g.y, g.z])?)
+        })
     }
     /// Number of particles.
     #[getter]
-    fn n_particles(&self) -> usize {
-        self.inner.particles().len()
+    fn n_particles(&self) -> Res<usize> {
+        self.read(|this| Ok(this.inner.particles().len()))
     }
     /// Number of threads the engine's force loops use.
     #[getter]
-    fn threads(&self) -> usize {
-        self.inner.threads()
+    fn threads(&self) -> Res<usize> {
+        self.read(|this| Ok(this.inner.threads()))
     }
     /// Number of walls.
     #[getter]
-    fn n_walls(&self) -> usize {
-        self.inner.walls().len()
+    fn n_walls(&self) -> Res<usize> {
+        self.read(|this| Ok(this.inner.walls().len()))
     }
     /// Active contacts (particle pairs and wall contacts) of the last force evaluation.
     #[getter]
-    fn n_contacts(&self) -> usize {
-        self.inner.n_contacts()
+    fn n_contacts(&self) -> Res<usize> {
+        self.read(|this| Ok(this.inner.n_contacts()))
     }
     /// Times the Verlet neighbour list has been built.
     #[getter]
-    fn neighbor_builds(&self) -> u64 {
-        self.inner.neighbor_builds()
+    fn neighbor_builds(&self) -> Res<u64> {
+        self.read(|this| Ok(this.inner.neighbor_builds()))
     }
     /// Bytes the engine holds for particles, neighbour list and contacts (wall meshes excluded);
     /// `by_part=True` gives a dict of the parts instead.
     #[pyo3(signature = (by_part = false))]
     fn memory_bytes<'py>(&self, py: Python<'py>, by_part: bool) -> Res<Bound<'py, PyAny>> {
-        if !by_part {
-            return Ok(self.inner.memory_bytes().into_pyobject(py)?.into_any());
-        }
-        let d = PyDict::new(py);
-        for (k, v) in self.inner.memory_report() {
-            d.set_item(k, v)?;
-        }
-        Ok(d.into_any())
+        self.read(|this| {
+            if !by_part {
+                return Ok(this.inner.memory_bytes().into_pyobject(py)?.into_any());
+            }
+            let d = PyDict::new(py);
+            for (k, v) in this.inner.memory_report() {
+                d.set_item(k, v)?;
+            }
+            Ok(d.into_any())
+        })
     }
     /// Wall-clock seconds spent in each phase of the step so far, like LAMMPS' breakdown:
     /// {"steps", "neighbor", "pairs", "walls", "reduce", "integrate", "other", "total"}.
     /// `reset=True` restarts the clocks after reading them.
     #[pyo3(signature = (reset = false))]
-    fn timings<'py>(&mut self, py: Python<'py>, reset: bool) -> Res<Bound<'py, PyDict>> {
-        let t = self.inner.timings();
-        if reset {
-            self.inner.reset_timings();
-        }
-        let d = PyDict::new(py);
-        d.set_item("steps", t.steps)?;
-        for (k, v) in [
-            ("neighbor", t.neighbor),
-            ("pairs", t.pairs),
-            ("walls", t.walls),
-            ("reduce", t.reduce),
-            ("integrate", t.integrate),
-            ("other", t.other),
-            ("total", t.total()),
-        ] {
-            d.set_item(k, v)?;
-        }
-        Ok(d)
+    fn timings<'py>(&self, py: Python<'py>, reset: bool) -> Res<Bound<'py, PyDict>> {
+        self.write(|this| {
+            let t = this.inner.timings();
+            if reset {
+                this.inner.reset_timings();
+            }
+            let d = PyDict::new(py);
+            d.set_item("steps", t.steps)?;
+            for (k, v) in [
+                ("neighbor", t.neighbor),
+                ("pairs", t.pairs),
+                ("walls", t.walls),
+                ("reduce", t.reduce),
+                ("integrate", t.integrate),
+                ("other", t.other),
+                ("total", t.total()),
+            ] {
+                d.set_item(k, v)?;
+            }
+            Ok(d)
+        })
     }
     /// Stable particle ids (a read-only copy): 0, 1, 2, ... in the order the particles were added, which is
     /// the row order of every per-particle array (the engine may keep them in another order).
     #[getter]
     fn ids<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.rows(py, &self.inner.particles().id, |i| i.0 as i64)
+        self.read(|this| this.rows(py, &this.inner.particles().id, |i| i.0 as i64))
     }
     /// Positions (N, 3), m (a read-only copy).
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.rows3(py, &self.inner.particles().state.position)
+        self.read(|this| this.rows3(py, &this.inner.particles().state.position))
     }
     /// Velocities (N, 3), m/s (a read-only copy).
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.rows3(py, &self.inner.particles().state.velocity)
+        self.read(|this| this.rows3(py, &this.inner.particles().state.velocity))
     }
     /// Angular velocities (N, 3), rad/s (a read-only copy).
     #[getter]
     fn angular_velocities<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.rows3(py, &self.inner.particles().state.angular_velocity)
+        self.read(|this| this.rows3(py, &this.inner.particles().state.angular_velocity))
     }
     /// Total forces (contacts + gravity) of the last evaluation (N, 3), N (a read-only copy).
     #[getter]
     fn forces<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.rows3(py, &self.inner.particles().state.force)
+        self.read(|this| this.rows3(py, &this.inner.particles().state.force))
     }
     /// Radii (N,), m (a read-only copy).
     #[getter]
     fn radii<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.rows(py, &self.inner.particles().radius, |r| r)
+        self.read(|this| this.rows(py, &this.inner.particles().radius, |r| r))
     }
     /// Masses (N,), kg (a read-only copy).
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.rows(py, &self.inner.particles().mass, |m| m)
+        self.read(|this| this.rows(py, &this.inner.particles().mass, |m| m))
     }
     /// Material id of each particle (N,) (a read-only copy).
     #[getter]
     fn materials<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.rows(py, &self.inner.particles().material, |m| m.0 as i64)
+        self.read(|this| this.rows(py, &this.inner.particles().material, |m| m.0 as i64))
     }
 
     /// Steps between spatial re-orderings of the particles in memory (0: never; default 1000;
     /// beds under 2048 particles are never re-ordered). Rows of every array stay in id order.
     #[getter]
-    fn sort_every(&self) -> u64 {
-        self.inner.sort_every()
+    fn sort_every(&self) -> Res<u64> {
+        self.read(|this| Ok(this.inner.sort_every()))
     }
 
     #[setter]
-    fn set_sort_every(&mut self, steps: u64) {
-        self.inner.set_sort_every(steps);
+    fn set_sort_every(&self, steps: u64) -> Res<()> {
+        self.write(|this| {
+            this.inner.set_sort_every(steps);
+            Ok(())
+        })
     }
 
     /// The neighbour list's skin as a fraction of the smallest radius (default 0.2). Larger: fewer
     /// list rebuilds, more candidate pairs per step (beds of a wide size range may gain). The
     /// physics does not depend on it.
     #[getter]
-    fn skin(&self) -> f64 {
-        self.inner.skin()
+    fn skin(&self) -> Res<f64> {
+        self.read(|this| Ok(this.inner.skin()))
     }
 
     #[setter]
-    fn set_skin(&mut self, fraction: f64) -> Res<()> {
-        self.inner.set_skin(fraction).map_err(Error::from)
+    fn set_skin(&self, fraction: f64) -> Res<()> {
+        self.write(|this| this.inner.set_skin(fraction).map_err(Error::from))
     }
 
     /// Largest overlap a new sphere may have with a wall or another sphere, as a fraction of the
     /// smaller radius (default 0.05; `inf` disables the check).
     #[getter]
-    fn max_insert_overlap(&self) -> f64 {
-        self.inner.max_insert_overlap()
+    fn max_insert_overlap(&self) -> Res<f64> {
+        self.read(|this| Ok(this.inner.max_insert_overlap()))
     }
 
     #[setter]
-    fn set_max_insert_overlap(&mut self, fraction: f64) -> Res<()> {
-        self.inner.set_max_insert_overlap(fraction).map_err(Error::from)
+    fn set_max_insert_overlap(&self, fraction: f64) -> Res<()> {
+        self.write(|this| this.inner.set_max_insert_overlap(fraction).map_err(Error::from))
     }
 
     /// Whether each particle-pair contact's forces are kept for `contacts()` (default True).
@@ -546,24 +668,30 @@ impl Simulation {
     /// forces and torques for particle pairs (overlaps, normals and wall contacts as ever), and
     /// the run's results are the same bits. Turning it back on takes effect from the next step.
     #[getter]
-    fn keep_pair_forces(&self) -> bool {
-        self.inner.keeps_pair_forces()
+    fn keep_pair_forces(&self) -> Res<bool> {
+        self.read(|this| Ok(this.inner.keeps_pair_forces()))
     }
 
     #[setter]
-    fn set_keep_pair_forces(&mut self, keep: bool) {
-        self.inner.set_keep_pair_forces(keep);
+    fn set_keep_pair_forces(&self, keep: bool) -> Res<()> {
+        self.write(|this| {
+            this.inner.set_keep_pair_forces(keep);
+            Ok(())
+        })
     }
 
     /// Whether the energy ledger is kept (set True before the run: it resets the ledger).
     #[getter]
-    fn track_energy(&self) -> bool {
-        self.inner.energy_tracking()
+    fn track_energy(&self) -> Res<bool> {
+        self.read(|this| Ok(this.inner.energy_tracking()))
     }
 
     #[setter]
-    fn set_track_energy(&mut self, on: bool) {
-        self.inner.set_energy_tracking(on);
+    fn set_track_energy(&self, on: bool) -> Res<()> {
+        self.write(|this| {
+            this.inner.set_energy_tracking(on);
+            Ok(())
+        })
     }
 
     /// Every term of the energy balance, J: kinetic (translational, rotational), gravitational
@@ -571,79 +699,98 @@ impl Simulation {
     /// moving walls, energy dissipated since tracking began (normal damping, tangential damping,
     /// sliding friction, rolling resistance), and `total` = K + V + U + D − W, constant in a
     /// closed system. Needs `track_energy = True`.
-    fn energy<'py>(&mut self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
-        let e = self.inner.energy()?;
-        let l = &e.ledger;
-        let d = PyDict::new(py);
-        for (k, v) in [
-            ("kinetic_translational", e.kinetic_translational),
-            ("kinetic_rotational", e.kinetic_rotational),
-            ("potential_gravity", e.potential_gravity),
-            ("elastic_normal", l.elastic_normal),
-            ("elastic_tangential", l.elastic_tangential),
-            ("elastic_rolling", l.elastic_rolling),
-            ("wall_work", l.wall_work),
-            ("dissipated_normal_damping", l.normal_damping),
-            ("dissipated_tangential_damping", l.tangential_damping),
-            ("dissipated_friction", l.friction),
-            ("dissipated_rolling", l.rolling),
-            ("dissipated", e.dissipated()),
-            ("total", e.total()),
-        ] {
-            d.set_item(k, v)?;
-        }
-        Ok(d)
+    fn energy<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
+        self.write(|this| {
+            if !this.inner.energy_tracking() {
+                return Err(param_err("track_energy", "False", "energy tracking is off: set sim.track_energy = True before the run"));
+            }
+            let e = this.inner.energy()?;
+            let l = &e.ledger;
+            let d = PyDict::new(py);
+            for (k, v) in [
+                ("kinetic_translational", e.kinetic_translational),
+                ("kinetic_rotational", e.kinetic_rotational),
+                ("potential_gravity", e.potential_gravity),
+                ("elastic_normal", l.elastic_normal),
+                ("elastic_tangential", l.elastic_tangential),
+                ("elastic_rolling", l.elastic_rolling),
+                ("wall_work", l.wall_work),
+                ("dissipated_normal_damping", l.normal_damping),
+                ("dissipated_tangential_damping", l.tangential_damping),
+                ("dissipated_friction", l.friction),
+                ("dissipated_rolling", l.rolling),
+                ("dissipated", e.dissipated()),
+                ("total", e.total()),
+            ] {
+                d.set_item(k, v)?;
+            }
+            Ok(d)
+        })
     }
 
     /// (translational, rotational) kinetic energy, J.
-    fn kinetic_energy(&self) -> (f64, f64) {
-        self.inner.particles().kinetic_energy()
+    fn kinetic_energy(&self) -> Res<(f64, f64)> {
+        self.read(|this| Ok(this.inner.particles().kinetic_energy()))
     }
 
     /// Active contacts of the last force evaluation as equal-length arrays. `j` is a particle id,
     /// or −1 − wall id for walls. Forces act on particle `i` (NaN for particle pairs while
     /// `keep_pair_forces` is False).
     fn contacts<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
-        let c = self.inner.contacts();
-        let d = PyDict::new(py);
-        d.set_item("i", Array1::from_iter(c.iter().map(|c| c.i.0 as i64)).into_pyarray(py))?;
-        let j = c.iter().map(|c| match c.j {
-            Partner::Particle(p) => p.0 as i64,
-            Partner::Wall(w, _) => -1 - w.0 as i64,
-        });
-        d.set_item("j", Array1::from_iter(j).into_pyarray(py))?;
-        d.set_item("overlap", Array1::from_iter(c.iter().map(|c| c.overlap)).into_pyarray(py))?;
-        d.set_item("normal", vec3_array(py, c.iter().map(|c| c.normal)))?;
-        d.set_item("point", vec3_array(py, c.iter().map(|c| c.point)))?;
-        d.set_item("normal_force", vec3_array(py, c.iter().map(|c| c.forces.normal_force)))?;
-        d.set_item("tangential_force", vec3_array(py, c.iter().map(|c| c.forces.tangential_force)))?;
-        d.set_item("rolling_torque_i", vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_i)))?;
-        d.set_item("rolling_torque_j", vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_j)))?;
-        Ok(d)
+        self.read(|this| {
+            let c = this.inner.contacts();
+            let d = PyDict::new(py);
+            d.set_item("i", Array1::from_iter(c.iter().map(|c| c.i.0 as i64)).into_pyarray(py))?;
+            let j = c.iter().map(|c| match c.j {
+                Partner::Particle(p) => p.0 as i64,
+                Partner::Wall(w, _) => -1 - w.0 as i64,
+            });
+            d.set_item("j", Array1::from_iter(j).into_pyarray(py))?;
+            d.set_item("overlap", Array1::from_iter(c.iter().map(|c| c.overlap)).into_pyarray(py))?;
+            d.set_item("normal", vec3_array(py, c.iter().map(|c| c.normal)))?;
+            d.set_item("point", vec3_array(py, c.iter().map(|c| c.point)))?;
+            d.set_item("normal_force", vec3_array(py, c.iter().map(|c| c.forces.normal_force)))?;
+            d.set_item("tangential_force", vec3_array(py, c.iter().map(|c| c.forces.tangential_force)))?;
+            d.set_item("rolling_torque_i", vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_i)))?;
+            d.set_item("rolling_torque_j", vec3_array(py, c.iter().map(|c| c.forces.rolling_torque_j)))?;
+            Ok(d)
+        })
     }
 
     /// Time-step criteria for an impact at `v_impact` m/s, and the recommended step.
     fn suggest_dt<'py>(&self, py: Python<'py>, v_impact: f64) -> Res<Bound<'py, PyDict>> {
-        let s = self.inner.suggest_dt(v_impact)?;
-        let d = PyDict::new(py);
-        d.set_item("rayleigh_time", s.rayleigh_time)?;
-        d.set_item("hertz_time", s.hertz_time)?;
-        d.set_item("impact_velocity", s.impact_velocity)?;
-        d.set_item("recommended", s.recommended)?;
-        d.set_item("rolling_time", s.rolling_time)?;
-        d.set_item("limited_by", s.limited_by)?;
-        d.set_item("dt", self.inner.dt())?;
-        d.set_item("warning", s.warning(self.inner.dt()))?;
-        Ok(d)
+        self.read(|this| {
+            let s = this.inner.suggest_dt(v_impact)?;
+            let d = PyDict::new(py);
+            d.set_item("rayleigh_time", s.rayleigh_time)?;
+            d.set_item("hertz_time", s.hertz_time)?;
+            d.set_item("impact_velocity", s.impact_velocity)?;
+            d.set_item("recommended", s.recommended)?;
+            d.set_item("rolling_time", s.rolling_time)?;
+            d.set_item("limited_by", s.limited_by)?;
+            d.set_item("dt", this.inner.dt())?;
+            d.set_item("warning", s.warning(this.inner.dt()))?;
+            Ok(d)
+        })
     }
 
-    fn __repr__(&self) -> String {
-        format!(
-            "Simulation(dt={:e}, n_particles={}, n_walls={}, time={})",
-            self.inner.dt(),
-            self.inner.particles().len(),
-            self.inner.walls().len(),
-            self.inner.time()
-        )
+    /// Test hook of the panic guard: panics inside the engine lock, as a bug would. After it,
+    /// the simulation is faulted (see the class documentation). Not for use outside tests.
+    fn _inject_fault(&self) -> Res<()> {
+        self.write(|_| panic!("a fault injected by Simulation._inject_fault"))
+    }
+
+    fn __repr__(&self) -> Res<String> {
+        self.read(|this| {
+            Ok({
+                format!(
+                    "Simulation(dt={:e}, n_particles={}, n_walls={}, time={})",
+                    this.inner.dt(),
+                    this.inner.particles().len(),
+                    this.inner.walls().len(),
+                    this.inner.time()
+                )
+            })
+        })
     }
 }

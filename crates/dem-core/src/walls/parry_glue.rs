@@ -60,9 +60,35 @@ impl From<MeshShape> for MeshData {
 impl TryFrom<MeshData> for MeshShape {
     type Error = String;
     fn try_from(d: MeshData) -> std::result::Result<Self, String> {
+        // parry indexes the vertices while it builds: an index out of range must not reach it.
+        if let Some(k) = d.triangles.iter().position(|t| t.iter().any(|&i| i as usize >= d.vertices.len())) {
+            return Err(format!("mesh triangle {k} = {:?} with {} vertices", d.triangles[k], d.vertices.len()));
+        }
+        if d.triangles.is_empty() {
+            return Err("a mesh without triangles".into());
+        }
         let v = d.vertices.iter().map(|p| Point::new(p[0], p[1], p[2])).collect();
         let mesh = TriMesh::with_flags(v, d.triangles, TriMeshFlags::empty()).map_err(|e| e.to_string())?;
         Ok(MeshShape { mesh, lo: d.lo, hi: d.hi })
+    }
+}
+
+impl MeshShape {
+    /// Whether a decoded mesh is one [`MeshShape::new`] could have made: finite vertices,
+    /// triangles of three distinct vertices in range, bounds that hold the vertices.
+    pub(crate) fn check(&self) -> std::result::Result<(), String> {
+        let v = self.mesh.vertices();
+        if let Some(k) = v.iter().position(|p| !p.coords.iter().all(|c| c.is_finite())) {
+            return Err(format!("mesh vertex {k} is not finite"));
+        }
+        if let Some(k) = self.mesh.indices().iter().position(|t| t.iter().any(|&i| i as usize >= v.len()) || t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+            return Err(format!("mesh triangle {k} = {:?} with {} vertices", self.mesh.indices()[k], v.len()));
+        }
+        let inside = v.iter().all(|p| (0..3).all(|a| self.lo[a] <= p[a] && p[a] <= self.hi[a]));
+        if !inside {
+            return Err("mesh bounds do not hold its vertices".into());
+        }
+        Ok(())
     }
 }
 
@@ -99,7 +125,15 @@ impl MeshShape {
             lo = lo.inf(v);
             hi = hi.sup(v);
         }
-        let tol = 1e-9 * (hi - lo).norm().max(f64::MIN_POSITIVE);
+        let extent = (hi - lo).norm();
+        if !extent.is_finite() {
+            let big = vertices.iter().flat_map(|v| v.iter()).fold(0.0f64, |m, c| m.max(c.abs()));
+            return Err(DemError::geometry(
+                what,
+                format!("coordinates up to {big:.3e} m overflow the mesh's arithmetic (its extent is not finite); give it in metres"),
+            ));
+        }
+        let tol = 1e-9 * extent.max(f64::MIN_POSITIVE);
         let mut index_of: HashMap<[i64; 3], u32> = HashMap::new();
         let mut welded: Vec<Point<f64>> = Vec::new();
         let remap: Vec<u32> = vertices
@@ -118,6 +152,12 @@ impl MeshShape {
             let t = t.map(|i| remap[i as usize]);
             let (a, b, c) = (welded[t[0] as usize].coords, welded[t[1] as usize].coords, welded[t[2] as usize].coords);
             let area2 = (b - a).cross(&(c - a)).norm();
+            if !area2.is_finite() {
+                return Err(DemError::geometry(
+                    what,
+                    format!("triangle {t:?}: its area overflows (coordinates near {:.3e} m); give the mesh in metres", a.amax()),
+                ));
+            }
             if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || area2 <= tol * tol {
                 report.dropped_triangles += 1;
             } else {

@@ -2,6 +2,10 @@
 
 use super::*;
 
+/// The most steps one `run` may ask for (10¹²: at 10⁷ particle-steps per second, a single
+/// particle would take a day; a larger count is a unit mistake).
+const MAX_RUN_STEPS: f64 = 1e12;
+
 impl Simulation {
     /// Checks that every material pair that can meet has an interaction, compiles the table,
     /// warns about the step, and evaluates the forces of the current state.
@@ -9,30 +13,8 @@ impl Simulation {
         if self.ready {
             return Ok(());
         }
-        let mut used: Vec<MaterialId> = self.particles.material.clone();
-        used.sort_unstable();
-        used.dedup();
-        let mut wall_mats: Vec<MaterialId> = self.walls.iter().map(|w| w.material).collect();
-        wall_mats.sort_unstable();
-        wall_mats.dedup();
         self.compiled = self.interactions.compile(&self.materials);
-        // A pair of particles of one material can only meet if there are two of them.
-        let count = |m: MaterialId| self.particles.material.iter().filter(|&&x| x == m).count();
-        let mut kind: Option<RollingKind> = None;
-        for (k, &a) in used.iter().enumerate() {
-            let self_pair = (count(a) > 1).then_some(&a);
-            for &b in self_pair.into_iter().chain(&used[k + 1..]).chain(&wall_mats) {
-                let Some(p) = self.compiled.get(a, b) else {
-                    return Err(DemError::param("interaction", format!("({}, {})", a.0, b.0), "no interaction set for these materials: call set_interaction"));
-                };
-                kind = match kind {
-                    None => Some(p.rolling.kind()),
-                    Some(k) if k == p.rolling.kind() => Some(k),
-                    Some(_) => Some(RollingKind::Mixed),
-                };
-            }
-        }
-        self.rolling_kind = kind;
+        self.rolling_kind = self.rolling_kind_of()?;
         if !self.particles.is_empty() {
             let vmax = self.particles.state.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
             if let Ok(s) = suggest_dt(self, (2.0 * vmax).clamp(1.0, f64::MAX)) {
@@ -46,6 +28,35 @@ impl Simulation {
         self.commit_contacts();
         self.ready = true;
         Ok(())
+    }
+
+    /// The rolling model of the force loop: the kind every material pair that can meet shares
+    /// (`Mixed` when they differ, `None` when nothing can meet); refused if such a pair has no
+    /// interaction.
+    pub(super) fn rolling_kind_of(&self) -> Result<Option<RollingKind>> {
+        let mut used: Vec<MaterialId> = self.particles.material.clone();
+        used.sort_unstable();
+        used.dedup();
+        let mut wall_mats: Vec<MaterialId> = self.walls.iter().map(|w| w.material).collect();
+        wall_mats.sort_unstable();
+        wall_mats.dedup();
+        // A pair of particles of one material can only meet if there are two of them.
+        let count = |m: MaterialId| self.particles.material.iter().filter(|&&x| x == m).count();
+        let mut kind: Option<RollingKind> = None;
+        for (k, &a) in used.iter().enumerate() {
+            let self_pair = (count(a) > 1).then_some(&a);
+            for &b in self_pair.into_iter().chain(&used[k + 1..]).chain(&wall_mats) {
+                let Some(p) = self.interactions.get(a, b) else {
+                    return Err(DemError::param("interaction", format!("({}, {})", a.0, b.0), "no interaction set for these materials: call set_interaction"));
+                };
+                kind = match kind {
+                    None => Some(p.rolling.kind()),
+                    Some(k) if k == p.rolling.kind() => Some(k),
+                    Some(_) => Some(RollingKind::Mixed),
+                };
+            }
+        }
+        Ok(kind)
     }
 
     /// Makes the evaluation just done the accepted one: contacts, slots, wall histories and loads.
@@ -346,7 +357,15 @@ impl Simulation {
         if !(duration.is_finite() && duration >= 0.0) {
             return Err(DemError::param("duration", duration, "must be finite and >= 0"));
         }
-        Ok((duration / self.dt).round() as u64)
+        let n = (duration / self.dt).round();
+        if n > MAX_RUN_STEPS {
+            return Err(DemError::param(
+                "duration",
+                duration,
+                format!("would be {n:.3e} steps of dt = {:e} s, more than {MAX_RUN_STEPS:e} in one call (years of computing): check the units", self.dt),
+            ));
+        }
+        Ok(n as u64)
     }
 
     /// Runs for `duration` seconds (rounded to whole steps).

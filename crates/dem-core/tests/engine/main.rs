@@ -9,6 +9,7 @@ mod chung_ooi_oblique_impact;
 mod contact_report;
 mod divergence_keeps_last_good_state;
 mod energy_balance;
+mod fuzz_inputs;
 mod histories_survive_rebuilds;
 mod length_scale_invariance;
 mod neighbor_skin;

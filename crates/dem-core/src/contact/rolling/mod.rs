@@ -372,6 +372,27 @@ impl RollingSpec {
         }
     }
 
+    /// Whether every coefficient is finite and ≥ 0 (k_roll and γ_roll > 0 where given), as the
+    /// registry requires of a model it builds; the first offender is named.
+    pub fn check(&self) -> crate::Result<()> {
+        let mut named: Vec<(&str, f64)> = Vec::new();
+        let strict = |v: Option<f64>| v.map(|x| if x > 0.0 { x } else { f64::NAN });
+        match self {
+            RollingSpec::None => {}
+            RollingSpec::A(p) | RollingSpec::B(p) | RollingSpec::D(p) => named.push(("mu_r", p.mu_r)),
+            RollingSpec::C(p) | RollingSpec::CModified(p) => named.extend([("mu_r", p.mu_r), ("eta_r", p.eta_r), ("j_n", p.j_n)]),
+            RollingSpec::E(p) | RollingSpec::F(p) => {
+                named.extend([("mu_r", p.mu_r), ("eta_r", p.eta_r)]);
+                named.extend(strict(p.k_roll).map(|k| ("k_roll", k)));
+                named.extend(strict(p.gamma_roll).map(|g| ("gamma_roll", g)));
+            }
+        }
+        match named.into_iter().find(|&(_, v)| !(v.is_finite() && v >= 0.0)) {
+            Some((name, v)) => Err(crate::DemError::param(name, v, "must be finite and >= 0")),
+            None => Ok(()),
+        }
+    }
+
     /// The model family.
     pub fn kind(&self) -> RollingKind {
         match self {
