@@ -226,6 +226,33 @@ def test_an_allocation_that_cannot_be_had_is_a_memory_error_not_an_abort(tmp_pat
     assert "MemoryError: out of memory:" in p.stdout and "still usable: 1" in p.stdout, p.stdout
 
 
+@pytest.mark.skipif(sys.platform != "linux", reason="RLIMIT_AS")
+def test_contacts_that_cannot_be_had_are_a_memory_error_and_the_state_is_kept():
+    """60 000 spheres heaped on one point (max_overlap=inf) would need ~1.8e9 neighbour pairs:
+    under a 3 GiB cap the first step's neighbour search is refused with MemoryError, and the
+    simulation keeps its state and takes the next call."""
+    script = textwrap.dedent("""
+        import resource, numpy as np, demcal
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+        sim = demcal.Simulation(1e-5, threads=1)
+        m = sim.add_material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.2)
+        sim.set_interaction(m, m, restitution=0.5, sliding_friction=0.5)
+        n = 60_000
+        rng = np.random.default_rng(0)
+        pos = rng.uniform(-1e-4, 1e-4, (n, 3))
+        sim.add_particles(pos, np.full(n, 0.01), material=m, max_overlap=float("inf"))
+        try:
+            sim.step(1)
+        except MemoryError as e:
+            print("MemoryError:", e)
+        print("steps:", sim.steps, "same:", bool(np.array_equal(sim.positions, pos)))
+    """)
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, (p.returncode, p.stderr[-2000:])
+    assert "MemoryError: out of memory: the neighbour search of 60000 particles" in p.stdout, p.stdout
+    assert "steps: 0 same: True" in p.stdout, p.stdout
+
+
 # ---------------------------------------------------------------- messages
 
 def test_energy_without_tracking_names_the_python_switch():

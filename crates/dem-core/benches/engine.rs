@@ -29,7 +29,7 @@ fn broad_phase(c: &mut Criterion) {
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new("verlet_list_skin_0.2rmin", n), &n, |b, _| {
             b.iter(|| {
-                cells.pairs_within(black_box(&pos), &rad, 0.0002, &mut out);
+                cells.pairs_within(black_box(&pos), &rad, 0.0002, &mut out).unwrap();
                 black_box(out.len())
             })
         });

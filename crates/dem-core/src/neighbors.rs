@@ -26,6 +26,7 @@
 use crate::broad_phase::CellList;
 use crate::contact::rolling::PairHistories;
 use crate::contact::{ContactForces, ContactHistory};
+use crate::error::try_room;
 use crate::math::Vec3;
 use crate::particles::ParticleSet;
 use crate::walls::{Wall, WallContact};
@@ -98,12 +99,17 @@ impl PairContacts {
 }
 
 /// Room for `m` elements in `v`, with 5 % headroom when it must grow (not doubling: contact
-/// buffers are most of the memory; 5 % absorbs the step-to-step change of a settled bed's contacts).
-pub(crate) fn reserve_headroom<T>(v: &mut Vec<T>, m: usize) {
+/// buffers are most of the memory; 5 % absorbs the step-to-step change of a settled bed's
+/// contacts); a [`crate::DemError::Memory`] naming `what` if it cannot be had.
+pub(crate) fn reserve_headroom<T>(v: &mut Vec<T>, m: usize, what: &str) -> crate::Result<()> {
     if v.capacity() < m {
         let want = m + m / 20;
-        v.reserve_exact(want - v.len());
+        let more = want - v.len();
+        if v.try_reserve_exact(more).is_err() {
+            return try_room(v, m - v.len(), || format!("{what} ({m} contacts)"));
+        }
     }
+    Ok(())
 }
 
 /// One particle–wall contact of an evaluation.
@@ -280,12 +286,15 @@ impl NeighborList {
 
     /// Rebuilds the list for `pos`, carrying the slots of the contacts in `cur` over to the new
     /// one; `cur.pair` is re-indexed into the new list (so it stays valid if the step that
-    /// rebuilt is not accepted).
-    pub(crate) fn rebuild(&mut self, parts: &ParticleSet, pos: &[Vec3], walls: &[Wall], cur: &mut PairContacts, skin_fraction: f64) {
+    /// rebuilt is not accepted). If memory for the new list cannot be had, a
+    /// [`crate::DemError::Memory`] with the list and `cur` as they were (the room is made before
+    /// anything changes).
+    pub(crate) fn rebuild(&mut self, parts: &ParticleSet, pos: &[Vec3], walls: &[Wall], cur: &mut PairContacts, skin_fraction: f64) -> crate::Result<()> {
         let n = pos.len();
-        self.builds += 1;
         let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
-        self.skin = if rmin.is_finite() { skin_fraction * rmin } else { 0.0 };
+        let skin = if rmin.is_finite() { skin_fraction * rmin } else { 0.0 };
+        let more = cur.pair.len().saturating_sub(self.carry.len());
+        try_room(&mut self.carry, more, || format!("the contacts' carry-over ({} contacts)", cur.pair.len()))?;
         // Carry the accepted contacts' slots over. Both lists are in the current particle
         // indices, so a pair is keyed by its (lower, higher) index: each old contact's key is
         // read off the old list before the new one takes its place, then looked up among the
@@ -296,8 +305,18 @@ impl NeighborList {
         cur.pair.par_iter().map(|&p| if p == NONE { (NONE, NONE) } else { key(old[p as usize]) }).with_min_len(8192).collect_into_vec(&mut self.carry);
         // The new list, in the old one's memory.
         // (With each particle's first pair, which the force loop's pieces use to tell which
-        // piece owns the particle's force sum.)
-        self.cells.pairs_within_first(pos, &parts.radius, self.skin, &mut self.pairs, Some(&mut self.first_pair));
+        // piece owns the particle's force sum.) What goes with the pairs gets its room first.
+        let (prev_slot, dist, ids, wall_mask) = (&mut self.prev_slot, &mut self.dist, &mut self.ids, &mut self.wall_mask);
+        let mut room = |m: usize| -> crate::Result<()> {
+            let what = || format!("the neighbour list ({m} pairs)");
+            try_room(prev_slot, m.saturating_sub(prev_slot.len()), what)?;
+            try_room(dist, m.saturating_sub(dist.len()), what)?;
+            try_room(ids, m.saturating_sub(ids.len()), what)?;
+            try_room(wall_mask, n.saturating_sub(wall_mask.len()), what)
+        };
+        self.cells.pairs_within_first(pos, &parts.radius, skin, &mut self.pairs, Some(&mut self.first_pair), &mut room)?;
+        self.builds += 1;
+        self.skin = skin;
         // Each pair as (smaller id, larger id); no old slot yet.
         let id = &parts.id;
         self.prev_slot.resize(self.pairs.len(), NONE);
@@ -349,6 +368,7 @@ impl NeighborList {
         self.wall_pose.extend(walls.iter().map(|w| w.pose));
         self.built_at.clear();
         self.built_at.extend_from_slice(pos);
+        Ok(())
     }
 
     /// What a loaded list must satisfy for `n` particles and `walls` walls (see

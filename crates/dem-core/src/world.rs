@@ -23,9 +23,11 @@ use std::sync::{Arc, OnceLock};
 
 mod checkpoint;
 mod timings;
+mod workspace;
 
 use timings::Lap;
 pub use timings::Timings;
+use workspace::Workspace;
 
 /// Runs `$body` with `$R` the marker type of rolling kind `$kind` (the one place that maps
 /// the runtime kind to the generic force loop).
@@ -142,7 +144,8 @@ fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, V
 
 /// A discrete element simulation of spheres.
 ///
-/// Serialised whole (less scratch buffers and the thread pool) by [`Simulation::save`].
+/// Its fields are the state a checkpoint saves ([`Simulation::save`]); what a step computes
+/// into and throws away is apart, in one [`Workspace`].
 #[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Simulation {
     dt: f64,
@@ -151,66 +154,35 @@ pub struct Simulation {
     steps: u64,
     materials: MaterialSet,
     interactions: InteractionTable,
-    #[serde(skip)]
-    compiled: CompiledInteractions,
     particles: ParticleSet,
-    #[serde(skip)]
-    next: ParticleState,
     walls: Vec<Wall>,
     /// Verlet list, pair slots and wall candidates.
     list: NeighborList,
-    /// Particle-pair contacts of the last accepted evaluation, and of the one in progress.
+    /// Particle-pair contacts of the last accepted evaluation.
     pair_contacts: PairContacts,
-    #[serde(skip)]
-    next_pair_contacts: PairContacts,
     /// Forces of the pair contacts of the latest evaluation: one buffer, aligned with
     /// `pair_contacts` once the evaluation is accepted (a failed step re-evaluates the accepted
     /// state, see [`Simulation::recover`]). Empty while `pair_forces_off`.
     pair_forces: Vec<PairForces>,
     /// Whether the force loop skips writing `pair_forces` (see [`Simulation::set_keep_pair_forces`]).
     pair_forces_off: bool,
-    /// Wall contacts, in blocks of particles, likewise.
+    /// Wall contacts of the last accepted evaluation, in blocks of particles.
     wall_blocks: Vec<WallBlock>,
-    #[serde(skip)]
-    next_wall_blocks: Vec<WallBlock>,
     ready: bool,
     rolling_kind: Option<RollingKind>,
-    #[serde(skip)]
-    warnings: Vec<String>,
-    #[serde(skip)]
-    pool: Option<Arc<rayon::ThreadPool>>,
-    /// Wall poses at the start of the step in progress (restored if it fails).
-    #[serde(skip)]
-    saved_poses: Vec<nalgebra::Isometry3<f64>>,
     /// Whether the energy ledger is kept (see [`crate::energy`]).
     track_energy: bool,
     ledger: EnergyLedger,
-    /// Energy terms of each pair contact of the evaluation in progress, and their sum.
-    #[serde(skip)]
-    pair_energy: Vec<ContactEnergy>,
-    #[serde(skip)]
-    pending_energy: Option<ContactEnergy>,
     /// Largest overlap a new particle may have, as a fraction of the smaller radius.
     max_insert_overlap: Option<f64>,
-    /// Whether a particle has been reported moving more than half its radius in one step.
-    #[serde(skip)]
-    fast_reported: bool,
-    /// Time per phase of the step (see [`Timings`]).
-    #[serde(skip)]
-    timings: Timings,
     /// Steps between spatial re-orderings of the particles (0: never); see
     /// [`Simulation::set_sort_every`].
     sort_every: Option<u64>,
     /// The neighbour list's skin as a fraction of the smallest radius (None: [`SKIN`]); see
     /// [`Simulation::set_skin`].
     skin: Option<f64>,
-    /// Per piece of the pair loop: its contacts' shares of particles whose force sums belong to
-    /// an earlier piece; see [`ForceContext::evaluate_pairs`].
     #[serde(skip)]
-    replays: Vec<Replays>,
-    /// Where the pair loop's pieces are cut (see [`PieceBalance`]).
-    #[serde(skip)]
-    balance: PieceBalance,
+    work: Workspace,
 }
 
 /// Default of [`Simulation::set_skin`]: the skin is 0.2 of the smallest radius.
@@ -298,7 +270,7 @@ impl Simulation {
     /// Runs the force loops on a pool of `threads` threads (`None`: rayon's global pool, all
     /// cores). Results are bit-identical for any thread count.
     pub fn set_threads(&mut self, threads: Option<usize>) -> Result<()> {
-        self.pool = match threads {
+        self.work.pool = match threads {
             None => None,
             Some(0) => return Err(DemError::param("threads", 0, "must be >= 1 (or None for all cores)")),
             Some(n) if n > max_threads() => {
@@ -312,7 +284,7 @@ impl Simulation {
 
     /// Number of threads the force loops run on.
     pub fn threads(&self) -> usize {
-        self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+        self.work.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
 
     /// Adds a material and returns its id.
@@ -446,7 +418,7 @@ impl Simulation {
         let pos: Vec<Vec3> = old.state.position.iter().copied().chain(new.iter().map(|p| p.position)).collect();
         let rad: Vec<f64> = old.radius.iter().copied().chain(new.iter().map(|p| p.radius)).collect();
         let mut pairs = Vec::new();
-        crate::broad_phase::CellList::default().overlapping_pairs(&pos, &rad, &mut pairs);
+        crate::broad_phase::CellList::default().overlapping_pairs(&pos, &rad, &mut pairs)?;
         let worst = pairs
             .iter()
             .map(|&(a, b)| (a.max(b) as usize, a.min(b) as usize))
@@ -687,12 +659,12 @@ impl Simulation {
 
     /// Wall-clock time spent in each phase of the step so far (see [`Timings`]).
     pub fn timings(&self) -> Timings {
-        self.timings
+        self.work.timings
     }
 
     /// Restarts the phase clocks at zero.
     pub fn reset_timings(&mut self) {
-        self.timings = Timings::default();
+        self.work.timings = Timings::default();
     }
 
     /// Number of active contacts (particle pairs and wall contacts) of the last evaluation.
@@ -723,12 +695,12 @@ impl Simulation {
             p.id.capacity() * 8 + (p.radius.capacity() + p.mass.capacity() + p.inertia.capacity()) * 8 + p.material.capacity() * size_of::<MaterialId>();
         let walls = |b: &[WallBlock]| b.iter().map(|b| b.records.capacity() * size_of::<WallRecord>() + b.scratch.capacity() * 64).sum::<usize>();
         vec![
-            ("particle_state", state(&p.state) + state(&self.next)),
+            ("particle_state", state(&p.state) + state(&self.work.next)),
             ("particle_properties", props),
             ("neighbor_list", self.list.bytes()),
-            ("pair_contacts", self.pair_contacts.bytes() + self.next_pair_contacts.bytes()),
+            ("pair_contacts", self.pair_contacts.bytes() + self.work.next_pair_contacts.bytes()),
             ("pair_forces", self.pair_forces.capacity() * size_of::<PairForces>()),
-            ("wall_contacts", walls(&self.wall_blocks) + walls(&self.next_wall_blocks)),
+            ("wall_contacts", walls(&self.wall_blocks) + walls(&self.work.next_wall_blocks)),
         ]
     }
     /// Starts (or stops) the energy ledger of [`crate::energy`]: from now on every evaluation
@@ -738,7 +710,7 @@ impl Simulation {
     pub fn set_energy_tracking(&mut self, on: bool) {
         self.track_energy = on;
         self.ledger = EnergyLedger::default();
-        self.pending_energy = None;
+        self.work.pending_energy = None;
         if on {
             self.ready = false;
         }
@@ -785,7 +757,7 @@ impl Simulation {
 
     /// Warnings raised since the last call (e.g. an unsafe time step); drains them.
     pub fn take_warnings(&mut self) -> Vec<String> {
-        std::mem::take(&mut self.warnings)
+        std::mem::take(&mut self.work.warnings)
     }
 
     /// Time-step criteria at an impact velocity `v_impact` (m/s).

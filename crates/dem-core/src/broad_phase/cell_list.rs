@@ -11,6 +11,7 @@
 //! branch. Pairs come out grouped by their lower index, in index order: deterministic for any
 //! thread count.
 
+use crate::error::try_room;
 use crate::math::Vec3;
 use rayon::prelude::*;
 
@@ -54,7 +55,8 @@ impl CellList {
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
-    pub fn overlapping_pairs(&mut self, pos: &[Vec3], radius: &[f64], out: &mut Vec<(u32, u32)>) {
+    /// A [`crate::DemError::Memory`] if `out` cannot grow (then `out` is unchanged).
+    pub fn overlapping_pairs(&mut self, pos: &[Vec3], radius: &[f64], out: &mut Vec<(u32, u32)>) -> crate::Result<()> {
         self.pairs_within(pos, radius, 0.0, out)
     }
 
@@ -137,23 +139,35 @@ impl CellList {
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b + `margin` (a Verlet list
-    /// with skin `margin`), appending to `out` (cleared).
-    pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) {
-        self.pairs_within_first(pos, radius, margin, out, None)
+    /// with skin `margin`), appending to `out` (cleared). A [`crate::DemError::Memory`] if
+    /// `out` cannot grow (then `out` is unchanged).
+    pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) -> crate::Result<()> {
+        self.pairs_within_first(pos, radius, margin, out, None, &mut |_| Ok(()))
     }
 
     /// [`CellList::pairs_within`], also writing each particle's lowest index in `out` (or
-    /// `u32::MAX`) to `first`, when given, in the same pass.
-    pub(crate) fn pairs_within_first(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>, first: Option<&mut Vec<u32>>) {
-        out.clear();
+    /// `u32::MAX`) to `first`, when given, in the same pass. `reserve(pairs)` is called with
+    /// the number of pairs found before `out` or `first` is touched, with the room `out` and
+    /// `first` need already had: a caller makes room for what goes with the pairs there, so
+    /// that a failed allocation changes nothing.
+    pub(crate) fn pairs_within_first(
+        &mut self,
+        pos: &[Vec3],
+        radius: &[f64],
+        margin: f64,
+        out: &mut Vec<(u32, u32)>,
+        first: Option<&mut Vec<u32>>,
+        reserve: &mut dyn FnMut(usize) -> crate::Result<()>,
+    ) -> crate::Result<()> {
         let mut first = first;
-        if let Some(f) = first.as_deref_mut() {
-            f.clear();
-            f.resize(pos.len(), u32::MAX);
-        }
         let n = pos.len();
         if n < 2 {
-            return;
+            out.clear();
+            if let Some(f) = first.as_deref_mut() {
+                f.clear();
+                f.resize(n, u32::MAX);
+            }
+            return reserve(0);
         }
         let g = self.grid(pos, radius, margin);
         let (start, sorted) = (&self.start, &self.sorted);
@@ -174,9 +188,11 @@ impl CellList {
         let nchunks = rows.div_ceil(rows_per_chunk);
         self.chunks.resize_with(nchunks, Vec::new);
         self.chunks.truncate(nchunks);
+        // A chunk whose buffer cannot grow stops and says how much it asked for.
+        let refused = std::sync::atomic::AtomicUsize::new(0);
         self.chunks.par_iter_mut().enumerate().for_each(|(chunk, found)| {
             found.clear();
-            for r in chunk * rows_per_chunk..((chunk + 1) * rows_per_chunk).min(rows) {
+            'rows: for r in chunk * rows_per_chunk..((chunk + 1) * rows_per_chunk).min(rows) {
                 let (cy, cz) = (r % ny, r / ny);
                 let row = r * nx;
                 // Cells x−1..=x+1 of a row are contiguous in cell order: their members are
@@ -204,9 +220,13 @@ impl CellList {
                     for s in members {
                         let a = sorted[s];
                         let p = xr[s];
-                        scan(&xr[s + 1..same_end], &sorted[s + 1..same_end], &p, a, margin, found);
+                        let mut ok = scan(&xr[s + 1..same_end], &sorted[s + 1..same_end], &p, a, margin, found);
                         for t in &later {
-                            scan(&xr[t.clone()], &sorted[t.clone()], &p, a, margin, found);
+                            ok &= scan(&xr[t.clone()], &sorted[t.clone()], &p, a, margin, found);
+                        }
+                        if !ok {
+                            refused.store(8 * (found.len() + xr.len()), std::sync::atomic::Ordering::Relaxed);
+                            break 'rows;
                         }
                     }
                 }
@@ -216,6 +236,10 @@ impl CellList {
                 found.shrink_to(found.len() + found.len() / 4);
             }
         });
+        let refused = refused.into_inner();
+        if refused > 0 {
+            return Err(crate::DemError::Memory { what: format!("the neighbour search of {n} particles"), bytes: refused });
+        }
         let chunks = &self.chunks;
         // A pair is found from whichever of its particles comes first in the cell order; list
         // it under its lower index (a stable counting sort), the grouping the full stencil gave:
@@ -230,7 +254,17 @@ impl CellList {
             group[k + 1] += group[k];
         }
         let total = group[n] as usize;
-        out.reserve_exact(total);
+        try_room(out, total.saturating_sub(out.len()), || format!("the neighbour list ({total} pairs)"))?;
+        if let Some(f) = first.as_deref_mut() {
+            try_room(f, n.saturating_sub(f.len()), || format!("the neighbour list ({n} particles)"))?;
+        }
+        reserve(total)?;
+        // Nothing below allocates: `out` and `first` are changed only now.
+        out.clear();
+        if let Some(f) = first.as_deref_mut() {
+            f.clear();
+            f.resize(n, u32::MAX);
+        }
         let dst = out.spare_capacity_mut();
         for &(lo, hi) in chunks.iter().flatten() {
             let at = &mut group[lo as usize];
@@ -245,15 +279,19 @@ impl CellList {
         }
         // SAFETY: the loop above wrote each of the `total` slots once (the counts sum to it).
         unsafe { out.set_len(total) };
+        Ok(())
     }
 }
 
 /// Appends `(min(a, b), max(a, b))` for each candidate b (positions and radii `xr`, indices
 /// `ids`) closer to `p` than the two radii plus `margin`. Branch-free: every candidate is
-/// written, and the length advances only for a hit.
+/// written, and the length advances only for a hit. False (nothing written) if `found` cannot
+/// grow to hold them.
 #[inline(always)]
-fn scan(xr: &[[f64; 4]], ids: &[u32], p: &[f64; 4], a: u32, margin: f64, found: &mut Vec<(u32, u32)>) {
-    found.reserve(xr.len());
+fn scan(xr: &[[f64; 4]], ids: &[u32], p: &[f64; 4], a: u32, margin: f64, found: &mut Vec<(u32, u32)>) -> bool {
+    if found.try_reserve(xr.len()).is_err() {
+        return false;
+    }
     let mut len = found.len();
     let out = found.spare_capacity_mut().as_mut_ptr();
     let base = len;
@@ -267,6 +305,7 @@ fn scan(xr: &[[f64; 4]], ids: &[u32], p: &[f64; 4], a: u32, margin: f64, found: 
     }
     // SAFETY: the first `len` elements are written (the old ones and the hits).
     unsafe { found.set_len(len) };
+    true
 }
 
 #[cfg(test)]
@@ -287,7 +326,7 @@ mod tests {
     /// relies on). Returns how many pairs it has.
     fn check_against_brute_force(what: &str, pos: &[Vec3], rad: &[f64], margin: f64) -> usize {
         let (mut out, mut first) = (Vec::new(), Vec::new());
-        CellList::default().pairs_within_first(pos, rad, margin, &mut out, Some(&mut first));
+        CellList::default().pairs_within_first(pos, rad, margin, &mut out, Some(&mut first), &mut |_| Ok(())).unwrap();
         // Each particle's first pair, as the force loop's ownership needs it.
         let lowest: Vec<u32> = (0..pos.len() as u32).map(|k| out.iter().position(|&(a, b)| a == k || b == k).map_or(u32::MAX, |p| p as u32)).collect();
         assert_eq!(first, lowest, "{what}, margin {margin}: first pairs");

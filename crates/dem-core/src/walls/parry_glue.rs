@@ -134,8 +134,13 @@ impl MeshShape {
             ));
         }
         let tol = 1e-9 * extent.max(f64::MIN_POSITIVE);
+        // The builder's own tables get their room up front: a mesh too large for memory is a
+        // `DemError::Memory`, not an abort (parry's tree, built last, is about as large again).
+        let room = || format!("a mesh of {} vertices and {} triangles", vertices.len(), triangles.len());
         let mut index_of: HashMap<[i64; 3], u32> = HashMap::new();
+        index_of.try_reserve(vertices.len()).map_err(|_| DemError::Memory { what: room(), bytes: vertices.len() * 32 })?;
         let mut welded: Vec<Point<f64>> = Vec::new();
+        crate::error::try_room(&mut welded, vertices.len(), room)?;
         let remap: Vec<u32> = vertices
             .iter()
             .map(|v| {
@@ -147,7 +152,8 @@ impl MeshShape {
             })
             .collect();
         let mut report = MeshReport { merged_vertices: vertices.len() - welded.len(), dropped_triangles: 0 };
-        let mut tris = Vec::with_capacity(triangles.len());
+        let mut tris = Vec::new();
+        crate::error::try_room(&mut tris, triangles.len(), room)?;
         for t in triangles {
             let t = t.map(|i| remap[i as usize]);
             let (a, b, c) = (welded[t[0] as usize].coords, welded[t[1] as usize].coords, welded[t[2] as usize].coords);

@@ -4,9 +4,9 @@
 //! Kept: particles (ids, properties, positions, velocities, the forces and torques the next
 //! half kick uses), materials, interactions, walls (shape, motion, pose, load), time and step
 //! count, the neighbour list (its pair order fixes the order of the force sums), the contacts
-//! with their histories, the energy ledger. Not kept: scratch buffers and the thread pool (a
-//! loaded simulation runs on all cores until `set_threads` says otherwise; the bits do not
-//! depend on it).
+//! with their histories, the energy ledger. Not kept: the step's workspace (scratch buffers,
+//! caches and the thread pool: a loaded simulation runs on all cores until `set_threads` says
+//! otherwise; the bits do not depend on it).
 //!
 //! Format: the 8 bytes `DEMCALCK`, a little-endian u32 format version, the payload's length
 //! (u64) and its CRC-32C (u32), then the payload: the state in postcard's binary serde encoding.
@@ -85,7 +85,7 @@ impl Simulation {
             return Err(err(what, format!("{} unexpected bytes after the state", rest.len())));
         }
         sim.validate().map_err(|why| err(what, format!("invalid state: {why}")))?;
-        sim.compiled = sim.interactions.compile(&sim.materials);
+        sim.work.compiled = sim.interactions.compile(&sim.materials);
         // serde grows vectors by doubling: give the slack back (memory reports, big beds).
         sim.list.shrink_to_fit();
         sim.pair_contacts.pair.shrink_to_fit();

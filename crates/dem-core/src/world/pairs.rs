@@ -316,7 +316,7 @@ impl ForceContext<'_> {
         replays: &mut Vec<Replays>,
         balance: &mut PieceBalance,
         (wall_pieces, walls): (usize, &(dyn Fn(usize) + Sync)),
-    ) -> f64 {
+    ) -> Result<f64> {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
         // Which pairs touch (a distance test), in list order: the list is cut into a fixed
@@ -345,9 +345,11 @@ impl ForceContext<'_> {
         let m = runs[TEST_PIECES];
         // `next.pair` gets no zeros: the pieces of the pair loop write its `m` entries.
         next.pair.clear();
-        reserve_headroom(&mut next.pair, m);
+        // Room for the evaluation's contacts first (it changes no state: a failure is a
+        // `DemError::Memory` and the step is not taken).
+        reserve_headroom(&mut next.pair, m, "the contacts")?;
         let hist = <R::History as Stored>::get_mut(&mut next.history);
-        reserve_headroom(hist, m);
+        reserve_headroom(hist, m, "the contact histories")?;
         hist.resize(m, Default::default());
         let prev_hist = <R::History as Stored>::get(&cur.history).map_or(&[][..], |v| v.as_slice());
         let pieces = (PIECES_PER_THREAD * rayon::current_num_threads()).clamp(1, MAX_PIECES).min(m.max(1));
@@ -381,7 +383,7 @@ impl ForceContext<'_> {
         let (mut no_forces, mut no_energy) = (Vec::new(), Vec::new());
         let fs = Disjoint::new(match forces {
             Some(f) => {
-                reserve_headroom(f, m);
+                reserve_headroom(f, m, "the contact forces")?;
                 f.resize(m, PairForces::default());
                 f
             }
@@ -390,6 +392,7 @@ impl ForceContext<'_> {
         let track = energy.is_some();
         let es = Disjoint::new(match energy {
             Some(e) => {
+                reserve_headroom(e, m, "the contact energies")?;
                 e.clear();
                 e.resize(m, ContactEnergy::default());
                 e
@@ -439,11 +442,7 @@ impl ForceContext<'_> {
         // The pass's time, shared between the pairs and the walls as their pieces' times are.
         let (pair_time, walls_time) = (times[..pieces].iter().sum::<f64>(), walls_ns.into_inner() as f64 * 1e-9);
         let shared = pass_start.elapsed().as_secs_f64();
-        if pair_time + walls_time > 0.0 {
-            shared * walls_time / (pair_time + walls_time)
-        } else {
-            0.0
-        }
+        Ok(if pair_time + walls_time > 0.0 { shared * walls_time / (pair_time + walls_time) } else { 0.0 })
     }
 
     /// [`ForceContext::pair_piece`], compiled for the widest vector extension the processor

@@ -13,12 +13,12 @@ impl Simulation {
         if self.ready {
             return Ok(());
         }
-        self.compiled = self.interactions.compile(&self.materials);
+        self.work.compiled = self.interactions.compile(&self.materials);
         self.rolling_kind = self.rolling_kind_of()?;
         if !self.particles.is_empty() {
             let vmax = self.particles.state.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
             if let Ok(s) = suggest_dt(self, (2.0 * vmax).clamp(1.0, f64::MAX)) {
-                self.warnings.extend(s.warning(self.dt));
+                self.work.warnings.extend(s.warning(self.dt));
             }
         }
         let mut state = std::mem::take(&mut self.particles.state);
@@ -61,11 +61,11 @@ impl Simulation {
 
     /// Makes the evaluation just done the accepted one: contacts, slots, wall histories and loads.
     pub(super) fn commit_contacts(&mut self) {
-        std::mem::swap(&mut self.pair_contacts, &mut self.next_pair_contacts);
-        std::mem::swap(&mut self.wall_blocks, &mut self.next_wall_blocks);
+        std::mem::swap(&mut self.pair_contacts, &mut self.work.next_pair_contacts);
+        std::mem::swap(&mut self.wall_blocks, &mut self.work.next_wall_blocks);
         // The accepted contacts are now in the list's order (see `crate::neighbors`).
         self.list.carried = false;
-        if let Some(e) = self.pending_energy.take() {
+        if let Some(e) = self.work.pending_energy.take() {
             self.ledger.commit(&e);
         }
         for w in &mut self.walls {
@@ -97,32 +97,28 @@ impl Simulation {
         team: &Team,
     ) -> Result<bool> {
         let time = self.time + spring_dt;
+        // The saved state it reads (and the list and contacts it brings up to date), and the
+        // workspace it writes the evaluation into.
         let Simulation {
             list,
             particles,
-            compiled,
             pair_contacts,
-            next_pair_contacts,
             pair_forces,
             pair_forces_off,
             wall_blocks,
-            next_wall_blocks,
             walls,
             rolling_kind,
             gravity,
             track_energy,
-            pair_energy,
-            pending_energy,
-            timings,
-            replays,
-            balance,
             skin,
+            work,
             ..
         } = self;
+        let Workspace { compiled, next_pair_contacts, next_wall_blocks, pair_energy, pending_energy, timings, replays, balance, .. } = work;
         let mut lap = Lap::start();
         {
             if list.is_stale(&state.position, walls, half.map(|h| h.moved)) {
-                list.rebuild(particles, &state.position, walls, pair_contacts, skin.unwrap_or(SKIN));
+                list.rebuild(particles, &state.position, walls, pair_contacts, skin.unwrap_or(SKIN))?;
             }
             lap.mark(&mut timings.neighbor);
             let (g, mass, inertia) = (*gravity, &particles.mass, &particles.inertia);
@@ -163,6 +159,7 @@ impl Simulation {
                     ctx.evaluate_pairs::<R>(list, cur, next, forces, energy, (force, torque), replays, balance, (pieces, work))
                 });
                 list.wall_mask = mask;
+                let walls_time = walls_time?;
                 lap.mark(&mut timings.pairs);
                 timings.pairs -= walls_time;
                 timings.walls += walls_time;
@@ -228,7 +225,8 @@ impl Simulation {
     /// default pool with a thread per core.
     pub(super) fn pool(&self) -> Arc<rayon::ThreadPool> {
         static DEFAULT: OnceLock<Arc<rayon::ThreadPool>> = OnceLock::new();
-        self.pool
+        self.work
+            .pool
             .clone()
             .unwrap_or_else(|| DEFAULT.get_or_init(|| Arc::new(rayon::ThreadPoolBuilder::new().build().expect("rayon's default thread pool"))).clone())
     }
@@ -240,23 +238,23 @@ impl Simulation {
         if every > 0 && self.steps > 0 && self.steps % every == 0 && self.particles.len() >= SORT_MIN_PARTICLES {
             let mut lap = Lap::start();
             self.sort_particles();
-            lap.mark(&mut self.timings.other);
+            lap.mark(&mut self.work.timings.other);
         }
         let mut lap = Lap::start();
         let dt = self.dt;
-        let mut next = std::mem::take(&mut self.next);
+        let mut next = std::mem::take(&mut self.work.next);
         // The forces are kept once: the current ones go to `next`, where the first half reads
         // them and puts the weights in their place, the start of the new evaluation's sums (a
         // failed step re-derives the old ones in `recover`).
         next.swap_forces(&mut self.particles.state);
         let opts = HalfStepOptions { weights: Some(self.gravity), moved_from: self.list.moved_from() };
         let half = integrator::first_half_on(team, &self.particles, &mut next, dt, opts);
-        if half.fast && !self.fast_reported {
+        if half.fast && !self.work.fast_reported {
             self.report_fast_particle(&next);
         }
         // Walls move to their poses at t + dt; kept to restore if the step fails.
-        self.saved_poses.clear();
-        self.saved_poses.extend(self.walls.iter().map(|w| w.pose));
+        self.work.saved_poses.clear();
+        self.work.saved_poses.extend(self.walls.iter().map(|w| w.pose));
         for w in self.walls.iter_mut().filter(|w| !w.motion.is_static()) {
             w.pose = w.motion.advance(&w.pose, self.time, dt);
         }
@@ -265,7 +263,7 @@ impl Simulation {
         let mut bad = half.non_finite;
         let mut evaluated = None;
         if !bad {
-            lap.mark(&mut self.timings.integrate);
+            lap.mark(&mut self.work.timings.integrate);
             // The second half kick is applied in the force evaluation's per-particle pass.
             evaluated = Some(self.evaluate_forces(&mut next, dt, Some(dt), Some(half), team));
             lap = Lap::start();
@@ -276,23 +274,23 @@ impl Simulation {
             next.swap_forces(&mut self.particles.state);
         }
         if let Some(Err(e)) = evaluated {
-            self.next = next;
+            self.work.next = next;
             self.recover(team);
             return Err(e);
         }
-        lap.mark(&mut self.timings.integrate);
+        lap.mark(&mut self.work.timings.integrate);
         if let Some((k, quantity)) = bad.then(|| integrator::first_non_finite(&next)).flatten() {
-            self.next = next;
+            self.work.next = next;
             self.recover(team);
             return Err(DemError::Diverged { step: self.steps, time: self.time, particle: self.particles.id[k].0, quantity: quantity.into() });
         }
         std::mem::swap(&mut self.particles.state, &mut next);
-        self.next = next;
+        self.work.next = next;
         self.commit_contacts();
         self.steps += 1;
         self.time += dt;
-        self.timings.steps += 1;
-        lap.mark(&mut self.timings.other);
+        self.work.timings.steps += 1;
+        lap.mark(&mut self.work.timings.other);
         Ok(())
     }
 
@@ -302,13 +300,13 @@ impl Simulation {
     /// and histories are re-derived from them, which differs from the step's own evaluation by
     /// the half-step velocity the dashpots saw there). Nothing is booked in the energy ledger.
     pub(super) fn recover(&mut self, team: &Team) {
-        for (w, p) in self.walls.iter_mut().zip(&self.saved_poses) {
+        for (w, p) in self.walls.iter_mut().zip(&self.work.saved_poses) {
             w.pose = *p;
         }
         let mut state = std::mem::take(&mut self.particles.state);
         let ok = self.evaluate_forces(&mut state, 0.0, None, None, team).is_ok();
         self.particles.state = state;
-        self.pending_energy = None;
+        self.work.pending_energy = None;
         if ok {
             self.commit_contacts();
         }
@@ -321,9 +319,9 @@ impl Simulation {
         let Some(k) = (0..p.len()).find(|&k| (next.position[k] - p.state.position[k]).norm() > 0.5 * p.radius[k]) else {
             return;
         };
-        self.fast_reported = true;
+        self.work.fast_reported = true;
         let (v, r) = (next.velocity[k].norm(), p.radius[k]);
-        self.warnings.push(format!(
+        self.work.warnings.push(format!(
             "particle {} moves {:.3e} m in one step at t = {:.6} s, {:.2} of its radius (speed {:.3} m/s): more than half a radius per step \
              can carry it through a thin wall and makes overlaps explode. Something launched it, or dt is too large for this speed: \
              dt <= {:.3e} s keeps it under half a radius. (Reported once per simulation.)",
