@@ -145,7 +145,7 @@ fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, V
 /// A discrete element simulation of spheres.
 ///
 /// Its fields are the state a checkpoint saves ([`Simulation::save`]); what a step computes
-/// into and throws away is apart, in one [`Workspace`].
+/// into and throws away is apart, in one workspace that is never saved.
 #[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Simulation {
     dt: f64,
