@@ -61,7 +61,7 @@ def target_run(mu_r: float, mu_s: float, seed: int, scale: float, where: str) ->
     res = scene.run(progress=False)
     path.mkdir(parents=True, exist_ok=True)
     crit = res.criteria()
-    crit["particle_steps"] = res.n_particles * round(res.simulated_time_s / scene.kw["dt"])
+    crit["particle_steps"] = res.n_particles * round(res.simulated_time_s / scene.params.dt)
     (path / "criteria.json").write_text(json.dumps(crit, indent=2, default=float))
     return crit
 
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     from demcal.calibrate import calibrate
     from demcal.scenes import DrawDown
 
-    dt = DrawDown().kw["dt"]
+    dt = DrawDown().params.dt
     rows = []
     for ti in args.truths:
         mu_r, mu_s = TRUTHS[ti]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import argparse
 import sys
 import time
@@ -193,7 +195,7 @@ def _first_error(trials: Path) -> str:
     return "(no error recorded)"
 
 
-def demcal_errors():  # imported lazily so `demcal --version` stays instant
+def demcal_errors() -> ModuleType:  # imported lazily so `demcal --version` stays instant
     from demcal import errors
 
     return errors

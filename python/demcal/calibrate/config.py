@@ -43,7 +43,8 @@ def resolve_function(spec: str) -> Callable[..., dict[str, float]]:
         raise parameter_error("scene", spec, f"cannot import the scene function ({e}); use drawdown, lifting-cylinder or 'module:function'") from e
     if not callable(f):
         raise parameter_error("scene", spec, "is not callable")
-    return f
+    fn: Callable[..., dict[str, float]] = f
+    return fn
 
 
 def scene_keywords(scene: str) -> set[str] | None:

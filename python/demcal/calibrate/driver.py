@@ -120,7 +120,7 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
     live = _Live(cfg, progress)
     targets = cfg.targets
     criteria = tuple(cfg.columns())
-    running: dict[Future, TrialSpec] = {}
+    running: dict[Future[Trial], TrialSpec] = {}
     next_id = [table.next_id()]
 
     options = dict(cfg.scene_options)
@@ -172,9 +172,9 @@ def calibrate(config: str | os.PathLike[str] | dict[str, Any] | CalibrationConfi
         pending = [_tuple(cfg, s.params) for s in running.values() if s.kind != "replicate"]
         return propose(cfg, x, y, best, seen, n, pending=pending, noise=noise_estimate(table.trials, targets, cfg.names))
 
-    def record(f: Future, s: TrialSpec) -> Trial:
+    def record(f: Future[Trial], s: TrialSpec) -> Trial:
         try:
-            t = f.result()
+            t: Trial = f.result()
         except Exception as e:  # a worker died: recorded like a failed run
             t = Trial(s.trial, s.kind, s.seed, "failed", math.nan, dict(s.params), {}, f"{type(e).__name__}: {e}")
         m = misfit(t.criteria, targets) if t.ok else math.inf

@@ -108,13 +108,15 @@ def noise_estimate(trials: Sequence[Any], targets: Sequence[Target], names: Sequ
 def to_unit(x: np.ndarray, params: Sequence[Parameter]) -> np.ndarray:
     lo = np.array([p.min for p in params])
     hi = np.array([p.max for p in params])
-    return (np.atleast_2d(x) - lo) / (hi - lo)
+    out: np.ndarray = (np.atleast_2d(x) - lo) / (hi - lo)
+    return out
 
 
 def from_unit(u: np.ndarray, params: Sequence[Parameter]) -> np.ndarray:
     lo = np.array([p.min for p in params])
     hi = np.array([p.max for p in params])
-    return lo + np.atleast_2d(u) * (hi - lo)
+    out: np.ndarray = lo + np.atleast_2d(u) * (hi - lo)
+    return out
 
 
 def snap(x: np.ndarray, params: Sequence[Parameter]) -> tuple[float, ...]:
@@ -245,7 +247,8 @@ class Surrogate:
         w = np.array([t.weight for t in self.targets])
         y = mu[:, None, :] + sd[:, None, :] * draws[None, :, :]
         z = (y - t_mean) / t_std
-        return np.einsum("nsk,k->ns", z * z, w) / w.sum()
+        out: np.ndarray = np.einsum("nsk,k->ns", z * z, w) / w.sum()
+        return out
 
     def predicted_misfit(self, x: np.ndarray) -> np.ndarray:
         mu, _ = self.predict(x)
@@ -259,7 +262,8 @@ class Surrogate:
         t_mean = np.array([t.mean for t in self.targets])
         t_std = np.array([t.std for t in self.targets])
         d2 = (mu - t_mean) ** 2 / (t_std**2 + sd**2)
-        return np.sum(d2[:, self.modelled()], axis=1)
+        out: np.ndarray = np.sum(d2[:, self.modelled()], axis=1)
+        return out
 
     def acceptable(self, x: np.ndarray, level: float = 0.95) -> np.ndarray:
         """Points consistent with the targets within scatter plus noise: :meth:`consistency` below

@@ -60,7 +60,7 @@ class Trial:
     def ok(self) -> bool:
         return self.status == "ok" and all(math.isfinite(v) for v in self.criteria.values())
 
-    def key(self) -> tuple:
+    def key(self) -> tuple[tuple[tuple[str, float], ...], int]:
         """Identity of the run: the same parameters and seed are the same run."""
         return (tuple(sorted((k, round(v, 12)) for k, v in self.params.items())), self.seed)
 
@@ -107,6 +107,11 @@ def run_trial(spec: TrialSpec) -> Trial:
     return Trial(spec.trial, spec.kind, spec.seed, status, time.perf_counter() - t0, dict(spec.params), crit, error)
 
 
+def _number(s: str) -> float:
+    """A number of the table (empty or ``nan``: NaN)."""
+    return float(s) if s not in ("", "nan") else math.nan
+
+
 class TrialTable:
     """``trials.csv``: one row per finished trial, appended and synced as it finishes.
 
@@ -143,9 +148,8 @@ class TrialTable:
             if len(rows) != 1 or len(rows[0]) != len(header):
                 return None
             d = dict(zip(header, rows[0]))
-            num = lambda s: float(s) if s not in ("", "nan") else math.nan  # noqa: E731
-            return Trial(int(d["trial"]), d["kind"], int(d["seed"]), d["status"], num(d["wall_time_s"]),
-                         {p: float(d[p]) for p in self.params}, {c: num(d[c]) for c in self.criteria}, d["error"])
+            return Trial(int(d["trial"]), d["kind"], int(d["seed"]), d["status"], _number(d["wall_time_s"]),
+                         {p: float(d[p]) for p in self.params}, {c: _number(d[c]) for c in self.criteria}, d["error"])
         except (ValueError, KeyError, UnicodeDecodeError):
             return None
 

@@ -149,6 +149,40 @@ class DrawDownResult:
         return "\n".join(lines)
 
 
+
+@dataclass(frozen=True)
+class DrawDownParams:
+    """A draw-down's inputs once checked and resolved (the defaults filled in, the rig scaled):
+    what every phase of the scene reads. Frozen: a scene's parameters do not change under it."""
+
+    mu_r: float
+    mu_s: float
+    rolling: str
+    convention: str
+    mu_r_unit: str
+    mu_s_wall: float
+    mu_r_wall: float
+    eta_r: float
+    j_n: float
+    density: float
+    youngs_modulus: float
+    poisson_ratio: float
+    restitution: float
+    dt: float
+    scale: float
+    rig: dict[str, Any]
+    t_open: float | None
+    t_max: float
+    settle_time: float
+    seed: int
+    n_particles: int
+    fill: str
+    fill_speed: float
+    fill_mu_s: float
+    fill_mu_r: float
+    resettle_time: float
+    skin: float
+
 class DrawDown:
     """The draw-down scene on a rig; the material and the model are keywords."""
 
@@ -194,12 +228,14 @@ class DrawDown:
         mean_mass = psd.mean_volume() * density
         self.n_particles = self.rig.particle_count(psd.mean_volume(), mean_mass) if n_particles is None else int(n_particles)
         self.rig.check_fill(self.n_particles, psd.mean_volume(), where="n_particles" if n_particles is not None else "rig.fill")
-        self.kw: dict[str, Any] = dict(mu_r=mu_r, mu_s=mu_s, rolling=rolling, convention=convention, mu_r_unit=mu_r_unit, mu_s_wall=mu_s if mu_s_wall is None else mu_s_wall,
-                       mu_r_wall=mu_r if mu_r_wall is None else mu_r_wall, eta_r=eta_r, j_n=j_n, density=density,
-                       youngs_modulus=youngs_modulus, poisson_ratio=poisson_ratio, restitution=restitution, dt=dt, scale=scale,
-                       rig=self.rig.to_dict(), t_open=t_open, t_max=t_max, settle_time=settle_time, seed=seed, n_particles=self.n_particles,
-                       fill=fill, fill_speed=fill_speed, fill_mu_s=mu_s if fill_mu_s is None else fill_mu_s,
-                       fill_mu_r=mu_r if fill_mu_r is None else fill_mu_r, resettle_time=resettle_time, skin=skin)
+        self.params = DrawDownParams(
+            mu_r=float(mu_r), mu_s=float(mu_s), rolling=rolling, convention=convention, mu_r_unit=mu_r_unit,
+            mu_s_wall=float(mu_s if mu_s_wall is None else mu_s_wall), mu_r_wall=float(mu_r if mu_r_wall is None else mu_r_wall),
+            eta_r=float(eta_r), j_n=float(j_n), density=float(density), youngs_modulus=float(youngs_modulus), poisson_ratio=float(poisson_ratio),
+            restitution=float(restitution), dt=float(dt), scale=float(scale), rig=self.rig.to_dict(), t_open=None if t_open is None else float(t_open),
+            t_max=float(t_max), settle_time=float(settle_time), seed=int(seed), n_particles=self.n_particles, fill=fill, fill_speed=float(fill_speed),
+            fill_mu_s=float(mu_s if fill_mu_s is None else fill_mu_s), fill_mu_r=float(mu_r if fill_mu_r is None else fill_mu_r),
+            resettle_time=float(resettle_time), skin=float(skin))
         # Walls whose friction is not given follow the particles' (in the fill too).
         self._wall_follows = (mu_s_wall is None, mu_r_wall is None)
         self.bed_cache = BedCache(bed_cache) if bed_cache is not None else None
@@ -209,7 +245,7 @@ class DrawDown:
         self.keep_pair_forces = bool(keep_pair_forces)
         #: The rolling models of the test (particle-particle, particle-wall).
         self.rolling_model = self._model(rolling, mu_r)
-        self.rolling_model_wall = self._model(rolling, self.kw["mu_r_wall"])
+        self.rolling_model_wall = self._model(rolling, self.params.mu_r_wall)
         self.sim: Simulation | None = None
         self.walls: dict[str, int] = {}
         self.material, self.steel = 0, 1
@@ -218,39 +254,39 @@ class DrawDown:
         if key == "none":
             return None
         params: dict[str, Any] = {"mu_r": mu_r}
-        unit = self.kw["mu_r_unit"]
+        unit = self.params.mu_r_unit
         if key == "B":  # B's mu_r is in s/m, or s as a length: the convention's reading in B's units
             unit = {"1": "s/m", "m": "s"}.get(unit, unit)
         if unit not in ("1", "s/m"):
             params["mu_r_unit"] = unit
         if key in ("C", "C-modified"):
-            params.update(eta_r=self.kw["eta_r"], j_n=self.kw["j_n"])
+            params.update(eta_r=self.params.eta_r, j_n=self.params.j_n)
         return demcal.rolling.model(key, **params)
 
     # ---- building -------------------------------------------------------------------------
     def friction(self, phase: str = "test") -> dict[str, float]:
         """The friction of a phase: ``fill`` (the bed's fill and settle) or ``test`` (the rest)."""
-        k = self.kw
+        k = self.params
         if phase == "test":
-            return {"mu_s": k["mu_s"], "mu_r": k["mu_r"], "mu_s_wall": k["mu_s_wall"], "mu_r_wall": k["mu_r_wall"]}
-        return {"mu_s": k["fill_mu_s"], "mu_r": k["fill_mu_r"],
-                "mu_s_wall": k["fill_mu_s"] if self._wall_follows[0] else k["mu_s_wall"],
-                "mu_r_wall": k["fill_mu_r"] if self._wall_follows[1] else k["mu_r_wall"]}
+            return {"mu_s": k.mu_s, "mu_r": k.mu_r, "mu_s_wall": k.mu_s_wall, "mu_r_wall": k.mu_r_wall}
+        return {"mu_s": k.fill_mu_s, "mu_r": k.fill_mu_r,
+                "mu_s_wall": k.fill_mu_s if self._wall_follows[0] else k.mu_s_wall,
+                "mu_r_wall": k.fill_mu_r if self._wall_follows[1] else k.mu_r_wall}
 
     def _set_friction(self, f: dict[str, float]) -> None:
         assert self.sim is not None
-        k = self.kw
+        k = self.params
         pel, steel = self.material, self.steel
-        self.sim.set_interaction(pel, pel, restitution=k["restitution"], sliding_friction=f["mu_s"], rolling=self._model(k["rolling"], f["mu_r"]))
-        self.sim.set_interaction(pel, steel, restitution=k["restitution"], sliding_friction=f["mu_s_wall"],
-                                 rolling=self._model(k["rolling"], f["mu_r_wall"]))
+        self.sim.set_interaction(pel, pel, restitution=k.restitution, sliding_friction=f["mu_s"], rolling=self._model(k.rolling, f["mu_r"]))
+        self.sim.set_interaction(pel, steel, restitution=k.restitution, sliding_friction=f["mu_s_wall"],
+                                 rolling=self._model(k.rolling, f["mu_r_wall"]))
 
     def bed_inputs(self) -> dict[str, Any]:
         """Everything the filled, settled bed depends on (the bed cache's key data)."""
-        k = self.kw
+        k = self.params
         keys = ("rig", "n_particles", "seed", "density", "youngs_modulus", "poisson_ratio", "restitution", "dt", "rolling", "mu_r_unit",
                 "eta_r", "j_n", "fill", "fill_speed", "settle_time", "t_open", "skin")
-        out: dict[str, Any] = {n: k[n] for n in keys}
+        out: dict[str, Any] = {n: getattr(k, n) for n in keys}
         out["friction"] = self.friction("fill")
         out["psd"] = {"diameters": list(self.psd.diameters), "number_fractions": list(self.psd.number_fractions), "spread": self.psd.spread}
         return out
@@ -258,14 +294,14 @@ class DrawDown:
     def build(self, phase: str = "test") -> Simulation:
         """The simulation with the rig's walls, the flap closed (its motion set at opening), and
         the friction of `phase` (:meth:`friction`)."""
-        k = self.kw
-        sim = Simulation(k["dt"], threads=self.threads)
+        k = self.params
+        sim = Simulation(k.dt, threads=self.threads)
         sim.keep_pair_forces = self.keep_pair_forces
         # The falling stream moves 0.3-0.6 mm a step: the engine's default skin (0.2 of the
         # smallest radius) rebuilt the list every second step here; 0.5 runs the seed-sized
         # discharge 1.3x faster (docs/drawdown.md, "Speed").
-        sim.skin = k["skin"]
-        pel = sim.add_material(density=k["density"], youngs_modulus=k["youngs_modulus"], poisson_ratio=k["poisson_ratio"])
+        sim.skin = k.skin
+        pel = sim.add_material(density=k.density, youngs_modulus=k.youngs_modulus, poisson_ratio=k.poisson_ratio)
         steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
         self.sim, self.material, self.steel = sim, pel, steel
         self._set_friction(self.friction(phase))
@@ -288,14 +324,14 @@ class DrawDown:
     # ---- running ----------------------------------------------------------------------------
     def run(self, progress: bool = True, vtk: Any = None, vtk_every: float = 0.5) -> DrawDownResult:
         """Fills, settles, opens the flap, runs until still (or t_max) and measures."""
-        k = self.kw
+        k = self.params
         rig = self.rig
         t_wall = time.perf_counter()
         bar = None
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=round(k["t_max"], 2), unit="s", desc="draw-down (simulated s)", bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
+            bar = tqdm(total=round(k.t_max, 2), unit="s", desc="draw-down (simulated s)", bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
         last_frame = [-math.inf]
         max_overlap = [0.0]
 
@@ -303,7 +339,7 @@ class DrawDown:
             sim = self.sim
             assert sim is not None
             if bar is not None:
-                bar.n = min(sim.time, k["t_max"])
+                bar.n = min(sim.time, k.t_max)
                 bar.refresh()
             c = sim.contacts()
             if len(c["overlap"]):
@@ -321,14 +357,14 @@ class DrawDown:
         if self.friction("fill") != self.friction("test"):
             # The bed was filled with other friction (a cached bed's): the trial's, then a short settle.
             self._set_friction(self.friction("test"))
-            until = k["resettle_time"] if k["t_open"] is None else min(k["resettle_time"], max(0.0, k["t_open"] - sim.time))
+            until = k.resettle_time if k.t_open is None else min(k.resettle_time, max(0.0, k.t_open - sim.time))
             if until > 0:
                 settled = settle(sim, until, on_check=tick) and settled
-        t_open = k["t_open"] if k["t_open"] is not None else sim.time
-        if k["t_open"] is None:
+        t_open = k.t_open if k.t_open is not None else sim.time
+        if k.t_open is None:
             self._open(t_open)
-        if t_open >= k["t_max"]:
-            raise _error("t_max", k["t_max"], f"filling and settling took {t_open:.2f} s: raise t_max")
+        if t_open >= k.t_max:
+            raise _error("t_max", k.t_max, f"filling and settling took {t_open:.2f} s: raise t_max")
         masses = sim.masses
         wall_open, steps_open = time.perf_counter(), sim.steps
         inserted = float(masses.sum())
@@ -337,8 +373,8 @@ class DrawDown:
         falling: list[tuple[float, float]] = []
         still_since = None
         last_mass = -1.0
-        while sim.time < k["t_max"] - 0.5 * k["dt"]:
-            sim.run(min(0.05, k["t_max"] - sim.time))
+        while sim.time < k.t_max - 0.5 * k.dt:
+            sim.run(min(0.05, k.t_max - sim.time))
             tick()
             if sim.time < t_open:
                 continue
@@ -365,7 +401,7 @@ class DrawDown:
         steps = sim.steps - steps0
         res = self._measure(sim, series, falling, inserted, wall, steps, max_overlap[0], settled, t_open)
         res.fill_time_s, res.bed_from_cache = fill_time, from_cache
-        if sim.steps > steps_open and k["t_open"] is None:
+        if sim.steps > steps_open and k.t_open is None:
             res.discharge_particle_steps_per_s = discharge
         return res
 
@@ -391,23 +427,23 @@ class DrawDown:
 
     def _fill(self, tick: Any) -> tuple[Simulation, bool]:
         """Builds the rig with the fill's friction, fills the upper box and lets it settle."""
-        k = self.kw
+        k = self.params
         rig = self.rig
         sim = self.build("fill")
-        diameters = self.psd.sample(self.n_particles, seed=k["seed"])
+        diameters = self.psd.sample(self.n_particles, seed=k.seed)
         wu, du, zf = rig.upper.width / 2, rig.upper.depth / 2, rig.plate_top
-        if k["t_open"] is not None:
-            self._open(k["t_open"])
+        if k.t_open is not None:
+            self._open(k.t_open)
         lo, hi = (-wu, -du, zf), (wu, du, zf + rig.upper.height)
-        if k["fill"] == "pour":
-            pour_fill(sim, diameters, self.material, lo, hi, seed=k["seed"], speed=k["fill_speed"], on_layer=tick)
+        if k.fill == "pour":
+            pour_fill(sim, diameters, self.material, lo, hi, seed=k.seed, speed=k.fill_speed, on_layer=tick)
         else:
-            rain_fill(sim, diameters, self.material, lo, hi, seed=k["seed"], on_batch=tick)
-        return sim, settle(sim, k["settle_time"], on_check=tick)
+            rain_fill(sim, diameters, self.material, lo, hi, seed=k.seed, on_batch=tick)
+        return sim, settle(sim, k.settle_time, on_check=tick)
 
     def _measure(self, sim: Simulation, series: list[tuple[float, float]], falling: list[tuple[float, float]], inserted: float,
                  wall: float, steps: int, max_overlap: float, settled: bool, t_open: float) -> DrawDownResult:
-        k = self.kw
+        k = self.params
         rig = self.rig
         pos, rad, m = sim.positions, sim.radii, sim.masses
         z_out = rig.plate_bottom
@@ -450,13 +486,13 @@ class DrawDown:
                 notes.append(f"{prof.strays} stray particle(s) left out of the {where} surface")
         t, mm = np.array([s[0] for s in series]), np.array([s[1] for s in series])
         rate, _, r2 = measure.flow_rate(t, mm)
-        two = mass_after(t, mm, 2.0, stopped=sim.time < k["t_max"] - 0.5 * k["dt"])
+        two = mass_after(t, mm, 2.0, stopped=sim.time < k.t_max - 0.5 * k.dt)
         tf, mf = np.array([s[0] for s in falling]), np.array([s[1] for s in falling])
         early = tf <= 2.0 + 1e-9
         falling_mass = float(mf[early].mean()) if early.any() else math.nan
         if max_overlap > 0.05:
             notes.append(f"largest overlap {100 * max_overlap:.1f} % of a radius: the particles are too soft for this load "
-                         "(E = {:.3g} Pa); results may depend on stiffness".format(k["youngs_modulus"]))
+                         "(E = {:.3g} Pa); results may depend on stiffness".format(k.youngs_modulus))
         if not settled:
             notes.append("the filled bed had not come to rest when the flap opened")
         if lost > 0:
@@ -471,7 +507,7 @@ class DrawDown:
             mass_upper_kg=m_upper, mass_lost_kg=lost, mass_inserted_kg=inserted, settled=settled, t_open_s=t_open,
             beta_geometry_bound=bool(bound["left"] or bound["right"]), beta_bound_left=bool(bound["left"]), beta_bound_right=bool(bound["right"]),
             mdot_2s_kg_s=two / 2.0 if math.isfinite(two) else math.nan, falling_mass_kg=falling_mass,
-            flanks=flanks, mass_flow=series, params=dict(k), warnings=notes)
+            flanks=flanks, mass_flow=series, params=asdict(k), warnings=notes)
 
     # ---- output -------------------------------------------------------------------------
     def write(self, result: DrawDownResult, out: str | Path) -> None:

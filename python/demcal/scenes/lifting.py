@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -63,6 +63,28 @@ def tube(radius: float, height: float, n: int = 48) -> tuple[np.ndarray, np.ndar
     return v, np.array(t)
 
 
+
+@dataclass(frozen=True)
+class LiftingCylinderParams:
+    """A lifting-cylinder scene's checked inputs: what its run reads. Frozen."""
+
+    mu_r: float
+    mu_s: float
+    rolling: str
+    n_particles: int
+    density: float
+    youngs_modulus: float
+    poisson_ratio: float
+    restitution: float
+    dt: float
+    cylinder_radius: float
+    cylinder_height: float
+    lift_speed: float
+    sectors: int
+    t_max: float
+    settle_time: float
+    seed: int
+
 class LiftingCylinder:
     """The lifting-cylinder scene; geometry, material and model are keywords."""
 
@@ -87,9 +109,11 @@ class LiftingCylinder:
         capacity = 0.58 * math.pi * cylinder_radius**2 * cylinder_height / psd.mean_volume()
         if not 1 <= n_particles <= capacity:
             raise _error("n_particles", n_particles, f"must lie in 1..{int(capacity)} (what the cylinder holds at a packing of 0.58)")
-        self.kw: dict[str, Any] = dict(mu_r=mu_r, mu_s=mu_s, rolling=rolling, n_particles=n_particles, density=density, youngs_modulus=youngs_modulus,
-                       poisson_ratio=poisson_ratio, restitution=restitution, dt=dt, cylinder_radius=cylinder_radius,
-                       cylinder_height=cylinder_height, lift_speed=lift_speed, sectors=sectors, t_max=t_max, settle_time=settle_time, seed=seed)
+        self.params = LiftingCylinderParams(
+            mu_r=float(mu_r), mu_s=float(mu_s), rolling=rolling, n_particles=int(n_particles), density=float(density),
+            youngs_modulus=float(youngs_modulus), poisson_ratio=float(poisson_ratio), restitution=float(restitution), dt=float(dt),
+            cylinder_radius=float(cylinder_radius), cylinder_height=float(cylinder_height), lift_speed=float(lift_speed), sectors=int(sectors),
+            t_max=float(t_max), settle_time=float(settle_time), seed=int(seed))
         self.psd = psd
         self.threads = threads
         self.sim: Simulation | None = None
@@ -99,16 +123,16 @@ class LiftingCylinder:
         the current state of the scene's simulation (after `run`)."""
         if self.sim is None:
             raise RuntimeError("heap_angles() needs a run() first")
-        sim, k = self.sim, self.kw
+        sim, k = self.sim, self.params
         pos, rad = sim.positions, sim.radii
         dmax = 2.0 * float(rad.max())
         ang = np.arctan2(pos[:, 1], pos[:, 0])
         r = np.hypot(pos[:, 0], pos[:, 1])
         dmed = self.psd.quantile(0.5, by="number")
         angles, r2s, notes = [], [], []
-        for s in range(k["sectors"]):
-            lo = -np.pi + 2 * np.pi * s / k["sectors"]
-            sel = (ang >= lo) & (ang < lo + 2 * np.pi / k["sectors"])
+        for s in range(k.sectors):
+            lo = -np.pi + 2 * np.pi * s / k.sectors
+            sel = (ang >= lo) & (ang < lo + 2 * np.pi / k.sectors)
             prof = measure.surface_profile(np.column_stack([r, np.zeros_like(r), pos[:, 2]]), rad, dmed, (0.0, float(r.max()) + dmax), sel)
             # A heap seen along r: a single falling flank from the axis outwards.
             mirrored = measure.Profile(np.concatenate([-prof.x[::-1], prof.x]), np.concatenate([prof.z[::-1], prof.z]))
@@ -120,32 +144,32 @@ class LiftingCylinder:
         return angles, r2s, notes
 
     def run(self, progress: bool = True) -> HeapTestResult:
-        k = self.kw
-        sim = Simulation(k["dt"], threads=self.threads)
+        k = self.params
+        sim = Simulation(k.dt, threads=self.threads)
         self.sim = sim
-        pel = sim.add_material(density=k["density"], youngs_modulus=k["youngs_modulus"], poisson_ratio=k["poisson_ratio"])
+        pel = sim.add_material(density=k.density, youngs_modulus=k.youngs_modulus, poisson_ratio=k.poisson_ratio)
         steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
-        model = None if k["rolling"] == "none" else demcal.rolling.model(k["rolling"], mu_r=k["mu_r"])
+        model = None if k.rolling == "none" else demcal.rolling.model(k.rolling, mu_r=k.mu_r)
         for b in (pel, steel):
-            sim.set_interaction(pel, b, restitution=k["restitution"], sliding_friction=k["mu_s"], rolling=model)
+            sim.set_interaction(pel, b, restitution=k.restitution, sliding_friction=k.mu_s, rolling=model)
         sim.add_plane((0, 0, 0), (0, 0, 1), material=steel)
-        rc, hc = k["cylinder_radius"], k["cylinder_height"]
+        rc, hc = k.cylinder_radius, k.cylinder_height
         v, t = tube(rc, 2 * hc)
         cyl = sim.add_mesh(v, t, material=steel)
-        d = self.psd.sample(k["n_particles"], seed=k["seed"])
+        d = self.psd.sample(k.n_particles, seed=k.seed)
         dmax = float(d.max())
         t0 = time.perf_counter()
-        rain_fill(sim, d, pel, (-rc, -rc, 0.0), (rc, rc, hc), seed=k["seed"], keep=lambda x, y: np.hypot(x, y) < rc - 0.55 * dmax)
-        settle(sim, k["settle_time"])
+        rain_fill(sim, d, pel, (-rc, -rc, 0.0), (rc, rc, hc), seed=k.seed, keep=lambda x, y: np.hypot(x, y) < rc - 0.55 * dmax)
+        settle(sim, k.settle_time)
         top = float((sim.positions[:, 2] + sim.radii).max())
-        lift_time = (top + dmax) / k["lift_speed"]
-        if sim.time + lift_time > k["t_max"]:
-            need = sim.time + lift_time + k["settle_time"]
-            raise _error("t_max", k["t_max"], f"must leave time to lift the cylinder: the fill and settling took {sim.time:.2f} s simulated "
+        lift_time = (top + dmax) / k.lift_speed
+        if sim.time + lift_time > k.t_max:
+            need = sim.time + lift_time + k.settle_time
+            raise _error("t_max", k.t_max, f"must leave time to lift the cylinder: the fill and settling took {sim.time:.2f} s simulated "
                          f"and the lift takes {lift_time:.2f} s (give about {math.ceil(need)} or more)")
-        sim.set_wall_motion(cyl, demcal.motion.Translate((0, 0, k["lift_speed"]), start=sim.time, stop=sim.time + lift_time))
-        sim.run(min(lift_time, k["t_max"] - sim.time))
-        settled = settle(sim, max(0.0, k["t_max"] - sim.time))
+        sim.set_wall_motion(cyl, demcal.motion.Translate((0, 0, k.lift_speed), start=sim.time, stop=sim.time + lift_time))
+        sim.run(min(lift_time, k.t_max - sim.time))
+        settled = settle(sim, max(0.0, k.t_max - sim.time))
         wall = time.perf_counter() - t0
         notes = [] if settled else ["the heap had not come to rest by t_max"]
         angles, r2s, fit_notes = self.heap_angles()
@@ -159,4 +183,4 @@ class LiftingCylinder:
             warnings.warn(n, RuntimeWarning, stacklevel=2)
         a = np.array(angles)
         return HeapTestResult(float(np.nanmean(a)), float(np.nanstd(a)), angles, r2s, float((pos[:, 2] + rad).max()), sim.n_particles,
-                              sim.time, wall, sim.n_particles * sim.steps / wall if wall > 0 else math.nan, ov, dict(k), notes)
+                              sim.time, wall, sim.n_particles * sim.steps / wall if wall > 0 else math.nan, ov, asdict(k), notes)
