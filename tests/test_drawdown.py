@@ -98,7 +98,7 @@ def test_lifting_cylinder_heap_small(tmp_path):
 
     warnings.simplefilter("ignore")
     r = LiftingCylinder(n_particles=400, cylinder_radius=0.06, cylinder_height=0.3, lift_speed=0.1, t_max=6.0,
-                        settle_time=0.5, seed=1, mu_r=0.05, rolling="C", threads=2).run(progress=False)
+                        settle_time=0.5, seed=1, mu_r=0.05, rolling="C", convention="per-radius", threads=2).run(progress=False)
     assert r.n_particles == 400
     assert len(r.sector_angles_deg) == 8
     assert np.isfinite(r.angle_deg) and 0.0 < r.angle_deg < 60.0, r.sector_angles_deg
@@ -106,6 +106,23 @@ def test_lifting_cylinder_heap_small(tmp_path):
     with pytest.raises(demcal.ParameterError) as e:
         LiftingCylinder(n_particles=10**6)
     assert e.value.parameter == "n_particles"
+    with pytest.raises(demcal.ParameterError) as e:
+        LiftingCylinder(convention="per-length")
+    assert e.value.parameter == "convention"
+
+
+def test_the_lifting_cylinder_reads_mu_r_as_the_draw_down_does():
+    """Both scenes build their rolling model through demcal.scenes.conventions: the seed's
+    0.0007 is a length in both (the lifting cylinder read it per radius before, and its quick
+    heap came out flat, 0.03 deg)."""
+    from demcal.scenes import DrawDown, LiftingCylinder
+    from demcal.scenes.conventions import rolling_model
+
+    for conv, unit in (("seed", "m"), ("per-radius", "1")):
+        lc, dd = LiftingCylinder(convention=conv), DrawDown(convention=conv, quick=True)
+        assert lc.params.mu_r_unit == dd.params.mu_r_unit == unit
+    assert repr(DrawDown(quick=True).rolling_model) == repr(rolling_model("C-modified", 0.0007, "m", 0.3, 0.4))
+    assert "mu_r_unit" in repr(rolling_model("C-modified", 0.0007, "m", 0.3, 0.4))
 
 
 def test_cli_heap_writes_its_criteria(tmp_path):
@@ -116,3 +133,20 @@ def test_cli_heap_writes_its_criteria(tmp_path):
     crit = json.loads((out / "criteria.json").read_text())
     assert crit["n_particles"] == 300 and len(crit["sector_angles_deg"]) == 8
     assert "heap angle" in res.stdout
+    assert (out / "lifting-cylinder.png").stat().st_size > 10_000
+    pvd = (out / "vtk" / "particles.pvd").read_text()
+    assert pvd.count("<DataSet") >= 3 and (out / "vtk" / "walls_00000.vtp").exists()
+
+
+def test_the_quick_lifting_cylinder_forms_a_heap():
+    """The quick scene's heap (1 500 pellets, the seed's material and conventions, seed 0): an
+    angle of at least 15 deg, fitted with R^2 >= 0.8 on at least 6 of its 8 sectors (issue 24;
+    measured 19.6 deg and 8 of 8)."""
+    from demcal.scenes import LiftingCylinder
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = LiftingCylinder(quick=True, threads=2).run(progress=False)
+    good = sum(q >= 0.8 for q in r.sector_r2)
+    assert r.n_particles == 1500
+    assert r.angle_deg >= 15.0 and good >= 6, (r.angle_deg, r.sector_r2)

@@ -134,16 +134,26 @@ def _lifting_cylinder(args: argparse.Namespace) -> int:
 
     from demcal.scenes import LiftingCylinder
 
+    from demcal.scenes.pictures import lifting_cylinder_picture
+    from demcal.vtk import VtkWriter
+
     kw = _scene_options(args, "lifting-cylinder", _LIFTING_FLAGS)
     out = _out_folder(args.out)
+    if not args.vtk_every > 0:
+        raise CliError(f"--vtk-every {args.vtk_every}: must be > 0 (simulated seconds between frames)")
     warnings.simplefilter("ignore", demcal_errors().TimeStepWarning)
-    result = LiftingCylinder(**kw).run(progress=not args.no_progress)
+    scene = LiftingCylinder(**kw)
+    vtk = VtkWriter(out / "vtk") if not args.no_vtk else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the notes are printed once, below
+        result = scene.run(progress=not args.no_progress, vtk=vtk, vtk_every=args.vtk_every)
     out.mkdir(parents=True, exist_ok=True)
     (out / "criteria.json").write_text(json.dumps(result.criteria(), indent=2, default=float))
+    picture = lifting_cylinder_picture(scene, result, out)
     print(result.table())
     for w in dict.fromkeys(result.warnings):
         print(f"note: {w}")
-    print(f"wrote {out / 'criteria.json'}")
+    print(f"wrote {out / 'criteria.json'}, {picture}" + (f", {out / 'vtk' / 'particles.pvd'}" if vtk else ""))
     return 0
 
 
@@ -242,8 +252,10 @@ def main(argv: list[str] | None = None) -> int:
     d.set_defaults(func=_drawdown)
     h = sub.add_parser("lifting-cylinder", aliases=["heap"], parents=[scene_common],
                        help="run the lifting-cylinder test and measure the heap angle all around ('heap' is the old name)")
-    h.add_argument("--quick", action="store_true", help="800 particles")
+    h.add_argument("--quick", action="store_true", help="1500 particles, the smallest heap that forms in the default cylinder")
     h.add_argument("--out", default="out/lifting-cylinder", help="output folder (default out/lifting-cylinder)")
+    h.add_argument("--no-vtk", action="store_true", help="skip the ParaView output")
+    h.add_argument("--vtk-every", type=float, default=0.5, help="simulated seconds between ParaView frames (default 0.5)")
     h.set_defaults(func=_lifting_cylinder)
     c = sub.add_parser("calibrate", help="find contact parameters (e.g. mu_r, mu_s) that match lab criteria (docs/calibration.md)")
     c.add_argument("--config", required=True, help="YAML config: scene, parameters, targets, budget, executor")

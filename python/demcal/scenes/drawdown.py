@@ -39,6 +39,7 @@ from demcal._core import Simulation
 from demcal.errors import parameter_error as _error
 from demcal.psd import PSD, SEED_PELLETS
 from demcal.scenes.bed_cache import BedCache
+from demcal.scenes.conventions import CONVENTIONS, mu_r_unit_of, rolling_model
 from demcal.scenes.fill import pour_fill, rain_fill, settle
 from demcal.scenes.rig import Rig
 
@@ -52,7 +53,6 @@ FILLS = ("rain", "pour")
 #: ``seed`` (the default), μ_r as a length (the cap μ_r F_N, so the seed's 0.0007 is 0.7 mm), the
 #: reading whose runs come closest to the seed's Table 3; ``per-radius``, μ_r dimensionless (the
 #: cap μ_r R F_N, demcal's reading before the study).
-CONVENTIONS: dict[str, dict[str, Any]] = {"seed": {"mu_r_unit": "m"}, "per-radius": {"mu_r_unit": "1"}}
 
 SEED_PARTICLES = 32370
 
@@ -217,10 +217,7 @@ class DrawDown:
                 raise _error(name, w, "must be finite and >= 0")
         if fill not in FILLS:
             raise _error("fill", fill, f"valid: {', '.join(FILLS)}")
-        if convention not in CONVENTIONS:
-            raise _error("convention", convention, f"valid: {', '.join(CONVENTIONS)}")
-        if mu_r_unit is None:
-            mu_r_unit = CONVENTIONS[convention]["mu_r_unit"]
+        mu_r_unit = mu_r_unit_of(convention, mu_r_unit)
         base = Rig.from_dict(rig)
         self.rig = base.scaled(scale).check()
         if t_open is not None and t_open >= t_max:
@@ -251,17 +248,7 @@ class DrawDown:
         self.material, self.steel = 0, 1
 
     def _model(self, key: str, mu_r: float) -> Any:
-        if key == "none":
-            return None
-        params: dict[str, Any] = {"mu_r": mu_r}
-        unit = self.params.mu_r_unit
-        if key == "B":  # B's mu_r is in s/m, or s as a length: the convention's reading in B's units
-            unit = {"1": "s/m", "m": "s"}.get(unit, unit)
-        if unit not in ("1", "s/m"):
-            params["mu_r_unit"] = unit
-        if key in ("C", "C-modified"):
-            params.update(eta_r=self.params.eta_r, j_n=self.params.j_n)
-        return demcal.rolling.model(key, **params)
+        return rolling_model(key, mu_r, self.params.mu_r_unit, self.params.eta_r, self.params.j_n)
 
     # ---- building -------------------------------------------------------------------------
     def friction(self, phase: str = "test") -> dict[str, float]:

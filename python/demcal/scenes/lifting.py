@@ -4,6 +4,9 @@ the particles slump into a conical heap, whose angle is measured all around.
 The tube is a triangle mesh (open at both ends) that rises at ``lift_speed`` once the fill has
 settled. The heap angle is fitted per angular sector (z + R against the distance from the axis,
 15–85 % of the heap height), and reported as the mean and spread over the sectors.
+
+μ_r is read as the draw-down reads it (``convention``, default ``seed``: a length, m; see
+:mod:`demcal.scenes.conventions`), so the two scenes of one material take the same numbers.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import demcal
 from demcal import measure
 from demcal._core import Simulation
 from demcal.errors import parameter_error as _error
+from demcal.scenes.conventions import mu_r_unit_of, rolling_model
 from demcal.psd import PSD, SEED_PELLETS
 from demcal.scenes.fill import rain_fill, settle
 
@@ -71,6 +75,9 @@ class LiftingCylinderParams:
     mu_r: float
     mu_s: float
     rolling: str
+    mu_r_unit: str
+    eta_r: float
+    j_n: float
     n_particles: int
     density: float
     youngs_modulus: float
@@ -88,12 +95,15 @@ class LiftingCylinderParams:
 class LiftingCylinder:
     """The lifting-cylinder scene; geometry, material and model are keywords."""
 
-    #: The settings of ``demcal lifting-cylinder --quick`` (and of ``quick: true`` in a calibration).
-    QUICK = dict(n_particles=800)
+    #: The settings of ``demcal lifting-cylinder --quick`` (and of ``quick: true`` in a calibration):
+    #: the smallest heap that forms in the default cylinder (1 500 pellets, seeds 0-3: 18.5-19.6°
+    #: with R² >= 0.8 on 6-8 of 8 sectors; 800 gave 11.9° and no sector fit, 1 200 16-18° with 4-6).
+    QUICK = dict(n_particles=1500)
     #: What :meth:`HeapTestResult.criteria` reports that a calibration can target or record.
     CRITERIA = ("angle_deg", "angle_spread_deg", "height_m", "max_overlap_ratio", "simulated_time_s")
 
-    def __init__(self, *, mu_r: float = 0.0007, mu_s: float = 0.75, rolling: str = "C-modified", psd: PSD = SEED_PELLETS,
+    def __init__(self, *, mu_r: float = 0.0007, mu_s: float = 0.75, rolling: str = "C-modified", convention: str = "seed",
+                 mu_r_unit: str | None = None, eta_r: float = 0.3, j_n: float = 0.4, psd: PSD = SEED_PELLETS,
                  n_particles: int = 2000, density: float = 7860.0, youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25,
                  restitution: float = 0.75, dt: float = 1.7e-4, cylinder_radius: float = 0.1, cylinder_height: float = 0.4,
                  lift_speed: float = 0.05, sectors: int = 8, t_max: float = 20.0, settle_time: float = 2.0, seed: int = 0,
@@ -110,7 +120,8 @@ class LiftingCylinder:
         if not 1 <= n_particles <= capacity:
             raise _error("n_particles", n_particles, f"must lie in 1..{int(capacity)} (what the cylinder holds at a packing of 0.58)")
         self.params = LiftingCylinderParams(
-            mu_r=float(mu_r), mu_s=float(mu_s), rolling=rolling, n_particles=int(n_particles), density=float(density),
+            mu_r=float(mu_r), mu_s=float(mu_s), rolling=rolling, mu_r_unit=mu_r_unit_of(convention, mu_r_unit), eta_r=float(eta_r), j_n=float(j_n),
+            n_particles=int(n_particles), density=float(density),
             youngs_modulus=float(youngs_modulus), poisson_ratio=float(poisson_ratio), restitution=float(restitution), dt=float(dt),
             cylinder_radius=float(cylinder_radius), cylinder_height=float(cylinder_height), lift_speed=float(lift_speed), sectors=int(sectors),
             t_max=float(t_max), settle_time=float(settle_time), seed=int(seed))
@@ -143,13 +154,23 @@ class LiftingCylinder:
                 notes.append(f"sector {s}: poor fit ({right.n_points} points, R² = {right.r2:.2f})")
         return angles, r2s, notes
 
-    def run(self, progress: bool = True) -> HeapTestResult:
+    def run(self, progress: bool = True, vtk: Any = None, vtk_every: float = 0.5) -> HeapTestResult:
+        """Fills, lifts and measures. `vtk` (a :class:`demcal.vtk.VtkWriter`) gets a frame when
+        the fill has settled, every `vtk_every` simulated seconds of the lift and the settling
+        after it, and at the end."""
         k = self.params
+        last = [-math.inf]
+
+        def frame(force: bool = False) -> None:
+            if vtk is not None and (force or sim.time - last[0] >= vtk_every - 1e-9):
+                vtk.write(sim)
+                last[0] = sim.time
+
         sim = Simulation(k.dt, threads=self.threads)
         self.sim = sim
         pel = sim.add_material(density=k.density, youngs_modulus=k.youngs_modulus, poisson_ratio=k.poisson_ratio)
         steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
-        model = None if k.rolling == "none" else demcal.rolling.model(k.rolling, mu_r=k.mu_r)
+        model = rolling_model(k.rolling, k.mu_r, k.mu_r_unit, k.eta_r, k.j_n)
         for b in (pel, steel):
             sim.set_interaction(pel, b, restitution=k.restitution, sliding_friction=k.mu_s, rolling=model)
         sim.add_plane((0, 0, 0), (0, 0, 1), material=steel)
@@ -167,9 +188,14 @@ class LiftingCylinder:
             need = sim.time + lift_time + k.settle_time
             raise _error("t_max", k.t_max, f"must leave time to lift the cylinder: the fill and settling took {sim.time:.2f} s simulated "
                          f"and the lift takes {lift_time:.2f} s (give about {math.ceil(need)} or more)")
+        frame(force=True)
         sim.set_wall_motion(cyl, demcal.motion.Translate((0, 0, k.lift_speed), start=sim.time, stop=sim.time + lift_time))
-        sim.run(min(lift_time, k.t_max - sim.time))
-        settled = settle(sim, max(0.0, k.t_max - sim.time))
+        lift_end = sim.time + min(lift_time, k.t_max - sim.time)
+        while sim.time < lift_end - 0.5 * k.dt:
+            sim.run(min(vtk_every if vtk is not None else lift_end - sim.time, lift_end - sim.time))
+            frame()
+        settled = settle(sim, max(0.0, k.t_max - sim.time), on_check=frame)
+        frame(force=True)
         wall = time.perf_counter() - t0
         notes = [] if settled else ["the heap had not come to rest by t_max"]
         angles, r2s, fit_notes = self.heap_angles()

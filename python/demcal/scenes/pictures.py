@@ -1,5 +1,7 @@
-"""Pictures of a draw-down run, like the seed's Figure 9: a side view of both boxes with the
-fitted flank lines and their angles, and the discharged-mass curve with the fitted flow rate."""
+"""Pictures of a run: the draw-down like the seed's Figure 9 (a side view of both boxes with the
+fitted flank lines and their angles, and the discharged-mass curve with the fitted flow rate),
+and the lifting cylinder's heap (a section through its axis with the mean angle, and the angle
+of each sector with its fit's R²)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["drawdown_pictures"]
+__all__ = ["drawdown_pictures", "lifting_cylinder_picture"]
 
 
 def drawdown_pictures(scene: Any, result: Any, out: Path) -> None:
@@ -78,3 +80,61 @@ def drawdown_pictures(scene: Any, result: Any, out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out / "mass_flow.png", dpi=110)
     plt.close(fig)
+
+
+def lifting_cylinder_picture(scene: Any, result: Any, out: Path) -> Path:
+    """``lifting-cylinder.png``: the heap cut through its axis (particles within two diameters
+    of the plane y = 0) with lines at the mean angle over the fitted band, and each sector's angle
+    with its R² (sectors under R² = 0.8 hatched). Returns the file."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Circle
+
+    sim = scene.sim
+    pos, rad = sim.positions, sim.radii
+    slab = np.abs(pos[:, 1]) < 4 * float(rad.max())
+    reach = float(np.abs(pos[:, 0]).max() + rad.max())
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 4.5), gridspec_kw={"width_ratios": [2.2, 1]})
+    order = np.argsort(pos[slab, 1])
+    xs, zs, rs = pos[slab, 0][order], pos[slab, 2][order], rad[slab][order]
+    pc = PatchCollection([Circle((x, z), r) for x, z, r in zip(xs, zs, rs)], cmap="copper", alpha=0.9, linewidths=0)
+    pc.set_array(np.abs(pos[slab, 1][order]))
+    ax.add_collection(pc)
+    top, slope = result.height_m, np.tan(np.radians(result.angle_deg))
+    if np.isfinite(slope) and slope > 0:
+        # The mean angle drawn over the band the sectors are fitted in (15-85 % of the height),
+        # through the heap's edge at half height in this section.
+        half = (zs + rs) >= 0.5 * top
+        if half.any():
+            r50 = float(np.percentile(np.abs(xs[half]) + rs[half], 98))
+            z = np.array([0.15, 0.85]) * top
+            r = r50 + (0.5 * top - z) / slope
+            for side in (-1, 1):
+                ax.plot(side * r, z, "c-", lw=2.5)
+    ax.axhline(0, color="k", lw=2)
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-0.01, max(top * 1.4, 0.02))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    ax.set_title(f"lifting cylinder: heap angle {result.angle_deg:.1f} ± {result.angle_spread_deg:.1f}° ({result.n_particles} particles)")
+    angles, r2 = np.array(result.sector_angles_deg, float), np.array(result.sector_r2, float)
+    good = r2 >= 0.8
+    k = np.arange(len(angles))
+    bx.bar(k[good], angles[good], color="tab:brown")
+    bx.bar(k[~good], angles[~good], color="white", edgecolor="tab:brown", hatch="//")
+    for i, (a, q) in enumerate(zip(angles, r2)):
+        if np.isfinite(a):
+            bx.annotate(f"{q:.2f}", (i, a), ha="center", va="bottom", fontsize=8)
+    bx.axhline(result.angle_deg, color="c", lw=1.5)
+    bx.set_xticks(k)
+    bx.set_xlabel("sector (R² of its fit above each bar; hatched: R² < 0.8)")
+    bx.set_ylabel("angle (°)")
+    fig.tight_layout()
+    path = out / "lifting-cylinder.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
