@@ -54,11 +54,11 @@ def test_a_config_of_another_scene_is_refused(tmp_path):
     assert res.returncode == 2 and "scene = lifting-cylinder, but this command runs drawdown" in res.stderr
 
 
-def test_lifting_cylinder_t_max_too_short_names_t_max_not_an_internal_quantity():
-    res = run_cli("lifting-cylinder", "--t-max", "2", "--n-particles", "100", "--no-progress")
+def test_lifting_cylinder_t_max_too_short_names_t_max_not_an_internal_quantity(tmp_path):
+    res = run_cli("lifting-cylinder", "--t-max", "0.5", "--n-particles", "100", "--no-progress", "--out", str(tmp_path / "o"))
     assert res.returncode == 2, res.stderr
     line = res.stderr.strip()
-    assert line.startswith("demcal lifting-cylinder: error: t_max = 2.0: must leave time to lift the cylinder") and "duration" not in line
+    assert line.startswith("demcal lifting-cylinder: error: t_max = 0.5: must leave time to lift the cylinder") and "duration" not in line
 
 
 def _args(**kw) -> argparse.Namespace:

@@ -258,7 +258,7 @@ def test_vtk_output(tmp_path, glass_sim):
     names = {d.get("Name") for d in piece.iter("DataArray")}
     assert {"id", "radius", "velocity", "angular_velocity", "material", "force"} <= names
     walls = ET.parse(tmp_path / "walls_00000.vtp").getroot().find(".//Piece")
-    assert walls.get("NumberOfPolys") == str(2 + 12 + len(t))
+    assert walls.get("NumberOfPolys") == str(2 + 10 + len(t))  # the box that holds them without its +z face
 
 
 def _decode(array: ET.Element, compressed: bool) -> np.ndarray:
@@ -305,6 +305,61 @@ def test_vtk_files_are_binary_and_hold_the_state_bit_for_bit(tmp_path, glass_sim
         np.testing.assert_array_equal(_decode(arrays[name], compress), want)
     # The two touching spheres have one particle contact each; the lone one none (walls not counted).
     np.testing.assert_array_equal(_decode(arrays["coordination"], compress), [1, 1, 0])
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_vtk_files_read_back_with_the_vtk_library(tmp_path, glass_sim, compress):
+    """ParaView's own reader (the vtk package) reads the particles and walls back: points and
+    arrays equal the simulation's, walls carry names, kinds and box faces, and the box that holds
+    particles has no +z face (the one ParaView's default camera sees first)."""
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    sim, m, w = glass_sim
+    sim.add_plane((0, 0, 0), (0, 0, 1), material=w)
+    sim.add_box((-0.1, -0.1, -0.1), (0.1, 0.1, 0.5), material=w)
+    sim.add_box((0.2, 0.2, 0.2), (0.3, 0.3, 0.3), material=w, inside=False)
+    v, t = square_mesh(2, 0.05)
+    sim.add_mesh(v + [0, 0, 0.2], t, material=w)
+    sim.add_particles([[0, 0, 0.0099], [0.0199, 0, 0.0099], [0.05, 0.05, 0.05]], [0.01, 0.01, 0.01], material=m)
+    sim.step(5)
+    writer = demcal.vtk.VtkWriter(tmp_path, compress=compress)
+    writer.wall_names = {0: "floor", 1: "bin", 3: "chute"}
+    writer.write(sim)
+
+    def read(name):
+        r = vtk.vtkXMLPolyDataReader()
+        r.SetFileName(str(tmp_path / name))
+        r.Update()
+        return r.GetOutput()
+
+    parts = read("particles_00000.vtp")
+    np.testing.assert_array_equal(vtk_to_numpy(parts.GetPoints().GetData()), sim.positions)
+    pd = parts.GetPointData()
+    for name, want in (("id", sim.ids), ("diameter", 2 * sim.radii), ("velocity", sim.velocities), ("mass", sim.masses)):
+        np.testing.assert_array_equal(vtk_to_numpy(pd.GetArray(name)), want)
+    np.testing.assert_array_equal(vtk_to_numpy(pd.GetArray("coordination")), [1, 1, 0])
+    assert parts.GetNumberOfVerts() == 3
+
+    walls = read("walls_00000.vtp")
+    cd = walls.GetCellData()
+    wall, kind, face = (vtk_to_numpy(cd.GetArray(n)) for n in ("wall", "kind", "face"))
+    fd = walls.GetFieldData()
+    names = [fd.GetAbstractArray("wall_name").GetValue(k) for k in range(4)]
+    kinds = [fd.GetAbstractArray("wall_kind").GetValue(k) for k in range(4)]
+    assert names == ["floor", "bin", "wall 2", "chute"] and kinds == ["plane", "box", "box-outside", "mesh"] == sim.wall_kinds
+    assert [int((wall == k).sum()) for k in range(4)] == [2, 10, 12, len(t)]
+    assert set(kind[wall == 2]) == {demcal.vtk.WALL_KINDS.index("box-outside")}
+    assert sorted(set(face[wall == 1])) == [0, 2, 3, 4, 5] and sorted(set(face[wall == 2])) == [0, 1, 2, 3, 4, 5]
+    assert set(face[(wall == 0) | (wall == 3)]) == {-1}
+    # Each box triangle lies on the face its code names (-z, +z, -y, +y, -x, +x).
+    pts = vtk_to_numpy(walls.GetPoints().GetData())
+    polys = vtk_to_numpy(walls.GetPolys().GetConnectivityArray()).reshape(-1, 3)
+    lo, hi = np.array([0.2, 0.2, 0.2]), np.array([0.3, 0.3, 0.3])
+    for tri, f in zip(polys[wall == 2], face[wall == 2]):
+        axis, side = divmod(int(f), 2)
+        axis = [2, 1, 0][axis]
+        np.testing.assert_allclose(pts[tri, axis], (hi if side else lo)[axis])
 
 
 @pytest.mark.parametrize("cells", [1, 16])

@@ -7,8 +7,13 @@
 
 The files are VTK XML in base64 binary (``compress=True``: zlib-compressed blocks too), which
 ParaView reads directly. Particles carry id, radius, diameter, mass, velocity, angular_velocity,
-material, force and coordination (particle contacts); walls carry their wall id and material per
-triangle, at their current positions.
+material, force and coordination (particle contacts). Walls, at their current positions, carry
+per triangle their wall id, material, kind (:data:`WALL_KINDS`) and, for boxes, the face (0-5:
+−z, +z, −y, +y, −x, +x; −1 elsewhere), so a Threshold on ``face`` or ``wall`` hides any of them;
+the file's field data names each wall (``wall_name``, from :attr:`VtkWriter.wall_names` or
+``wall <id>``) and its kind (``wall_kind``). A box holding particles is drawn without its +z
+face, the one ParaView's default camera (looking down −z) would see first, so the particles
+inside are in view when the file opens.
 """
 
 from __future__ import annotations
@@ -23,7 +28,13 @@ import numpy as np
 
 from demcal._core import Simulation
 
-__all__ = ["VtkWriter", "write_particles", "write_walls", "coordination"]
+__all__ = ["VtkWriter", "write_particles", "write_walls", "coordination", "WALL_KINDS"]
+
+#: The codes of the walls' ``kind`` cell data (``Simulation.wall_kinds``).
+WALL_KINDS = ("plane", "box", "box-outside", "mesh")
+
+#: The face of a box ParaView's default camera looks at (+z): left out of boxes that hold particles.
+_HIDDEN_FACE = 1
 
 
 def _array(name: str, a: np.ndarray, compress: bool = False) -> str:
@@ -46,12 +57,26 @@ def _array(name: str, a: np.ndarray, compress: bool = False) -> str:
     return f'<DataArray type="{kind}" Name="{name}" NumberOfComponents="{comps}" format="binary">{body}</DataArray>'
 
 
+def _strings(name: str, values: list[str], compress: bool = False) -> str:
+    """A String DataArray (each value's UTF-8 bytes and a NUL), in the same binary layout."""
+    raw = b"".join(v.encode() + b"\0" for v in values)
+    if compress:
+        packed = zlib.compress(raw, 6)
+        header = np.array([1, len(raw), len(raw), len(packed)], dtype="<u8").tobytes()
+        body = base64.b64encode(header).decode() + base64.b64encode(packed).decode()
+    else:
+        body = base64.b64encode(np.array([len(raw)], dtype="<u8").tobytes() + raw).decode()
+    return f'<DataArray type="String" Name="{name}" NumberOfTuples="{len(values)}" format="binary">{body}</DataArray>'
+
+
 def _polydata(points: np.ndarray, point_data: dict[str, np.ndarray], polys: np.ndarray | None = None,
-              cell_data: dict[str, np.ndarray] | None = None, compress: bool = False) -> str:
+              cell_data: dict[str, np.ndarray] | None = None, compress: bool = False, field_data: dict[str, list[str]] | None = None) -> str:
     n = len(points)
     compressor = ' compressor="vtkZLibDataCompressor"' if compress else ""
     out = ['<?xml version="1.0"?>',
            f'<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64"{compressor}>', "<PolyData>"]
+    if field_data:
+        out.append("<FieldData>" + "".join(_strings(k, v, compress) for k, v in field_data.items()) + "</FieldData>")
     n_polys = 0 if polys is None else len(polys)
     out.append(f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n if polys is None else 0}" NumberOfPolys="{n_polys}">')
     out.append(f"<Points>{_array('Points', np.asarray(points, float).reshape(-1, 3), compress)}</Points>")
@@ -97,21 +122,29 @@ def write_particles(sim: Simulation, path: str | os.PathLike[str], compress: boo
     Path(path).write_text(_polydata(sim.positions, data, compress=compress))
 
 
-def write_walls(sim: Simulation, path: str | os.PathLike[str], plane_size: float = 1.0, compress: bool = False) -> None:
-    """Writes every wall of `sim` (current positions) to one ``.vtp`` file."""
-    pts, tris, wall, mat = [], [], [], []
+def write_walls(sim: Simulation, path: str | os.PathLike[str], plane_size: float = 1.0, compress: bool = False,
+                names: dict[int, str] | None = None) -> None:
+    """Writes every wall of `sim` (current positions) to one ``.vtp`` file, with the cell and
+    field data of the module documentation; `names` names walls by id."""
+    pts, tris, cells = [], [], []
     offset = 0
-    materials = sim.wall_materials
+    materials, kinds = sim.wall_materials, sim.wall_kinds
     for w in range(sim.n_walls):
         v, t = sim.wall_surface(w, plane_size)
+        face = np.repeat(np.arange(6), 2) if kinds[w] in ("box", "box-outside") else np.full(len(t), -1)
+        keep = face != _HIDDEN_FACE if kinds[w] == "box" else np.ones(len(t), bool)
+        t, face = np.asarray(t)[keep], face[keep]
         pts.append(v)
         tris.append(t + offset)
-        wall.append(np.full(len(t), w, dtype=np.int64))
-        mat.append(np.full(len(t), materials[w], dtype=np.int64))
+        cells.append(np.column_stack([np.full(len(t), w), np.full(len(t), materials[w]), np.full(len(t), WALL_KINDS.index(kinds[w])), face]))
         offset += len(v)
-    if not pts:
-        pts, tris, wall, mat = [np.zeros((0, 3))], [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
-    Path(path).write_text(_polydata(np.concatenate(pts), {}, np.concatenate(tris), {"wall": np.concatenate(wall), "material": np.concatenate(mat)}, compress))
+    if pts:
+        p, t, c = np.concatenate(pts), np.concatenate(tris), np.concatenate(cells).astype(np.int64)
+    else:
+        p, t, c = np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 4), np.int64)
+    cell_data = {"wall": c[:, 0], "material": c[:, 1], "kind": c[:, 2], "face": c[:, 3]}
+    field = {"wall_name": [(names or {}).get(w, f"wall {w}") for w in range(sim.n_walls)], "wall_kind": list(kinds)}
+    Path(path).write_text(_polydata(p, {}, t, cell_data, compress, field_data=field if sim.n_walls else None))
 
 
 class VtkWriter:
@@ -124,6 +157,8 @@ class VtkWriter:
         self.plane_size = plane_size
         self.compress = compress
         self.frames: list[tuple[float, str, str]] = []
+        #: Names of walls by id, written into the walls' field data (scenes set their own).
+        self.wall_names: dict[int, str] = {}
 
     def write(self, sim: Simulation) -> None:
         """One snapshot at the simulation's current time (a second snapshot at the same time
@@ -134,7 +169,7 @@ class VtkWriter:
             k = len(self.frames)
             p, w = f"particles_{k:05d}.vtp", f"walls_{k:05d}.vtp"
         write_particles(sim, self.folder / p, self.compress)
-        write_walls(sim, self.folder / w, self.plane_size, self.compress)
+        write_walls(sim, self.folder / w, self.plane_size, self.compress, names=self.wall_names)
         self.frames.append((sim.time, p, w))
         self._collections()
 

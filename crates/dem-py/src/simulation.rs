@@ -456,6 +456,26 @@ impl Simulation {
         })
     }
 
+    /// The kind of each wall: ``plane``, ``box`` (particles inside), ``box-outside`` (an
+    /// obstacle) or ``mesh``. A box's surface (`wall_surface`) is 12 triangles, two per face, in
+    /// the order −z, +z, −y, +y, −x, +x.
+    #[getter]
+    fn wall_kinds(&self) -> Res<Vec<&'static str>> {
+        self.read(|this| {
+            Ok(this
+                .inner
+                .walls()
+                .iter()
+                .map(|w| match &w.shape {
+                    WallShape::Plane(_) => "plane",
+                    WallShape::Box(b) if b.inside => "box",
+                    WallShape::Box(_) => "box-outside",
+                    WallShape::Mesh(_) => "mesh",
+                })
+                .collect())
+        })
+    }
+
     /// Material id of each wall.
     #[getter]
     fn wall_materials<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {

@@ -335,6 +335,7 @@ class DrawDown:
                 rmin = np.minimum(r[np.searchsorted(ids, c["i"])], np.where(c["j"] >= 0, r[np.searchsorted(ids, np.maximum(c["j"], 0))], np.inf))
                 max_overlap[0] = max(max_overlap[0], float((c["overlap"] / rmin).max()))
             if vtk is not None and sim.time - last_frame[0] >= vtk_every - 1e-9:
+                vtk.wall_names = {i: name for name, i in self.walls.items()}
                 vtk.write(sim)
                 last_frame[0] = sim.time
 

@@ -173,10 +173,12 @@ class LiftingCylinder:
         model = rolling_model(k.rolling, k.mu_r, k.mu_r_unit, k.eta_r, k.j_n)
         for b in (pel, steel):
             sim.set_interaction(pel, b, restitution=k.restitution, sliding_friction=k.mu_s, rolling=model)
-        sim.add_plane((0, 0, 0), (0, 0, 1), material=steel)
+        floor = sim.add_plane((0, 0, 0), (0, 0, 1), material=steel)
         rc, hc = k.cylinder_radius, k.cylinder_height
         v, t = tube(rc, 2 * hc)
         cyl = sim.add_mesh(v, t, material=steel)
+        if vtk is not None:
+            vtk.wall_names = {floor: "floor", cyl: "cylinder"}
         d = self.psd.sample(k.n_particles, seed=k.seed)
         dmax = float(d.max())
         t0 = time.perf_counter()

@@ -120,6 +120,8 @@ impl Wall {
 
     /// Current vertices (lab frame) and triangles of the wall's surface, for output. Planes are
     /// drawn as a square of side `plane_size` centred on their point.
+    /// (A box's is its 8 corners and 12 triangles, two per face, in the order −z, +z, −y, +y,
+    /// −x, +x: the output code relies on it.)
     pub fn surface(&self, plane_size: f64) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         let (v, t): (Vec<Vec3>, Vec<[u32; 3]>) = match &self.shape {
             WallShape::Mesh(m) => (m.vertices(), m.triangles().to_vec()),
