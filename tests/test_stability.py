@@ -212,7 +212,7 @@ def assert_heap_holds(rolling: str, hold: float, n: int) -> None:
     # step scaled with the Rayleigh time.
     e = 5e6
     scene = LiftingCylinder(n_particles=n, cylinder_radius=0.06, cylinder_height=0.3, lift_speed=0.1, t_max=6.0, settle_time=0.5,
-                            seed=1, mu_r=0.3, rolling=rolling, youngs_modulus=e, dt=1.7e-4 * math.sqrt(0.24e6 / e), threads=2)
+                            seed=1, mu_r=0.3, rolling=rolling, convention="per-radius", youngs_modulus=e, dt=1.7e-4 * math.sqrt(0.24e6 / e), threads=2)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         res = scene.run(progress=False)
