@@ -37,6 +37,17 @@ WALL_KINDS = ("plane", "box", "box-outside", "mesh")
 _HIDDEN_FACE = 1
 
 
+def _encode(raw: bytes, compress: bool) -> str:
+    """`raw` in VTK's base64 binary format: a UInt64 byte count then the bytes, or (compressed)
+    zlib's block table then the zlib stream."""
+    if compress:
+        packed = zlib.compress(raw, 6)
+        # One block: [number of blocks, block size, last block size, compressed size of each].
+        header = np.array([1, len(raw), len(raw), len(packed)], dtype="<u8").tobytes()
+        return base64.b64encode(header).decode() + base64.b64encode(packed).decode()
+    return base64.b64encode(np.array([len(raw)], dtype="<u8").tobytes() + raw).decode()
+
+
 def _array(name: str, a: np.ndarray, compress: bool = False) -> str:
     """A DataArray in VTK's base64 binary format: a UInt64 byte count (or, compressed, zlib's
     block header), then the little-endian data."""
@@ -46,26 +57,13 @@ def _array(name: str, a: np.ndarray, compress: bool = False) -> str:
         kind, a = "Int64", a.astype("<i8", copy=False)
     else:
         kind, a = "Float64", a.astype("<f8", copy=False)
-    raw = a.tobytes()
-    if compress:
-        packed = zlib.compress(raw, 6)
-        # One block: [number of blocks, block size, last block size, compressed size of each].
-        header = np.array([1, len(raw), len(raw), len(packed)], dtype="<u8").tobytes()
-        body = base64.b64encode(header).decode() + base64.b64encode(packed).decode()
-    else:
-        body = base64.b64encode(np.array([len(raw)], dtype="<u8").tobytes() + raw).decode()
+    body = _encode(a.tobytes(), compress)
     return f'<DataArray type="{kind}" Name="{name}" NumberOfComponents="{comps}" format="binary">{body}</DataArray>'
 
 
 def _strings(name: str, values: list[str], compress: bool = False) -> str:
     """A String DataArray (each value's UTF-8 bytes and a NUL), in the same binary layout."""
-    raw = b"".join(v.encode() + b"\0" for v in values)
-    if compress:
-        packed = zlib.compress(raw, 6)
-        header = np.array([1, len(raw), len(raw), len(packed)], dtype="<u8").tobytes()
-        body = base64.b64encode(header).decode() + base64.b64encode(packed).decode()
-    else:
-        body = base64.b64encode(np.array([len(raw)], dtype="<u8").tobytes() + raw).decode()
+    body = _encode(b"".join(v.encode() + b"\0" for v in values), compress)
     return f'<DataArray type="String" Name="{name}" NumberOfTuples="{len(values)}" format="binary">{body}</DataArray>'
 
 
