@@ -245,6 +245,19 @@ pub(super) fn test_contacts(position: &[Vec3], radius: &[f64], t: TestPiece<'_>)
     test_piece::<2>(position, radius, t)
 }
 
+/// One piece of the pair loop's work: its contacts `start..start + hs.len()` (list indices `ks`,
+/// all `>= first_list`) and where their results go: forces `fs` (when kept), histories `hs`,
+/// energy terms `es` (when tracked), and the shares of force sums other pieces own (`rep`).
+pub(super) struct Piece<'p, H> {
+    pub(super) start: usize,
+    pub(super) ks: &'p [u32],
+    pub(super) first_list: u32,
+    pub(super) fs: &'p mut [PairForces],
+    pub(super) hs: &'p mut [H],
+    pub(super) es: &'p mut [ContactEnergy],
+    pub(super) rep: &'p mut Replays,
+}
+
 /// A method `$name` that is [`ForceContext::pair_piece`] compiled with the target features
 /// `$features` (the caller checks that the processor has them).
 macro_rules! pair_piece_with {
@@ -252,19 +265,12 @@ macro_rules! pair_piece_with {
         #[doc = $doc]
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $features)]
-        #[allow(clippy::too_many_arguments)]
         unsafe fn $name<R: RollingModel, const E: bool, const K: bool>(
             &self,
             input: &PieceInput<'_, (TangentialHistory, R::History)>,
-            start: usize,
-            ks: &[u32],
-            first_list: u32,
-            fs: &mut [PairForces],
-            hs: &mut [(TangentialHistory, R::History)],
-            es: &mut [ContactEnergy],
-            rep: &mut Replays,
+            piece: Piece<'_, (TangentialHistory, R::History)>,
         ) {
-            self.pair_piece::<R, E, K, $lanes>(input, start, ks, first_list, fs, hs, es, rep)
+            self.pair_piece::<R, E, K, $lanes>(input, piece)
         }
     };
 }
@@ -424,7 +430,7 @@ impl ForceContext<'_> {
                     let ks = unsafe { ids_out.slice(r.clone()) };
                     input.copy_ids(r.start, ks);
                     let ks = unsafe { std::slice::from_raw_parts(ks.as_ptr() as *const u32, ks.len()) };
-                    self.run_piece::<R, $e, $k>(&input, r.start, ks, first_list[c], fs, hs, es, rep);
+                    self.run_piece::<R, $e, $k>(&input, Piece { start: r.start, ks, first_list: first_list[c], fs, hs, es, rep });
                     *t = start.elapsed().as_secs_f64();
                 })
             };
@@ -447,52 +453,39 @@ impl ForceContext<'_> {
 
     /// [`ForceContext::pair_piece`], compiled for the widest vector extension the processor
     /// has (see [`SIMD_DISPATCH`]).
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(super) fn run_piece<R: RollingModel, const E: bool, const K: bool>(
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
-        start: usize,
-        ks: &[u32],
-        first_list: u32,
-        fs: &mut [PairForces],
-        hs: &mut [(TangentialHistory, R::History)],
-        es: &mut [ContactEnergy],
-        rep: &mut Replays,
+        piece: Piece<'_, (TangentialHistory, R::History)>,
     ) {
         #[cfg(target_arch = "x86_64")]
         if SIMD_DISPATCH.load(std::sync::atomic::Ordering::Relaxed) {
             if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
                 // SAFETY: the processor has these extensions (checked just above).
-                unsafe { self.pair_piece_avx512::<R, E, K>(input, start, ks, first_list, fs, hs, es, rep) };
+                unsafe { self.pair_piece_avx512::<R, E, K>(input, piece) };
                 return;
             }
             if std::arch::is_x86_feature_detected!("avx") {
                 // SAFETY: as above.
-                unsafe { self.pair_piece_avx::<R, E, K>(input, start, ks, first_list, fs, hs, es, rep) };
+                unsafe { self.pair_piece_avx::<R, E, K>(input, piece) };
                 return;
             }
         }
-        self.pair_piece::<R, E, K, 2>(input, start, ks, first_list, fs, hs, es, rep)
+        self.pair_piece::<R, E, K, 2>(input, piece)
     }
 
     /// One piece of the pair loop: contacts `start..start + hs.len()`, whose list indices are
     /// `>= first_list`, their forces written to `fs` when `K`, `LANES` contacts side by side
     /// where they can be (4 only in a copy compiled for AVX); see
     /// [`ForceContext::evaluate_pairs`].
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(super) fn pair_piece<R: RollingModel, const E: bool, const K: bool, const LANES: usize>(
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
-        start: usize,
-        ks: &[u32],
-        first_list: u32,
-        fs: &mut [PairForces],
-        hs: &mut [(TangentialHistory, R::History)],
-        es: &mut [ContactEnergy],
-        rep: &mut Replays,
+        piece: Piece<'_, (TangentialHistory, R::History)>,
     ) {
+        let Piece { start, ks, first_list, fs, hs, es, rep } = piece;
         let mut o = 0;
         let mut at = input.cursor(start, ks.first().copied());
         // Contacts side by side where their laws can share the lanes (the same bits): `N` of them
