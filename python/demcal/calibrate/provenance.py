@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from demcal.atomic import write_atomic
 from demcal.calibrate.config import CalibrationConfig
 from demcal.errors import parameter_error
 from demcal.fingerprint import canonical, fingerprint, results_version
@@ -63,21 +63,6 @@ def describe_changes(old: Any, new: Any, limit: int = 4) -> str:
     return "; ".join(diffs[:limit]) + more if diffs else "nothing"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Writes `text` to `path` through a unique temporary file in the same folder."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _has_runs(trials: Path) -> bool:
     """Whether a trial table holds anything beyond its header (a torn row counts)."""
     if not trials.exists():
@@ -113,7 +98,7 @@ def bind_table(cfg: CalibrationConfig, out: Path, new: bool = False) -> tuple[Pa
         raise parameter_error("out", str(out), f"holds a trial table without a {FINGERPRINT_FILE} (an older demcal), so its runs cannot be "
                               f"checked against this config; pass --new to start a fresh table beside it in {beside}, or use another --out")
     else:
-        _write_atomic(stamp, json.dumps({"fingerprint": fp, "inputs": inputs}, indent=2, sort_keys=True) + "\n")
+        write_atomic(stamp, json.dumps({"fingerprint": fp, "inputs": inputs}, indent=2, sort_keys=True) + "\n")
     return out, _keep_config(cfg, out)
 
 
@@ -136,5 +121,5 @@ def _keep_config(cfg: CalibrationConfig, out: Path) -> list[str]:
         os.replace(path, out / f"config.{k}.json")
         what = describe_changes(before, now) if before is not None else "the earlier config.json was unreadable"
         notes.append(f"the config changed on resume ({what}); the runs are unchanged by it, the earlier config is kept in config.{k}.json")
-    _write_atomic(path, json.dumps(now, indent=2) + "\n")
+    write_atomic(path, json.dumps(now, indent=2) + "\n")
     return notes

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from demcal.atomic import write_atomic
 from demcal.errors import parameter_error
 from demcal.scenes.registry import get_scene
 
@@ -179,12 +180,7 @@ class TrialTable:
         if bad:
             torn = "" if bad[-1].endswith(b"\n") else " (the last cut by a crash mid-write)"
             self._reject(bad, f"{len(bad)} unreadable line(s){torn}")
-            tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-            with open(tmp, "wb") as f:
-                f.write(b"".join(good))
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, self.path)
+            write_atomic(self.path, b"".join(good))
         return True
 
     def _reject(self, lines: list[bytes], what: str) -> None:

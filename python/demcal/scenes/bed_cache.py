@@ -27,6 +27,7 @@ from typing import Any, Iterator
 
 from demcal._core import Simulation
 from demcal.errors import DemError
+from demcal.atomic import write_atomic
 from demcal.fingerprint import canonical, fingerprint, results_version
 
 __all__ = ["BedCache", "BED_FORMAT"]
@@ -94,7 +95,5 @@ class BedCache:
         sim.save(ckpt)
         record = {"key": key, "key_data": self._stamped(inputs), **extra}
         meta = ckpt.with_suffix(".json")
-        tmp = meta.with_suffix(f".json.tmp{os.getpid()}")
-        tmp.write_text(json.dumps(record, indent=2, sort_keys=True))
-        os.replace(tmp, meta)
+        write_atomic(meta, json.dumps(record, indent=2, sort_keys=True))
         return ckpt
