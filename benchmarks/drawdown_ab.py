@@ -1,14 +1,18 @@
-"""A/B of two builds of the engine on the main job: the draw-down from one cached bed.
+"""A/B of two builds of the engine, or of two settings, on the main job: the draw-down from a
+cached bed.
 
 Each build is a directory holding an installed ``demcal`` (e.g. an unpacked wheel of each
-commit). The runs alternate A, B, A, B, ... on the same machine in the same session, each in
-its own process, from the same bed (built once by the first run, so every run times the same
-discharge); the medians and their ratio are printed with every round, as the machine is shared
-and noisy.
+commit; without ``--a``/``--b`` the installed one). Settings are scene keywords as JSON
+(``--a-kw``/``--b-kw``). The runs alternate A, B, A, B, ... on the same machine in the same
+session, each in its own process, from a cached bed (built by each side's first run, not
+counted, so every run times the same discharge; the two sides share it when their settings
+give the same bed); the medians and their ratio are printed with every round, as the machine
+is shared and noisy.
 
     maturin build --release -o /tmp/wa   # on each commit, then: pip install --target DIR wheel
     python benchmarks/drawdown_ab.py --a /tmp/site_old --b /tmp/site_new --rounds 3
     python benchmarks/drawdown_ab.py --a ... --b ... --scale 1.0 --t-max 14 --rounds 2   # seed size, 4 s of discharge
+    python benchmarks/drawdown_ab.py --a-kw '{"skin_steps": null}' --b-kw '{"skin_steps": 10}' --scale 1.0 --t-max 6.9
 
 Prints, per run: wall time of the run (the bed from the cache, then the discharge), the
 discharge's particle-steps per second, and a digest of the criteria (the two builds must give
@@ -40,8 +44,8 @@ print(json.dumps({"wall_s": wall, "rate": r.discharge_particle_steps_per_s, "fro
 """
 
 
-def run(site: Path, kw: dict[str, object]) -> dict[str, object]:
-    env = dict(os.environ, PYTHONPATH=str(site))
+def run(site: Path | None, kw: dict[str, object]) -> dict[str, object]:
+    env = dict(os.environ) if site is None else dict(os.environ, PYTHONPATH=str(site))
     out = subprocess.run([sys.executable, "-c", RUN, json.dumps(kw)], env=env, capture_output=True, text=True, check=True)
     result: dict[str, object] = json.loads(out.stdout.strip().splitlines()[-1])
     return result
@@ -49,8 +53,11 @@ def run(site: Path, kw: dict[str, object]) -> dict[str, object]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--a", type=Path, required=True, help="site directory of build A (the baseline)")
-    ap.add_argument("--b", type=Path, required=True, help="site directory of build B")
+    ap.add_argument("--a", type=Path, default=None, help="site directory of build A, the baseline (default: the installed demcal)")
+    ap.add_argument("--b", type=Path, default=None, help="site directory of build B (default: the installed demcal)")
+    ap.add_argument("--a-kw", type=json.loads, default={}, help="scene keywords of A, as JSON")
+    ap.add_argument("--b-kw", type=json.loads, default={}, help="scene keywords of B, as JSON")
+    ap.add_argument("--threads", type=int, default=None, help="engine threads of every run (default: the engine's)")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--scale", type=float, default=0.4, help="rig scale (0.4 = the quick scene, 1.0 = seed size)")
     ap.add_argument("--rolling", default="C-modified")
@@ -63,15 +70,20 @@ def main() -> None:
     kw: dict[str, object] = dict(scene, fill="pour", bed_cache=str(beds), rolling=args.rolling)
     if args.t_max is not None:
         kw["t_max"] = args.t_max
-    print(f"draw-down scale {args.scale}, rolling {args.rolling}, t_max {args.t_max or 'the scene default'}, beds in {beds}", flush=True)
-    first = run(args.a, kw)
-    print(f"bed built by A: {first['wall_s']:.1f} s (not counted)", flush=True)
+    if args.threads is not None:
+        kw["threads"] = args.threads
+    side = {"A": (args.a, {**kw, **args.a_kw}), "B": (args.b, {**kw, **args.b_kw})}
+    print(f"draw-down scale {args.scale}, rolling {args.rolling}, t_max {args.t_max or 'the scene default'}, beds in {beds}; "
+          f"A {args.a or 'installed'} {args.a_kw}, B {args.b or 'installed'} {args.b_kw}", flush=True)
+    for name, (site, skw) in side.items():
+        first = run(site, skw)
+        print(f"bed for {name}: {first['wall_s']:.1f} s (not counted{', from the cache' if first['from_cache'] else ''})", flush=True)
     times: dict[str, list[float]] = {"A": [], "B": []}
     rates: dict[str, list[float]] = {"A": [], "B": []}
     digests: dict[str, set[object]] = {"A": set(), "B": set()}
     for k in range(args.rounds):
-        for name, site in (("A", args.a), ("B", args.b)):
-            r = run(site, kw)
+        for name, (site, skw) in side.items():
+            r = run(site, skw)
             times[name].append(float(r["wall_s"]))  # type: ignore[arg-type]
             rates[name].append(float(r["rate"]))  # type: ignore[arg-type]
             digests[name].add(r["digest"])

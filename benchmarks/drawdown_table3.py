@@ -50,6 +50,8 @@ READINGS: dict[str, dict[str, Any]] = {
     # friction of row 2 whatever the row, the bed cached per packing seed and reused by every row
     # (the row's friction then, and a 0.5 s re-settle).
     "seed-length-pour": dict(rig="seed", mu_r_unit="m", fill="pour"),
+    # Poured three times as fast (each pellet lands at about 1.6 m/s instead of 0.8 m/s).
+    "seed-length-pour-fast": dict(rig="seed", mu_r_unit="m", fill="pour", fill_speed=1.5),
     "seed-length-cached": dict(rig="seed", mu_r_unit="m", fill="pour", fill_mu_s=0.65, fill_mu_r=0.0003, bed_cache=True),
 }
 

@@ -103,6 +103,19 @@ def test_skin_is_a_fraction_of_the_smallest_radius_and_bad_values_are_refused(gl
     assert sim.skin == 0.6
 
 
+def test_skin_steps_default_off_and_bad_values_are_refused(glass_sim):
+    sim, _, _ = glass_sim
+    assert sim.skin_steps is None
+    sim.skin_steps = 10
+    assert sim.skin_steps == 10
+    for bad in (0, -3, 10_001, 2**40):
+        with pytest.raises(demcal.errors.ParameterError, match="skin_steps"):
+            sim.skin_steps = bad
+    assert sim.skin_steps == 10
+    sim.skin_steps = None
+    assert sim.skin_steps is None
+
+
 def test_suggest_dt_values_match_formulas(glass_sim):
     sim, m, w = glass_sim
     sim.add_plane((0, 0, 0), (0, 0, 1), material=w)

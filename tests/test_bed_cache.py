@@ -111,7 +111,7 @@ def test_a_bad_pour_speed_is_refused():
     dict(seed=5), dict(n_particles=301), dict(density=7000.0), dict(youngs_modulus=0.3e6), dict(dt=1.6e-4), dict(fill="rain"),
     dict(fill_mu_s=0.6), dict(fill_mu_r=0.001), dict(rolling="E"), dict(convention="seed"), dict(restitution=0.7),
     dict(rig={"preset": "seed", "outlet": {"width": 0.09}}), dict(psd=PSD.by_mass({0.012: 1.0})), dict(settle_time=0.5),
-    dict(mu_s_wall=0.3), dict(skin=0.6),
+    dict(mu_s_wall=0.3), dict(skin=0.6), dict(skin_steps=None),
 ])
 def test_every_input_of_the_fill_changes_the_bed_key(change):
     base = BedCache.key(DrawDown(**TINY).bed_inputs())

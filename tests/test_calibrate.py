@@ -342,8 +342,9 @@ def test_a_new_results_format_is_not_mixed_with_old_runs(tmp_path, monkeypatch):
         calibrate(_small(), tmp_path, executor=ex, progress=False)
     import demcal.fingerprint
 
-    monkeypatch.setattr(demcal.fingerprint, "RESULTS_FORMAT", demcal.fingerprint.RESULTS_FORMAT + 1)
-    with ThreadPoolExecutor(2) as ex, pytest.raises(ParameterError, match=r"results\.results_format 1 → 2"):
+    old = demcal.fingerprint.RESULTS_FORMAT
+    monkeypatch.setattr(demcal.fingerprint, "RESULTS_FORMAT", old + 1)
+    with ThreadPoolExecutor(2) as ex, pytest.raises(ParameterError, match=rf"results\.results_format {old} → {old + 1}"):
         calibrate(_small(), tmp_path, executor=ex, progress=False)
 
 

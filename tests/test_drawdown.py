@@ -68,6 +68,8 @@ def test_one_seed_reproduces_bit_for_bit(small_runs):
     (dict(scale=0.0), "scale"),
     (dict(rig={"preset": "seed", "upper": {"width": -1.0}}), "rig.upper.width"),
     (dict(mu_s=-0.1), "mu_s"),
+    (dict(skin_steps=0), "skin_steps"),
+    (dict(skin_steps=2.5), "skin_steps"),
 ])
 def test_bad_scene_input_is_refused_before_running(kw, name):
     with pytest.raises(demcal.ParameterError) as e:

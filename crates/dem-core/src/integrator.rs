@@ -30,9 +30,10 @@ pub struct HalfStepOptions<'a> {
     /// Gravity g: each force read is replaced by the particle's weight m g and each torque by
     /// zero, the start of the next force sums.
     pub weights: Option<Vec3>,
-    /// Reference positions and a squared distance: [`HalfStep::moved`] tells whether some new
-    /// position is farther than that from its reference (the Verlet list's staleness test).
-    pub moved_from: Option<(&'a [Vec3], f64)>,
+    /// Reference positions and each particle's squared distance limit: [`HalfStep::moved`]
+    /// tells whether some new position is farther than its limit from its reference (the Verlet
+    /// list's staleness test).
+    pub moved_from: Option<(&'a [Vec3], &'a [f64])>,
 }
 
 #[inline(always)]
@@ -55,7 +56,7 @@ pub(crate) fn first_half_on(team: &Team, p: &ParticleSet, next: &mut ParticleSta
         buf.resize(n, Default::default());
     }
     assert!(next.force.len() == n && next.torque.len() == n, "first_half: {} forces and {} torques for {n} particles", next.force.len(), next.torque.len());
-    let reference = opts.moved_from.filter(|(x0, _)| x0.len() == n);
+    let reference = opts.moved_from.filter(|(x0, limit)| x0.len() == n && limit.len() == n);
     let h = 0.5 * dt;
     let ParticleState { position, velocity, angular_velocity, force, torque } = next;
     let [vs, ws, xs, fs, ts] = [velocity, angular_velocity, position, force, torque].map(|v| Disjoint::new(v));
@@ -68,7 +69,7 @@ pub(crate) fn first_half_on(team: &Team, p: &ParticleSet, next: &mut ParticleSta
         let (vs, ws, xs, fs, ts) = unsafe { (vs.slice(r.clone()), ws.slice(r.clone()), xs.slice(r.clone()), fs.slice(r.clone()), ts.slice(r.clone())) };
         let (v0, w0, x0) = (&cur.velocity[r.clone()], &cur.angular_velocity[r.clone()], &cur.position[r.clone()]);
         let (mass, inertia, radius) = (&p.mass[r.clone()], &p.inertia[r.clone()], &p.radius[r.clone()]);
-        let built = reference.map(|(x, limit)| (&x[r.clone()], limit));
+        let built = reference.map(|(x, limit)| (&x[r.clone()], &limit[r.clone()]));
         let mut acc = HalfStep::default();
         for k in 0..vs.len() {
             let (v, w, x) = (&mut vs[k], &mut ws[k], &mut xs[k]);
@@ -81,7 +82,7 @@ pub(crate) fn first_half_on(team: &Team, p: &ParticleSet, next: &mut ParticleSta
             let dx = *v * dt;
             *x = x0[k] + dx;
             let r = radius[k];
-            let moved = built.is_some_and(|(b, limit)| (*x - b[k]).norm_squared() > limit);
+            let moved = built.is_some_and(|(b, limit)| (*x - b[k]).norm_squared() > limit[k]);
             // A NaN fails both comparisons, so it is caught by the finiteness test alone.
             acc.fast |= dx.norm_squared() > 0.25 * r * r;
             acc.non_finite |= !(finite(x) && finite(v) && finite(w));
@@ -147,7 +148,8 @@ mod tests {
         let (f0, t0) = (next.force.clone(), next.torque.clone());
         let reference = p.state.position.clone();
         let g = Vec3::new(0.0, 0.0, -9.81);
-        let opts = HalfStepOptions { weights: Some(g), moved_from: Some((&reference, 1e-3 * 1e-3)) };
+        let limits = [1e-3 * 1e-3; 2];
+        let opts = HalfStepOptions { weights: Some(g), moved_from: Some((&reference, &limits)) };
         let half = first_half(&p, &mut next, dt, opts);
         assert_eq!(half, HalfStep { fast: false, non_finite: false, moved: true });
         for k in 0..2 {
@@ -160,7 +162,7 @@ mod tests {
         }
         // 0.1 mm of drift against a 1 mm limit: not moved; no weights asked, the forces stay.
         let mut again = ParticleState { force: f0.clone(), torque: t0.clone(), ..Default::default() };
-        let slow = HalfStepOptions { weights: None, moved_from: Some((&reference[..1], 1e-6)) };
+        let slow = HalfStepOptions { weights: None, moved_from: Some((&reference[..1], &limits[..1])) };
         let mut one = ParticleSet::default();
         one.push(
             &NewParticle { position: Vec3::zeros(), radius: 0.01, velocity: Vec3::new(1.0, 0.0, 0.0), angular_velocity: Vec3::zeros() },

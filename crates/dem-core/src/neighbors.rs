@@ -6,6 +6,16 @@
 //! [`crate::Simulation::set_skin`]). It is rebuilt once a particle, or a
 //! translating wall, has moved more than half the skin since, so no contact can start unseen.
 //!
+//! With a skin that follows speed ([`crate::Simulation::set_skin_steps`]) each particle has its
+//! own share s_k of the skin instead of half of it: at least the half skin, and as much as it
+//! would travel in a given number of steps at its speed at the build (up to its radius). A pair
+//! is listed when closer than R_a + s_a + R_b + s_b, and the list is stale once a particle has
+//! moved more than its own s_k: a pair not listed cannot have closed the gap, as before. A fast
+//! stream then no longer forces a rebuild every few steps, and a resting bed keeps its list.
+//! A translating wall's share follows its speed likewise (|v| times the same time, at least half
+//! the skin): its particles' candidate masks reach that much farther, and a sliding flap no
+//! longer rebuilds the list every few steps either.
+//!
 //! Each evaluation compacts the touching pairs, in list order, into a [`PairContacts`]. The
 //! accepted evaluation's contacts are in list order too, so a contact finds its history by
 //! walking them alongside, with no hashing and nothing written per listed pair: a pair that is
@@ -23,6 +33,7 @@
 //! built (a bit mask per particle, walls 0–63), unless the wall has rotated since: a rotating
 //! wall is tested against every particle.
 
+use crate::broad_phase::cell_list::Reach;
 use crate::broad_phase::CellList;
 use crate::contact::rolling::PairHistories;
 use crate::contact::{ContactForces, ContactHistory};
@@ -199,6 +210,20 @@ impl WallBlock {
 /// Particles per block of wall contacts.
 pub(crate) const WALL_BLOCK: usize = 256;
 
+/// How a build sizes the skin and each particle's share of it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SkinRule {
+    /// The skin, as a fraction of the smallest radius.
+    pub fraction: f64,
+    /// (A time T, the magnitude of gravity g), when each particle's share follows its speed:
+    /// what it covers in T at its speed, |v| T + g T²/2, between half the skin and its radius
+    /// (see the module documentation); a translating wall's is |v| T, at least half the skin.
+    /// None: every share is half the skin.
+    pub ahead: Option<(f64, f64)>,
+    /// The time of the build (the walls' speeds are read at it), s.
+    pub time: f64,
+}
+
 /// The Verlet list and what hangs off it. See the module documentation.
 #[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct NeighborList {
@@ -231,8 +256,17 @@ pub(crate) struct NeighborList {
     pub wall_mask: Vec<u64>,
     /// Positions at the build.
     built_at: Vec<Vec3>,
+    /// Per particle: the square of how far it may move from `built_at` before the list is
+    /// stale (its share of the skin).
+    limit2: Vec<f64>,
+    /// Scratch of a build: each particle's share of the skin.
+    #[serde(skip)]
+    share: Vec<f64>,
     /// Wall poses at the build.
     wall_pose: Vec<Isometry3<f64>>,
+    /// Per wall: the square of how far it may translate from `wall_pose` before the list is
+    /// stale (its share of the skin).
+    wall_limit2: Vec<f64>,
     skin: f64,
     #[serde(skip)]
     cells: CellList,
@@ -248,13 +282,14 @@ impl NeighborList {
     /// Forces a rebuild at the next evaluation (particles were added).
     pub(crate) fn invalidate(&mut self) {
         self.built_at.clear();
+        self.limit2.clear();
     }
 
-    /// The positions at the build and the squared displacement past which the list is stale,
-    /// for the integrator to test in its pass (see
+    /// The positions at the build and each particle's squared displacement past which the list
+    /// is stale, for the integrator to test in its pass (see
     /// [`crate::integrator::HalfStepOptions::moved_from`]); `None` before the first build.
-    pub(crate) fn moved_from(&self) -> Option<(&[Vec3], f64)> {
-        (!self.built_at.is_empty()).then_some((&self.built_at[..], 0.25 * self.skin * self.skin))
+    pub(crate) fn moved_from(&self) -> Option<(&[Vec3], &[f64])> {
+        (!self.built_at.is_empty()).then_some((&self.built_at[..], &self.limit2[..]))
     }
 
     /// Whether the list must be rebuilt for positions `pos` and `walls`. `moved`, when known,
@@ -265,12 +300,18 @@ impl NeighborList {
         if self.built_at.len() != pos.len() || self.wall_pose.len() != walls.len() {
             return true;
         }
-        let half2 = 0.25 * self.skin * self.skin;
         let wall_moved = walls
             .iter()
-            .zip(&self.wall_pose)
-            .any(|(w, p0)| w.pose.rotation == p0.rotation && (w.pose.translation.vector - p0.translation.vector).norm_squared() > half2);
-        wall_moved || moved.unwrap_or_else(|| pos.par_iter().zip(self.built_at.par_iter()).with_min_len(4096).any(|(x, x0)| (x - x0).norm_squared() > half2))
+            .zip(self.wall_pose.iter().zip(&self.wall_limit2))
+            .any(|(w, (p0, &limit))| w.pose.rotation == p0.rotation && (w.pose.translation.vector - p0.translation.vector).norm_squared() > limit);
+        wall_moved
+            || moved.unwrap_or_else(|| {
+                pos.par_iter()
+                    .zip(self.built_at.par_iter())
+                    .zip(self.limit2.par_iter())
+                    .with_min_len(4096)
+                    .any(|((x, x0), &limit)| (x - x0).norm_squared() > limit)
+            })
     }
 
     /// Walls whose candidate masks hold now: index < 64 and not rotated since the build.
@@ -286,13 +327,43 @@ impl NeighborList {
 
     /// Rebuilds the list for `pos`, carrying the slots of the contacts in `cur` over to the new
     /// one; `cur.pair` is re-indexed into the new list (so it stays valid if the step that
-    /// rebuilt is not accepted). If memory for the new list cannot be had, a
+    /// rebuilt is not accepted). The skin and each particle's share of it follow `rule` (the
+    /// speeds are `vel`). If memory for the new list cannot be had, a
     /// [`crate::DemError::Memory`] with the list and `cur` as they were (the room is made before
     /// anything changes).
-    pub(crate) fn rebuild(&mut self, parts: &ParticleSet, pos: &[Vec3], walls: &[Wall], cur: &mut PairContacts, skin_fraction: f64) -> crate::Result<()> {
+    pub(crate) fn rebuild(
+        &mut self,
+        parts: &ParticleSet,
+        pos: &[Vec3],
+        vel: &[Vec3],
+        walls: &[Wall],
+        cur: &mut PairContacts,
+        rule: SkinRule,
+    ) -> crate::Result<()> {
         let n = pos.len();
         let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
-        let skin = if rmin.is_finite() { skin_fraction * rmin } else { 0.0 };
+        let skin = if rmin.is_finite() { rule.fraction * rmin } else { 0.0 };
+        let half = 0.5 * skin;
+        let ahead = rule.ahead;
+        let what = || format!("the neighbour list ({n} particles)");
+        let (more_share, more_limit) = (n.saturating_sub(self.share.len()), n.saturating_sub(self.limit2.len()));
+        try_room(&mut self.share, more_share, what)?;
+        try_room(&mut self.limit2, more_limit, what)?;
+        self.share.clear();
+        if let Some((t, g)) = ahead {
+            let fall = 0.5 * g * t * t;
+            self.share.par_extend(vel.par_iter().zip(parts.radius.par_iter()).with_min_len(4096).map(|(v, &r)| (v.norm() * t + fall).min(r).max(half)));
+        }
+        let each = ahead.is_some();
+        // The walls' shares: a translating wall's follows its speed likewise (its particles'
+        // candidate masks reach that much farther; the pairs are not affected).
+        let wall_share: Vec<f64> = walls
+            .iter()
+            .map(|w| match ahead {
+                Some((t, _)) => (w.velocity_at(&w.pose.translation.vector, rule.time).norm() * t).max(half),
+                None => half,
+            })
+            .collect();
         let more = cur.pair.len().saturating_sub(self.carry.len());
         try_room(&mut self.carry, more, || format!("the contacts' carry-over ({} contacts)", cur.pair.len()))?;
         // Carry the accepted contacts' slots over. Both lists are in the current particle
@@ -314,7 +385,8 @@ impl NeighborList {
             try_room(ids, m.saturating_sub(ids.len()), what)?;
             try_room(wall_mask, n.saturating_sub(wall_mask.len()), what)
         };
-        self.cells.pairs_within_first(pos, &parts.radius, skin, &mut self.pairs, Some(&mut self.first_pair), &mut room)?;
+        let reach = if each { Reach::Each(&self.share) } else { Reach::Margin(skin) };
+        self.cells.pairs_within_first(pos, &parts.radius, reach, &mut self.pairs, Some(&mut self.first_pair), &mut room)?;
         self.builds += 1;
         self.skin = skin;
         // Each pair as (smaller id, larger id); no old slot yet.
@@ -351,14 +423,16 @@ impl NeighborList {
         self.dist.shrink_to(self.dist.len() + self.dist.len() / 20);
         self.ids.shrink_to(self.ids.len() + self.ids.len() / 20);
         self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 20);
-        // Wall candidates: within the skin now.
+        // Wall candidates: within the skin now (the particle's share and the wall's half).
         let skin = self.skin;
+        let share = &self.share;
         self.wall_mask.clear();
         self.wall_mask.resize(n, 0);
         self.wall_mask.par_iter_mut().enumerate().with_min_len(256).for_each_init(Vec::new, |found, (k, mask)| {
             for (w, wall) in walls.iter().enumerate().take(MASK_WALLS) {
+                let within = if each { parts.radius[k] + share[k] + wall_share[w] } else { parts.radius[k] + skin };
                 found.clear();
-                wall.contacts(&pos[k], parts.radius[k] + skin, found);
+                wall.contacts(&pos[k], within, found);
                 if !found.is_empty() {
                     *mask |= 1 << w;
                 }
@@ -366,8 +440,20 @@ impl NeighborList {
         });
         self.wall_pose.clear();
         self.wall_pose.extend(walls.iter().map(|w| w.pose));
+        self.wall_limit2.clear();
+        if each {
+            self.wall_limit2.extend(wall_share.iter().map(|s| s * s));
+        } else {
+            self.wall_limit2.resize(walls.len(), 0.25 * skin * skin);
+        }
         self.built_at.clear();
         self.built_at.extend_from_slice(pos);
+        self.limit2.clear();
+        if each {
+            self.limit2.extend(self.share.iter().map(|s| s * s));
+        } else {
+            self.limit2.resize(n, 0.25 * skin * skin);
+        }
         Ok(())
     }
 
@@ -384,11 +470,25 @@ impl NeighborList {
         if let Some(k) = self.first_pair.iter().position(|&f| f != NONE && f as usize >= self.pairs.len()) {
             return Err(format!("first pair of particle {k} is {} of {} pairs", self.first_pair[k], self.pairs.len()));
         }
-        if !(self.wall_mask.is_empty() || self.wall_mask.len() == n) || !(self.built_at.is_empty() || self.built_at.len() == n) {
-            return Err(format!("{} wall masks and {} build positions for {n} particles", self.wall_mask.len(), self.built_at.len()));
+        if !(self.wall_mask.is_empty() || self.wall_mask.len() == n)
+            || !(self.built_at.is_empty() || self.built_at.len() == n)
+            || self.limit2.len() != self.built_at.len()
+        {
+            return Err(format!(
+                "{} wall masks, {} build positions and {} skin shares for {n} particles",
+                self.wall_mask.len(),
+                self.built_at.len(),
+                self.limit2.len()
+            ));
         }
-        if self.wall_pose.len() > walls {
-            return Err(format!("{} wall poses for {walls} walls", self.wall_pose.len()));
+        if !self.limit2.iter().all(|l| l.is_finite() && *l >= 0.0) {
+            return Err("a negative or non-finite skin share".into());
+        }
+        if self.wall_pose.len() > walls || self.wall_limit2.len() != self.wall_pose.len() {
+            return Err(format!("{} wall poses and {} wall skin shares for {walls} walls", self.wall_pose.len(), self.wall_limit2.len()));
+        }
+        if !self.wall_limit2.iter().all(|l| l.is_finite() && *l >= 0.0) {
+            return Err("a negative or non-finite wall skin share".into());
         }
         if !self.built_at.iter().all(|x| x.iter().all(|c| c.is_finite())) || !self.wall_pose.iter().all(crate::math::finite_pose) {
             return Err("non-finite build positions or wall poses".into());
@@ -422,6 +522,7 @@ impl NeighborList {
         self.dist.shrink_to_fit();
         self.wall_mask.shrink_to_fit();
         self.built_at.shrink_to_fit();
+        self.limit2.shrink_to_fit();
     }
 
     /// Bytes held by the list (capacities), for the memory report.
@@ -432,6 +533,7 @@ impl NeighborList {
             + self.dist.capacity() * 8
             + self.wall_mask.capacity() * 8
             + self.built_at.capacity() * size_of::<Vec3>()
+            + (self.limit2.capacity() + self.share.capacity()) * 8
             + self.cells.bytes()
     }
 }

@@ -11,7 +11,7 @@ use crate::integrator::{self, HalfStep, HalfStepOptions};
 use crate::interaction::{CompiledInteractions, InteractionParams, InteractionTable};
 use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
-use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, WallBlock, WallForces, WallRecord, NONE, WALL_BLOCK};
+use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, SkinRule, WallBlock, WallForces, WallRecord, NONE, WALL_BLOCK};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
 use crate::real::{Coef, Mask, Real, Vector};
 use crate::team::{piece_range, Disjoint, Team};
@@ -184,6 +184,9 @@ pub struct Simulation {
     /// The neighbour list's skin as a fraction of the smallest radius (None: [`SKIN`]); see
     /// [`Simulation::set_skin`].
     skin: Option<f64>,
+    /// Steps of travel at its speed that each particle's share of the skin covers (None: every
+    /// share is half the skin); see [`Simulation::set_skin_steps`].
+    skin_steps: Option<u32>,
     #[serde(skip)]
     work: Workspace,
 }
@@ -296,6 +299,30 @@ impl Simulation {
         self.skin = Some(fraction);
         self.list.invalidate();
         Ok(())
+    }
+
+    /// Lets each particle's share of the skin follow its speed: at each rebuild of the
+    /// neighbour list a particle may move as far as it would travel in `steps` steps at its
+    /// speed then (|v| k Δt + g (k Δt)²/2), between half the skin and its own radius, before the
+    /// list is stale; `None` (the default) gives every particle half the skin. A fast stream (a
+    /// discharge, a pour) then no longer forces a rebuild every few steps, at the cost of more
+    /// candidate pairs for the fast particles; a resting bed is not changed. The physics does
+    /// not depend on it (no contact starts unseen), but the order in which contacts are listed
+    /// does, so results differ from the default in the last bits. Takes effect at the next step.
+    pub fn set_skin_steps(&mut self, steps: Option<u32>) -> Result<()> {
+        if let Some(k) = steps {
+            if !(1..=10_000).contains(&k) {
+                return Err(DemError::param("skin_steps", k as f64, "must be a number of steps in 1..=10000, or None"));
+            }
+        }
+        self.skin_steps = steps;
+        self.list.invalidate();
+        Ok(())
+    }
+
+    /// See [`Simulation::set_skin_steps`].
+    pub fn skin_steps(&self) -> Option<u32> {
+        self.skin_steps
     }
 
     /// See [`Simulation::set_skin`].

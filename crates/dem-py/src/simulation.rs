@@ -671,6 +671,26 @@ impl Simulation {
         self.write(|this| this.inner.set_skin(fraction).map_err(Error::from))
     }
 
+    /// Steps of travel each particle's share of the skin covers at its speed when the list is
+    /// built (None, the default: every share is half the skin). A fast stream then does not force
+    /// a rebuild every few steps; a resting bed is unchanged. The physics does not depend on it,
+    /// the last bits do (the contacts' order).
+    #[getter]
+    fn skin_steps(&self) -> Res<Option<u32>> {
+        self.read(|this| Ok(this.inner.skin_steps()))
+    }
+
+    #[setter]
+    fn set_skin_steps(&self, steps: Option<i64>) -> Res<()> {
+        let steps = match steps {
+            None => None,
+            Some(k) => {
+                Some(u32::try_from(k).map_err(|_| Error::from(dem_core::DemError::param("skin_steps", k, "must be a number of steps in 1..=10000, or None")))?)
+            }
+        };
+        self.write(|this| this.inner.set_skin_steps(steps).map_err(Error::from))
+    }
+
     /// Largest overlap a new sphere may have with a wall or another sphere, as a fraction of the
     /// smaller radius (default 0.05; `inf` disables the check).
     #[getter]

@@ -48,6 +48,9 @@ __all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "FILLS", 
 #: How the upper box is filled (``demcal.scenes.fill``): ``rain``, two lattice layers at a time,
 #: each batch left to come to rest; ``pour``, a continuous stream of layers at ``fill_speed``.
 FILLS = ("rain", "pour")
+#: Steps of travel each particle's share of the neighbour skin covers (``Simulation.skin_steps``):
+#: the falling stream otherwise rebuilds the list every few steps (docs/drawdown.md, "Speed").
+SKIN_STEPS: int | None = 20
 
 #: Named readings of the seed's parameters (docs/drawdown.md, "The seed's Table 3, explained"):
 #: ``seed`` (the default), μ_r as a length (the cap μ_r F_N, so the seed's 0.0007 is 0.7 mm), the
@@ -182,6 +185,7 @@ class DrawDownParams:
     fill_mu_r: float
     resettle_time: float
     skin: float
+    skin_steps: int | None
 
 class DrawDown:
     """The draw-down scene on a rig; the material and the model are keywords."""
@@ -200,7 +204,7 @@ class DrawDown:
                  scale: float = 1.0, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0, seed: int = 0,
                  fill: str = "rain", fill_speed: float = 0.5, fill_mu_s: float | None = None, fill_mu_r: float | None = None,
                  resettle_time: float = 0.5, bed_cache: str | Path | None = None, skin: float = 0.5,
-                 threads: int | None = None, keep_pair_forces: bool = False, quick: bool = False) -> None:
+                 skin_steps: int | None = SKIN_STEPS, threads: int | None = None, keep_pair_forces: bool = False, quick: bool = False) -> None:
         if quick:
             # The quick settings, unless given explicitly (a keyword left at its default takes them).
             scale = self.QUICK["scale"] if scale == 1.0 else scale
@@ -217,6 +221,8 @@ class DrawDown:
                 raise _error(name, w, "must be finite and >= 0")
         if fill not in FILLS:
             raise _error("fill", fill, f"valid: {', '.join(FILLS)}")
+        if skin_steps is not None and not (isinstance(skin_steps, int) and not isinstance(skin_steps, bool) and 1 <= skin_steps <= 10_000):
+            raise _error("skin_steps", skin_steps, "must be a number of steps in 1..10000, or None")
         mu_r_unit = mu_r_unit_of(convention, mu_r_unit)
         base = Rig.from_dict(rig)
         self.rig = base.scaled(scale).check()
@@ -232,7 +238,7 @@ class DrawDown:
             restitution=float(restitution), dt=float(dt), scale=float(scale), rig=self.rig.to_dict(), t_open=None if t_open is None else float(t_open),
             t_max=float(t_max), settle_time=float(settle_time), seed=int(seed), n_particles=self.n_particles, fill=fill, fill_speed=float(fill_speed),
             fill_mu_s=float(mu_s if fill_mu_s is None else fill_mu_s), fill_mu_r=float(mu_r if fill_mu_r is None else fill_mu_r),
-            resettle_time=float(resettle_time), skin=float(skin))
+            resettle_time=float(resettle_time), skin=float(skin), skin_steps=skin_steps)
         # Walls whose friction is not given follow the particles' (in the fill too).
         self._wall_follows = (mu_s_wall is None, mu_r_wall is None)
         self.bed_cache = BedCache(bed_cache) if bed_cache is not None else None
@@ -272,7 +278,7 @@ class DrawDown:
         """Everything the filled, settled bed depends on (the bed cache's key data)."""
         k = self.params
         keys = ("rig", "n_particles", "seed", "density", "youngs_modulus", "poisson_ratio", "restitution", "dt", "rolling", "mu_r_unit",
-                "eta_r", "j_n", "fill", "fill_speed", "settle_time", "t_open", "skin")
+                "eta_r", "j_n", "fill", "fill_speed", "settle_time", "t_open", "skin", "skin_steps")
         out: dict[str, Any] = {n: getattr(k, n) for n in keys}
         out["friction"] = self.friction("fill")
         out["psd"] = {"diameters": list(self.psd.diameters), "number_fractions": list(self.psd.number_fractions), "spread": self.psd.spread}
@@ -288,6 +294,7 @@ class DrawDown:
         # smallest radius) rebuilt the list every second step here; 0.5 runs the seed-sized
         # discharge 1.3x faster (docs/drawdown.md, "Speed").
         sim.skin = k.skin
+        sim.skin_steps = k.skin_steps
         pel = sim.add_material(density=k.density, youngs_modulus=k.youngs_modulus, poisson_ratio=k.poisson_ratio)
         steel = sim.add_material(density=7850.0, youngs_modulus=math.inf, poisson_ratio=0.3)
         self.sim, self.material, self.steel = sim, pel, steel

@@ -10,16 +10,32 @@
 //! in cell order, so each span's candidates are contiguous in memory, and tests them without a
 //! branch. Pairs come out grouped by their lower index, in index order: deterministic for any
 //! thread count.
+//!
+//! Each particle may also have its own reach ([`Reach::Each`]: a fast particle's skin is larger
+//! than a resting one's). The cells are then sized by the smallest reach, and the few particles
+//! whose reach goes past the adjacent cells ("wide" ones) search the cells beyond them in a
+//! second pass, so a few fast particles do not make every cell larger.
 
 use crate::error::try_room;
 use crate::math::Vec3;
 use rayon::prelude::*;
 
-/// Placement of the grid: lower corner, inverse cell edge, cells per axis.
+/// Placement of the grid: lower corner, cell edge and its inverse, cells per axis.
 struct Grid {
     lo: Vec3,
+    h: f64,
     inv_h: f64,
     dims: [usize; 3],
+}
+
+/// How far past its radius each particle reaches in a pair search: a pair is listed when its
+/// centres are closer than the sum of the two particles' radii and reaches.
+#[derive(Debug, Clone, Copy)]
+pub enum Reach<'a> {
+    /// The same for every pair: R_a + R_b + margin (a Verlet list of skin `margin`).
+    Margin(f64),
+    /// Each particle's own, ≥ 0: R_a + s_a + R_b + s_b.
+    Each(&'a [f64]),
 }
 
 impl Grid {
@@ -43,6 +59,10 @@ pub struct CellList {
     /// The pair search's buffers, one per run of rows (kept between builds: growing fresh
     /// ones each build faulted in new pages).
     chunks: Vec<Vec<(u32, u32)>>,
+    /// The second pass's buffers: pairs of a wide particle beyond the adjacent cells.
+    far: Vec<Vec<(u32, u32)>>,
+    /// The slots (in cell order) of the wide particles.
+    wide: Vec<u32>,
 }
 
 impl CellList {
@@ -51,7 +71,8 @@ impl CellList {
         (self.cell_of.capacity() + self.start.capacity() + self.sorted.capacity()) * 4
             + self.sorted_xr.capacity() * 32
             + self.group.capacity() * 4
-            + self.chunks.iter().map(|c| c.capacity() * 8).sum::<usize>()
+            + self.chunks.iter().chain(&self.far).map(|c| c.capacity() * 8).sum::<usize>()
+            + self.wide.capacity() * 4
     }
 
     /// Finds every pair (a, b), a < b, with |x_a − x_b| < R_a + R_b, appending to `out` (cleared).
@@ -93,7 +114,7 @@ impl CellList {
             }
             h *= 2.0;
         };
-        let g = Grid { lo, inv_h: 1.0 / h, dims };
+        let g = Grid { lo, h, inv_h: 1.0 / h, dims };
         let ncell = dims[0] * dims[1] * dims[2];
         self.cell_of.clear();
         self.cell_of.resize(n, 0);
@@ -142,11 +163,11 @@ impl CellList {
     /// with skin `margin`), appending to `out` (cleared). A [`crate::DemError::Memory`] if
     /// `out` cannot grow (then `out` is unchanged).
     pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) -> crate::Result<()> {
-        self.pairs_within_first(pos, radius, margin, out, None, &mut |_| Ok(()))
+        self.pairs_within_first(pos, radius, Reach::Margin(margin), out, None, &mut |_| Ok(()))
     }
 
-    /// [`CellList::pairs_within`], also writing each particle's lowest index in `out` (or
-    /// `u32::MAX`) to `first`, when given, in the same pass. `reserve(pairs)` is called with
+    /// [`CellList::pairs_within`] with a [`Reach`], also writing each particle's lowest index in
+    /// `out` (or `u32::MAX`) to `first`, when given, in the same pass. `reserve(pairs)` is called with
     /// the number of pairs found before `out` or `first` is touched, with the room `out` and
     /// `first` need already had: a caller makes room for what goes with the pairs there, so
     /// that a failed allocation changes nothing.
@@ -154,7 +175,7 @@ impl CellList {
         &mut self,
         pos: &[Vec3],
         radius: &[f64],
-        margin: f64,
+        reach: Reach<'_>,
         out: &mut Vec<(u32, u32)>,
         first: Option<&mut Vec<u32>>,
         reserve: &mut dyn FnMut(usize) -> crate::Result<()>,
@@ -169,13 +190,23 @@ impl CellList {
             }
             return reserve(0);
         }
-        let g = self.grid(pos, radius, margin);
+        // A uniform margin is added to each pair's radii; each particle's own reach is added to
+        // its radius (the cells are then sized by the smallest reach).
+        let (margin, each) = match reach {
+            Reach::Margin(m) => (m, None),
+            Reach::Each(s) => {
+                assert_eq!(s.len(), n, "pairs_within_first: {} reaches for {n} particles", s.len());
+                (0.0, Some(s))
+            }
+        };
+        let sizing = each.map_or(margin, |s| 2.0 * s.par_iter().copied().with_min_len(8192).reduce(|| f64::INFINITY, f64::min));
+        let g = self.grid(pos, radius, sizing);
         let (start, sorted) = (&self.start, &self.sorted);
         self.sorted_xr.clear();
         self.sorted_xr.resize(n, [0.0; 4]);
         self.sorted_xr.par_iter_mut().zip(sorted.par_iter()).with_min_len(8192).for_each(|(xr, &a)| {
-            let x = &pos[a as usize];
-            *xr = [x.x, x.y, x.z, radius[a as usize]];
+            let (x, a) = (&pos[a as usize], a as usize);
+            *xr = [x.x, x.y, x.z, each.map_or(radius[a], |s| radius[a] + s[a])];
         });
         let xr = &self.sorted_xr;
         let [nx, ny, nz] = g.dims;
@@ -236,6 +267,13 @@ impl CellList {
                 found.shrink_to(found.len() + found.len() / 4);
             }
         });
+        // The wide particles (reach past half a cell: a pair of cells that are not adjacent lies
+        // more than a cell edge apart) search the cells beyond the adjacent ones.
+        if each.is_some() {
+            self.far_pairs(&g, &refused);
+        } else {
+            self.far.clear();
+        }
         let refused = refused.into_inner();
         if refused > 0 {
             return Err(crate::DemError::Memory { what: format!("the neighbour search of {n} particles"), bytes: refused });
@@ -247,7 +285,8 @@ impl CellList {
         let group = &mut self.group;
         group.clear();
         group.resize(n + 1, 0);
-        for &(lo, _) in chunks.iter().flatten() {
+        let far = &self.far;
+        for &(lo, _) in chunks.iter().chain(far).flatten() {
             group[lo as usize + 1] += 1;
         }
         for k in 0..n {
@@ -266,7 +305,7 @@ impl CellList {
             f.resize(n, u32::MAX);
         }
         let dst = out.spare_capacity_mut();
-        for &(lo, hi) in chunks.iter().flatten() {
+        for &(lo, hi) in chunks.iter().chain(far).flatten() {
             let at = &mut group[lo as usize];
             dst[*at as usize].write((lo, hi));
             if let Some(first) = first.as_deref_mut() {
@@ -280,6 +319,74 @@ impl CellList {
         // SAFETY: the loop above wrote each of the `total` slots once (the counts sum to it).
         unsafe { out.set_len(total) };
         Ok(())
+    }
+}
+
+impl CellList {
+    /// The second pass of a search with each particle's own reach (see [`Reach::Each`]): the
+    /// pairs of a wide particle (reach beyond half a cell edge) with particles in cells that are
+    /// not adjacent to its own, into `self.far`; the adjacent cells were searched by the first
+    /// pass. Two wide particles list their pair from the lower index. On a buffer that cannot
+    /// grow, `refused` is set to the bytes asked for.
+    fn far_pairs(&mut self, g: &Grid, refused: &std::sync::atomic::AtomicUsize) {
+        let (xr, sorted, start, cell_of) = (&self.sorted_xr, &self.sorted, &self.start, &self.cell_of);
+        let half = 0.5 * g.h;
+        self.wide.clear();
+        self.wide.extend((0..xr.len() as u32).filter(|&s| xr[s as usize][3] > half));
+        // (The cell order is the grid's alone: the same for any thread count, as the runs.)
+        const RUN: usize = 64;
+        let nruns = self.wide.len().div_ceil(RUN);
+        self.far.resize_with(nruns, Vec::new);
+        self.far.truncate(nruns);
+        if nruns == 0 {
+            return;
+        }
+        let reach_max = self.wide.iter().map(|&s| xr[s as usize][3]).fold(0.0, f64::max);
+        let [nx, ny, nz] = g.dims;
+        let wide = &self.wide;
+        self.far.par_iter_mut().enumerate().for_each(|(run, found)| {
+            found.clear();
+            for &s in &wide[run * RUN..((run + 1) * RUN).min(wide.len())] {
+                let (s, p) = (s as usize, xr[s as usize]);
+                let a = sorted[s];
+                let c = cell_of[a as usize] as usize;
+                let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
+                // Cells k apart are more than (k − 1) edges apart.
+                let k = ((1.0 + (p[3] + reach_max) / g.h).floor() as usize).min(nx.max(ny).max(nz));
+                let range = |c: usize, n: usize| c.saturating_sub(k)..(c + k + 1).min(n);
+                for z in range(cz, nz) {
+                    for y in range(cy, ny) {
+                        let row = (z * ny + y) * nx;
+                        let xs = range(cx, nx);
+                        // In the rows next to a's, skip the three cells the first pass searched.
+                        let near = z.abs_diff(cz) <= 1 && y.abs_diff(cy) <= 1;
+                        let (gap_lo, gap_hi) = if near { (cx.saturating_sub(1), (cx + 2).min(nx)) } else { (xs.start, xs.start) };
+                        for cells in [xs.start..gap_lo, gap_hi..xs.end] {
+                            let span = start[row + cells.start] as usize..start[row + cells.end] as usize;
+                            if span.is_empty() {
+                                continue;
+                            }
+                            if found.try_reserve(span.len()).is_err() {
+                                refused.store(8 * (found.len() + span.len()), std::sync::atomic::Ordering::Relaxed);
+                                return;
+                            }
+                            for t in span {
+                                let (q, b) = (xr[t], sorted[t]);
+                                // Two wide particles: the lower index lists the pair.
+                                if q[3] > half && b < a {
+                                    continue;
+                                }
+                                let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+                                let rs = p[3] + q[3];
+                                if dx * dx + dy * dy + dz * dz < rs * rs {
+                                    found.push((a.min(b), a.max(b)));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        });
     }
 }
 
@@ -321,31 +428,60 @@ mod tests {
         }
     }
 
-    /// The list of `pos`/`rad` within `margin` equals the brute-force one, each pair once, as
-    /// (lower, higher), grouped by the lower index in index order (what the force loop's order
-    /// relies on). Returns how many pairs it has.
+    /// The list of `pos`/`rad` within `margin` (or within each particle's reach, `each`) equals
+    /// the brute-force one, each pair once, as (lower, higher), grouped by the lower index in
+    /// index order (what the force loop's order relies on). Returns how many pairs it has.
     fn check_against_brute_force(what: &str, pos: &[Vec3], rad: &[f64], margin: f64) -> usize {
+        check_reach(what, pos, rad, Reach::Margin(margin))
+    }
+
+    fn check_reach(what: &str, pos: &[Vec3], rad: &[f64], reach: Reach<'_>) -> usize {
         let (mut out, mut first) = (Vec::new(), Vec::new());
-        CellList::default().pairs_within_first(pos, rad, margin, &mut out, Some(&mut first), &mut |_| Ok(())).unwrap();
+        CellList::default().pairs_within_first(pos, rad, reach, &mut out, Some(&mut first), &mut |_| Ok(())).unwrap();
+        let what = format!("{what}, {reach:?}").chars().take(80).collect::<String>();
         // Each particle's first pair, as the force loop's ownership needs it.
         let lowest: Vec<u32> = (0..pos.len() as u32).map(|k| out.iter().position(|&(a, b)| a == k || b == k).map_or(u32::MAX, |p| p as u32)).collect();
-        assert_eq!(first, lowest, "{what}, margin {margin}: first pairs");
+        assert_eq!(first, lowest, "{what}: first pairs");
         let listed = out.len();
-        assert!(out.iter().all(|&(a, b)| a < b), "{what}, margin {margin}: a pair not as (lower, higher)");
-        assert!(out.windows(2).all(|w| w[0].0 <= w[1].0), "{what}, margin {margin}: pairs not grouped by their lower index");
+        assert!(out.iter().all(|&(a, b)| a < b), "{what}: a pair not as (lower, higher)");
+        assert!(out.windows(2).all(|w| w[0].0 <= w[1].0), "{what}: pairs not grouped by their lower index");
         out.sort_unstable();
         out.dedup();
-        assert_eq!(out.len(), listed, "{what}, margin {margin}: a pair listed twice");
+        assert_eq!(out.len(), listed, "{what}: a pair listed twice");
         let mut brute = Vec::new();
         for a in 0..pos.len() {
             for b in a + 1..pos.len() {
-                if (pos[a] - pos[b]).norm_squared() < (rad[a] + rad[b] + margin).powi(2) {
+                let within = match reach {
+                    Reach::Margin(m) => rad[a] + rad[b] + m,
+                    Reach::Each(s) => (rad[a] + s[a]) + (rad[b] + s[b]),
+                };
+                if (pos[a] - pos[b]).norm_squared() < within * within {
                     brute.push((a as u32, b as u32));
                 }
             }
         }
-        assert_eq!(out, brute, "{what}, margin {margin}");
+        assert_eq!(out, brute, "{what}");
         listed
+    }
+
+    #[test]
+    fn each_particles_own_reach_matches_brute_force() {
+        // Most particles reach 0.4 mm past their radius; one in ten up to 12 mm (several cells
+        // of a grid sized by the smallest reach), so the wide ones' second pass is exercised,
+        // pairs of two wide particles included; and a cloud where every particle is wide.
+        let mut rnd = uniform(4242);
+        let n = 1500;
+        let pos: Vec<Vec3> = (0..n).map(|_| Vec3::new(rnd(), rnd(), rnd()) * 0.05).collect();
+        let rad: Vec<f64> = (0..n).map(|_| 0.0005 + 0.001 * rnd()).collect();
+        let few: Vec<f64> = (0..n).map(|_| if rnd() < 0.1 { 0.012 * rnd() } else { 0.0004 }).collect();
+        let all: Vec<f64> = (0..n).map(|_| 0.002 + 0.004 * rnd()).collect();
+        let uniform_half = vec![0.0004; n];
+        let wide_pairs = check_reach("a few wide", &pos, &rad, Reach::Each(&few));
+        assert!(wide_pairs > check_reach("none wide", &pos, &rad, Reach::Each(&uniform_half)));
+        assert!(check_reach("all wide", &pos, &rad, Reach::Each(&all)) > 0);
+        // A row of particles (one cell thick) with wide ones, at the grid's edges.
+        let row: Vec<Vec3> = (0..n).map(|_| Vec3::new(rnd() * 0.5, 0.001 * rnd(), 0.0)).collect();
+        assert!(check_reach("row", &row, &rad, Reach::Each(&few)) > 0);
     }
 
     #[test]

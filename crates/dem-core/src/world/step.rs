@@ -111,6 +111,8 @@ impl Simulation {
             gravity,
             track_energy,
             skin,
+            skin_steps,
+            dt,
             work,
             ..
         } = self;
@@ -118,7 +120,8 @@ impl Simulation {
         let mut lap = Lap::start();
         {
             if list.is_stale(&state.position, walls, half.map(|h| h.moved)) {
-                list.rebuild(particles, &state.position, walls, pair_contacts, skin.unwrap_or(SKIN))?;
+                let rule = SkinRule { fraction: skin.unwrap_or(SKIN), ahead: skin_steps.map(|k| (k as f64 * *dt, gravity.norm())), time };
+                list.rebuild(particles, &state.position, &state.velocity, walls, pair_contacts, rule)?;
             }
             lap.mark(&mut timings.neighbor);
             let (g, mass, inertia) = (*gravity, &particles.mass, &particles.inertia);

@@ -63,21 +63,28 @@ fn fingerprint(sim: &mut Simulation) -> Vec<u64> {
 
 #[test]
 fn restart_is_bit_identical() {
-    let dir = std::env::temp_dir().join(format!("demcal-ck-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("state.demcal");
-    let mut straight = scene();
-    straight.step_n(8_000).unwrap();
-    straight.save(&path).unwrap();
-    let builds_before = straight.neighbor_builds();
-    straight.step_n(4_000).unwrap();
-    assert!(straight.neighbor_builds() > builds_before, "the list is rebuilt after the checkpoint, so carrying it over is tested");
-    assert!(straight.n_contacts() > 150, "a dense scene: {} contacts", straight.n_contacts());
-    let mut resumed = Simulation::load(&path).unwrap();
-    resumed.set_threads(Some(1)).unwrap();
-    resumed.step_n(4_000).unwrap();
-    assert_eq!(fingerprint(&mut straight), fingerprint(&mut resumed));
-    std::fs::remove_dir_all(&dir).unwrap();
+    // With every particle's share of the skin half of it, and with shares that follow speed
+    // (saved with the list, so the resumed run rebuilds when the straight one does).
+    for skin_steps in [None, Some(20)] {
+        let dir = std::env::temp_dir().join(format!("demcal-ck-{}-{skin_steps:?}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("state.demcal");
+        let mut straight = scene();
+        straight.set_skin_steps(skin_steps).unwrap();
+        straight.step_n(8_000).unwrap();
+        straight.save(&path).unwrap();
+        let builds_before = straight.neighbor_builds();
+        straight.step_n(4_000).unwrap();
+        assert!(straight.neighbor_builds() > builds_before, "the list is rebuilt after the checkpoint, so carrying it over is tested");
+        assert!(straight.n_contacts() > 150, "a dense scene: {} contacts", straight.n_contacts());
+        let mut resumed = Simulation::load(&path).unwrap();
+        assert_eq!(resumed.skin_steps(), skin_steps);
+        resumed.set_threads(Some(1)).unwrap();
+        resumed.step_n(4_000).unwrap();
+        assert_eq!(resumed.neighbor_builds(), straight.neighbor_builds(), "{skin_steps:?}");
+        assert_eq!(fingerprint(&mut straight), fingerprint(&mut resumed), "{skin_steps:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
 
 #[test]
