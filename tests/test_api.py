@@ -154,6 +154,29 @@ def test_large_dt_warns_in_plain_words(glass_sim):
         sim.step()  # 1e-5 s is safe here: no warning
 
 
+def test_a_fill_is_warned_about_its_time_step_once_unless_it_gets_worse():
+    # A fill adds particles batch by batch, and the step is checked at each: the same verdict
+    # is not repeated (it was dozens of near-identical warnings at seed size); a recommendation
+    # 10 % lower (smaller particles arrive) is warned about again.
+    import warnings
+
+    sim = demcal.Simulation(1e-3, threads=1)
+    a = sim.add_material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.25)
+    sim.set_interaction(a, a, restitution=0.5, sliding_friction=0.5)
+
+    def batch(z: float, r: float) -> list[str]:
+        sim.add_particles([[0.0, 0.0, z], [0.1, 0.0, z]], [r, r], material=a, velocities=[[0, 0, -0.05 - 0.01 * z], [0, 0, -0.05]])
+        with warnings.catch_warnings(record=True) as got:
+            warnings.simplefilter("always")
+            sim.step()
+        return [str(w.message) for w in got if issubclass(w.category, demcal.TimeStepWarning)]
+
+    assert len(batch(0.0, 0.001)) == 1
+    assert batch(0.2, 0.001) == [] and batch(0.4, 0.001) == []
+    worse = batch(0.6, 0.0003)
+    assert len(worse) == 1 and "is too large" in worse[0]
+
+
 def test_threads_give_identical_bits(glass_sim):
     def settle(threads: int) -> np.ndarray:
         sim = demcal.Simulation(2e-5, threads=threads)

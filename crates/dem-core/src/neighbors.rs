@@ -242,16 +242,6 @@ pub(crate) struct NeighborList {
     /// steps, when it is false.
     #[serde(skip)]
     pub carried: bool,
-    /// The distances between the centres of the contacts of the evaluation in progress, from
-    /// the contact test, packed per piece of the test (room for a distance per pair); the
-    /// contact law reads them instead of taking the root again (the root starts the chain of
-    /// dependent operations that a contact's time is made of).
-    #[serde(skip)]
-    pub dist: Vec<f64>,
-    /// The list indices of those contacts, likewise (the contact loop copies them, in order,
-    /// to the evaluation's [`PairContacts::pair`]).
-    #[serde(skip)]
-    pub ids: Vec<u32>,
     /// Per particle: bit w set when wall w was within the skin at the build.
     pub wall_mask: Vec<u64>,
     /// Positions at the build.
@@ -377,12 +367,10 @@ impl NeighborList {
         // The new list, in the old one's memory.
         // (With each particle's first pair, which the force loop's pieces use to tell which
         // piece owns the particle's force sum.) What goes with the pairs gets its room first.
-        let (prev_slot, dist, ids, wall_mask) = (&mut self.prev_slot, &mut self.dist, &mut self.ids, &mut self.wall_mask);
+        let (prev_slot, wall_mask) = (&mut self.prev_slot, &mut self.wall_mask);
         let mut room = |m: usize| -> crate::Result<()> {
             let what = || format!("the neighbour list ({m} pairs)");
             try_room(prev_slot, m.saturating_sub(prev_slot.len()), what)?;
-            try_room(dist, m.saturating_sub(dist.len()), what)?;
-            try_room(ids, m.saturating_sub(ids.len()), what)?;
             try_room(wall_mask, n.saturating_sub(wall_mask.len()), what)
         };
         let reach = if each { Reach::Each(&self.share) } else { Reach::Margin(skin) };
@@ -414,14 +402,8 @@ impl NeighborList {
             }
         });
         self.carried = true;
-        // Every evaluation writes the distances and indices before reading them: only the
-        // lengths matter.
-        self.dist.resize(self.pairs.len(), 0.0);
-        self.ids.resize(self.pairs.len(), 0);
         // Little slack: these live until the next build.
         self.prev_slot.shrink_to(self.prev_slot.len() + self.prev_slot.len() / 20);
-        self.dist.shrink_to(self.dist.len() + self.dist.len() / 20);
-        self.ids.shrink_to(self.ids.len() + self.ids.len() / 20);
         self.pairs.shrink_to(self.pairs.len() + self.pairs.len() / 20);
         // Wall candidates: within the skin now (the particle's share and the wall's half).
         let skin = self.skin;
@@ -516,10 +498,9 @@ impl NeighborList {
     /// Gives back unused capacity (after a checkpoint is read: serde grows vectors by doubling).
     pub(crate) fn shrink_to_fit(&mut self) {
         self.pairs.shrink_to_fit();
-        for v in [&mut self.first_pair, &mut self.prev_slot, &mut self.ids] {
+        for v in [&mut self.first_pair, &mut self.prev_slot] {
             v.shrink_to_fit();
         }
-        self.dist.shrink_to_fit();
         self.wall_mask.shrink_to_fit();
         self.built_at.shrink_to_fit();
         self.limit2.shrink_to_fit();
@@ -529,8 +510,7 @@ impl NeighborList {
     pub(crate) fn bytes(&self) -> usize {
         self.pairs.capacity() * 8
             + self.carry.capacity() * 8
-            + (self.first_pair.capacity() + self.prev_slot.capacity() + self.ids.capacity()) * 4
-            + self.dist.capacity() * 8
+            + (self.first_pair.capacity() + self.prev_slot.capacity()) * 4
             + self.wall_mask.capacity() * 8
             + self.built_at.capacity() * size_of::<Vec3>()
             + (self.limit2.capacity() + self.share.capacity()) * 8

@@ -27,7 +27,7 @@ mod workspace;
 
 use timings::Lap;
 pub use timings::Timings;
-use workspace::Workspace;
+use workspace::{PairWork, Workspace};
 
 /// Runs `$body` with `$R` the marker type of rolling kind `$kind` (the one place that maps
 /// the runtime kind to the generic force loop).
@@ -76,6 +76,7 @@ macro_rules! with_model {
 
 // (Declared after `with_model!`, which they use.)
 mod balance;
+mod evaluate;
 mod force;
 mod insert;
 mod pairs;
@@ -145,12 +146,22 @@ fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, V
     touching.then_some((overlap, n, point))
 }
 
-/// A discrete element simulation of spheres.
-///
-/// Its fields are the state a checkpoint saves ([`Simulation::save`]); what a step computes
-/// into and throws away is apart, in one workspace that is never saved.
+/// A discrete element simulation of spheres: the state a checkpoint saves
+/// ([`Simulation::save`]), and apart from it the one workspace a step computes into and throws
+/// away, which is never saved.
 #[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Simulation {
+    state: State,
+    #[serde(skip)]
+    work: Workspace,
+}
+
+/// What a simulation is: its settings, particles, walls and contacts, everything a checkpoint
+/// saves (in this order: the checkpoint's payload is these fields, encoded one after another).
+/// A step reads it (`&State`) and evaluates into the [`Workspace`]; only accepting the step
+/// writes it.
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
+pub(crate) struct State {
     dt: f64,
     gravity: Vec3,
     time: f64,
@@ -163,9 +174,8 @@ pub struct Simulation {
     list: NeighborList,
     /// Particle-pair contacts of the last accepted evaluation.
     pair_contacts: PairContacts,
-    /// Forces of the pair contacts of the latest evaluation: one buffer, aligned with
-    /// `pair_contacts` once the evaluation is accepted (a failed step re-evaluates the accepted
-    /// state, see [`Simulation::recover`]). Empty while `pair_forces_off`.
+    /// Forces of the accepted pair contacts, aligned with `pair_contacts` (an evaluation writes
+    /// the workspace's, and accepting it swaps the two). Empty while `pair_forces_off`.
     pair_forces: Vec<PairForces>,
     /// Whether the force loop skips writing `pair_forces` (see [`Simulation::set_keep_pair_forces`]).
     pair_forces_off: bool,
@@ -187,8 +197,6 @@ pub struct Simulation {
     /// Steps of travel at its speed that each particle's share of the skin covers (None: every
     /// share is half the skin); see [`Simulation::set_skin_steps`].
     skin_steps: Option<u32>,
-    #[serde(skip)]
-    work: Workspace,
 }
 
 /// Default of [`Simulation::set_skin`]: the skin is 0.2 of the smallest radius.
@@ -233,7 +241,7 @@ impl Simulation {
     pub fn new(dt: f64, gravity: Vec3) -> Result<Self> {
         positive("dt", dt)?;
         finite3("gravity", &gravity)?;
-        Ok(Simulation { dt, gravity, ..Default::default() })
+        Ok(Simulation { state: State { dt, gravity, ..Default::default() }, work: Workspace::default() })
     }
 
     /// Runs the force loops on a pool of `threads` threads (`None`: rayon's global pool, all
@@ -258,16 +266,16 @@ impl Simulation {
 
     /// Adds a material and returns its id.
     pub fn add_material(&mut self, m: Material) -> MaterialId {
-        self.ready = false;
-        self.materials.insert(m)
+        self.state.ready = false;
+        self.state.materials.insert(m)
     }
 
     /// Sets the interaction of two materials (order does not matter).
     pub fn set_interaction(&mut self, a: MaterialId, b: MaterialId, p: InteractionParams) -> Result<()> {
-        self.materials.get(a, "m1")?;
-        self.materials.get(b, "m2")?;
-        self.interactions.set(a, b, p);
-        self.ready = false;
+        self.state.materials.get(a, "m1")?;
+        self.state.materials.get(b, "m2")?;
+        self.state.interactions.set(a, b, p);
+        self.state.ready = false;
         Ok(())
     }
 
@@ -277,12 +285,12 @@ impl Simulation {
     /// main memory. Ids stay the same and histories follow; array indices of
     /// [`Simulation::particles`] change (the Python accessors return rows in id order).
     pub fn set_sort_every(&mut self, steps: u64) {
-        self.sort_every = Some(steps);
+        self.state.sort_every = Some(steps);
     }
 
     /// See [`Simulation::set_sort_every`].
     pub fn sort_every(&self) -> u64 {
-        self.sort_every.unwrap_or(SORT_EVERY)
+        self.state.sort_every.unwrap_or(SORT_EVERY)
     }
 
     /// Sets the neighbour list's skin to `fraction` of the smallest particle radius (default
@@ -296,8 +304,8 @@ impl Simulation {
         if !(fraction.is_finite() && fraction > 0.0 && fraction <= 10.0) {
             return Err(DemError::param("skin", fraction, "must be a fraction of the smallest radius in (0, 10]"));
         }
-        self.skin = Some(fraction);
-        self.list.invalidate();
+        self.state.skin = Some(fraction);
+        self.state.list.invalidate();
         Ok(())
     }
 
@@ -315,19 +323,19 @@ impl Simulation {
                 return Err(DemError::param("skin_steps", k as f64, "must be a number of steps in 1..=10000, or None"));
             }
         }
-        self.skin_steps = steps;
-        self.list.invalidate();
+        self.state.skin_steps = steps;
+        self.state.list.invalidate();
         Ok(())
     }
 
     /// See [`Simulation::set_skin_steps`].
     pub fn skin_steps(&self) -> Option<u32> {
-        self.skin_steps
+        self.state.skin_steps
     }
 
     /// See [`Simulation::set_skin`].
     pub fn skin(&self) -> f64 {
-        self.skin.unwrap_or(SKIN)
+        self.state.skin.unwrap_or(SKIN)
     }
 
     /// Re-orders the particles by cell (see [`Simulation::set_sort_every`]) between steps: the
@@ -335,9 +343,9 @@ impl Simulation {
     /// list is rebuilt at the next evaluation); the accepted pair contacts refer to list
     /// entries and need nothing. Returns whether the order changed.
     fn sort_particles(&mut self) -> bool {
-        let p = &mut self.particles;
+        let p = &mut self.state.particles;
         let mut order = Vec::with_capacity(p.len());
-        self.list.spatial_order(&p.state.position, &p.radius, &mut order);
+        self.state.list.spatial_order(&p.state.position, &p.radius, &mut order);
         if order.iter().enumerate().all(|(k, &o)| k == o as usize) {
             return false;
         }
@@ -346,19 +354,19 @@ impl Simulation {
             new_index[o as usize] = k as u32;
         }
         p.permute(&order);
-        self.list.renumber(&new_index);
+        self.state.list.renumber(&new_index);
         // Wall contacts are kept in blocks by particle, sorted: renumber, re-sort (stably, so a
         // particle's contacts keep their order), re-block.
-        let mut records: Vec<WallRecord> = self.wall_blocks.iter_mut().flat_map(|b| b.records.drain(..)).collect();
+        let mut records: Vec<WallRecord> = self.state.wall_blocks.iter_mut().flat_map(|b| b.records.drain(..)).collect();
         for r in &mut records {
             r.a = new_index[r.a as usize];
         }
         records.sort_by_key(|r| r.a);
-        for b in &mut self.wall_blocks {
+        for b in &mut self.state.wall_blocks {
             b.records.clear();
         }
         for r in records {
-            self.wall_blocks[r.a as usize / WALL_BLOCK].records.push(r);
+            self.state.wall_blocks[r.a as usize / WALL_BLOCK].records.push(r);
         }
         true
     }
@@ -366,7 +374,7 @@ impl Simulation {
     /// Replaces the prescribed motion of wall `w` (from the current time on; its pose is kept).
     pub fn set_wall_motion(&mut self, w: WallId, motion: Motion) -> Result<()> {
         self.wall(w)?;
-        self.walls[w.0 as usize].motion = motion;
+        self.state.walls[w.0 as usize].motion = motion;
         Ok(())
     }
 
@@ -383,55 +391,55 @@ impl Simulation {
 
     /// The wall with this id, or a parameter error.
     pub fn wall(&self, w: WallId) -> Result<&Wall> {
-        self.walls.get(w.0 as usize).ok_or_else(|| DemError::param("wall_id", w.0, format!("unknown wall (have {})", self.walls.len())))
+        self.state.walls.get(w.0 as usize).ok_or_else(|| DemError::param("wall_id", w.0, format!("unknown wall (have {})", self.state.walls.len())))
     }
 
     /// Time step, s.
     pub fn dt(&self) -> f64 {
-        self.dt
+        self.state.dt
     }
     /// Gravity, m/s².
     pub fn gravity(&self) -> Vec3 {
-        self.gravity
+        self.state.gravity
     }
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
-        self.time
+        self.state.time
     }
     /// Steps completed.
     pub fn steps(&self) -> u64 {
-        self.steps
+        self.state.steps
     }
     /// The particles and their state, in the engine's order: it changes when the particles are
     /// re-ordered in space (see [`Simulation::set_sort_every`]); find a particle by its `id`.
     pub fn particles(&self) -> &ParticleSet {
-        &self.particles
+        &self.state.particles
     }
     /// The materials.
     pub fn materials(&self) -> &MaterialSet {
-        &self.materials
+        &self.state.materials
     }
     /// The interaction table.
     pub fn interactions(&self) -> &InteractionTable {
-        &self.interactions
+        &self.state.interactions
     }
     /// The walls.
     pub fn walls(&self) -> &[Wall] {
-        &self.walls
+        &self.state.walls
     }
     /// Contacts of the last force evaluation: particle pairs in neighbour-list order, then wall
     /// contacts by particle and wall. Assembled on request (the force loop keeps a leaner form).
     pub fn contacts(&self) -> Vec<ContactRecord> {
-        let (p, s) = (&self.particles, &self.particles.state);
-        let c = &self.pair_contacts;
+        let (p, s) = (&self.state.particles, &self.state.particles.state);
+        let c = &self.state.pair_contacts;
         let mut out = Vec::with_capacity(c.len());
         let nan = Vec3::repeat(f64::NAN);
         let unkept = PairForces { force: nan, torque_i: nan, torque_j: nan };
         for k in 0..c.len() {
-            let (i, j) = self.list.pairs[c.pair[k] as usize];
+            let (i, j) = self.state.list.pairs[c.pair[k] as usize];
             let (i, j) = (i as usize, j as usize);
             // Not kept (or not since they were turned back on): NaN.
-            let f = if self.pair_forces.len() == c.len() { &self.pair_forces[k] } else { &unkept };
+            let f = if self.state.pair_forces.len() == c.len() { &self.state.pair_forces[k] } else { &unkept };
             // The positions are those the forces were evaluated at, so the geometry is the same.
             let (overlap, normal, point) =
                 pair_geometry(&s.position[i], &s.position[j], p.radius[i], p.radius[j]).unwrap_or((0.0, Vec3::zeros(), s.position[i]));
@@ -450,7 +458,7 @@ impl Simulation {
             let history = ContactHistory { tangential, rolling };
             out.push(ContactRecord { i: p.id[i], j: Partner::Particle(p.id[j]), overlap, normal, point, forces, history });
         }
-        for r in self.wall_blocks.iter().flat_map(|b| &b.records) {
+        for r in self.state.wall_blocks.iter().flat_map(|b| &b.records) {
             out.push(ContactRecord {
                 i: p.id[r.a as usize],
                 j: Partner::Wall(WallId(r.w), r.sub),
@@ -476,12 +484,12 @@ impl Simulation {
 
     /// Number of active contacts (particle pairs and wall contacts) of the last evaluation.
     pub fn n_contacts(&self) -> usize {
-        self.pair_contacts.len() + self.wall_blocks.iter().map(|b| b.records.len()).sum::<usize>()
+        self.state.pair_contacts.len() + self.state.wall_blocks.iter().map(|b| b.records.len()).sum::<usize>()
     }
 
     /// Times the neighbour list has been built.
     pub fn neighbor_builds(&self) -> u64 {
-        self.list.builds
+        self.state.list.builds
     }
 
     /// Bytes the engine holds for particles, the neighbour list and contacts (buffer
@@ -497,17 +505,17 @@ impl Simulation {
         let v3 = size_of::<Vec3>();
         let state =
             |s: &ParticleState| (s.position.capacity() + s.velocity.capacity() + s.angular_velocity.capacity() + s.force.capacity() + s.torque.capacity()) * v3;
-        let p = &self.particles;
+        let p = &self.state.particles;
         let props =
             p.id.capacity() * 8 + (p.radius.capacity() + p.mass.capacity() + p.inertia.capacity()) * 8 + p.material.capacity() * size_of::<MaterialId>();
         let walls = |b: &[WallBlock]| b.iter().map(|b| b.records.capacity() * size_of::<WallRecord>() + b.scratch.capacity() * 64).sum::<usize>();
         vec![
             ("particle_state", state(&p.state) + state(&self.work.next)),
             ("particle_properties", props),
-            ("neighbor_list", self.list.bytes()),
-            ("pair_contacts", self.pair_contacts.bytes() + self.work.next_pair_contacts.bytes()),
-            ("pair_forces", self.pair_forces.capacity() * size_of::<PairForces>()),
-            ("wall_contacts", walls(&self.wall_blocks) + walls(&self.work.next_wall_blocks)),
+            ("neighbor_list", self.state.list.bytes() + self.work.pair.dist.capacity() * 8 + self.work.pair.ids.capacity() * 4),
+            ("pair_contacts", self.state.pair_contacts.bytes() + self.work.pair.next.bytes() + self.work.pair.energy.capacity() * size_of::<ContactEnergy>()),
+            ("pair_forces", (self.state.pair_forces.capacity() + self.work.pair.forces.capacity()) * size_of::<PairForces>()),
+            ("wall_contacts", walls(&self.state.wall_blocks) + walls(&self.work.next_wall_blocks)),
         ]
     }
     /// Starts (or stops) the energy ledger of [`crate::energy`]: from now on every evaluation
@@ -515,11 +523,11 @@ impl Simulation {
     /// Starting resets the totals; the forces are re-evaluated before the next step, so the
     /// stored energies are those of the current state.
     pub fn set_energy_tracking(&mut self, on: bool) {
-        self.track_energy = on;
-        self.ledger = EnergyLedger::default();
+        self.state.track_energy = on;
+        self.state.ledger = EnergyLedger::default();
         self.work.pending_energy = None;
         if on {
-            self.ready = false;
+            self.state.ready = false;
         }
     }
 
@@ -532,34 +540,35 @@ impl Simulation {
     /// NaN forces and torques. Wall contacts keep their forces either way. Turning it back on
     /// takes effect from the next step.
     pub fn set_keep_pair_forces(&mut self, keep: bool) {
-        self.pair_forces_off = !keep;
+        self.state.pair_forces_off = !keep;
         if !keep {
-            self.pair_forces = Vec::new();
+            self.state.pair_forces = Vec::new();
+            self.work.pair.forces = Vec::new();
         }
     }
 
     /// Whether each particle-pair contact's forces are kept (see [`Simulation::set_keep_pair_forces`]).
     pub fn keeps_pair_forces(&self) -> bool {
-        !self.pair_forces_off
+        !self.state.pair_forces_off
     }
 
     /// Whether the energy ledger is kept.
     pub fn energy_tracking(&self) -> bool {
-        self.track_energy
+        self.state.track_energy
     }
 
     /// Every term of the energy balance now (see [`crate::energy`]). Needs energy tracking on;
     /// evaluates the forces first if something changed since the last step.
     pub fn energy(&mut self) -> Result<Energy> {
-        if !self.track_energy {
+        if !self.state.track_energy {
             return Err(DemError::param("track_energy", false, "energy tracking is off: call set_energy_tracking(true) before the run"));
         }
         self.prepare(&Team::default())?;
-        let (kt, kr) = self.particles.kinetic_energy();
-        let p = &self.particles;
-        let g = self.gravity;
+        let (kt, kr) = self.state.particles.kinetic_energy();
+        let p = &self.state.particles;
+        let g = self.state.gravity;
         let potential = p.state.position.iter().zip(&p.mass).map(|(x, m)| -m * g.dot(x)).sum();
-        Ok(Energy { kinetic_translational: kt, kinetic_rotational: kr, potential_gravity: potential, ledger: self.ledger })
+        Ok(Energy { kinetic_translational: kt, kinetic_rotational: kr, potential_gravity: potential, ledger: self.state.ledger })
     }
 
     /// Warnings raised since the last call (e.g. an unsafe time step); drains them.

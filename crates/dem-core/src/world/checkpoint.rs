@@ -85,13 +85,13 @@ impl Simulation {
             return Err(err(what, format!("{} unexpected bytes after the state", rest.len())));
         }
         sim.validate().map_err(|why| err(what, format!("invalid state: {why}")))?;
-        sim.work.compiled = sim.interactions.compile(&sim.materials);
+        sim.work.compiled = sim.state.interactions.compile(&sim.state.materials);
         // serde grows vectors by doubling: give the slack back (memory reports, big beds).
-        sim.list.shrink_to_fit();
-        sim.pair_contacts.pair.shrink_to_fit();
-        sim.pair_contacts.history.shrink_to_fit();
-        sim.pair_forces.shrink_to_fit();
-        sim.wall_blocks.iter_mut().for_each(|b| b.records.shrink_to_fit());
+        sim.state.list.shrink_to_fit();
+        sim.state.pair_contacts.pair.shrink_to_fit();
+        sim.state.pair_contacts.history.shrink_to_fit();
+        sim.state.pair_forces.shrink_to_fit();
+        sim.state.wall_blocks.iter_mut().for_each(|b| b.records.shrink_to_fit());
         Ok(sim)
     }
 

@@ -17,6 +17,9 @@ pub(super) struct ForceContext<'a> {
     pub(super) masked: u64,
     /// Whether to write the energy terms of each contact.
     pub(super) track_energy: bool,
+    /// Whether to write the forces of each pair contact (see
+    /// [`Simulation::set_keep_pair_forces`]).
+    pub(super) keep_forces: bool,
     /// The threads the passes run on.
     pub(super) team: &'a Team,
 }

@@ -46,13 +46,13 @@ impl Simulation {
     /// fraction of the smaller radius (default [`MAX_INSERT_OVERLAP`]; ∞ disables the check).
     /// A larger overlap would launch the particles apart when the run starts.
     pub fn set_max_insert_overlap(&mut self, fraction: f64) -> Result<()> {
-        self.max_insert_overlap = Some(overlap_limit(fraction)?);
+        self.state.max_insert_overlap = Some(overlap_limit(fraction)?);
         Ok(())
     }
 
     /// See [`Simulation::set_max_insert_overlap`].
     pub fn max_insert_overlap(&self) -> f64 {
-        self.max_insert_overlap.unwrap_or(MAX_INSERT_OVERLAP)
+        self.state.max_insert_overlap.unwrap_or(MAX_INSERT_OVERLAP)
     }
 
     /// Refuses new particles that overlap a wall, an existing particle or each other by more
@@ -75,7 +75,7 @@ impl Simulation {
         };
         let mut scratch = Vec::new();
         for (k, p) in new.iter().enumerate() {
-            for (w, wall) in self.walls.iter().enumerate() {
+            for (w, wall) in self.state.walls.iter().enumerate() {
                 scratch.clear();
                 wall.contacts(&p.position, p.radius, &mut scratch);
                 if let Some((_, c)) = scratch.iter().find(|(_, c)| c.overlap > limit * p.radius) {
@@ -85,7 +85,7 @@ impl Simulation {
         }
         // The overlapping pairs of old and new particles together (the broad phase's cell list),
         // of which those with a new particle count; the lowest new row is named.
-        let old = &self.particles;
+        let old = &self.state.particles;
         let n_old = old.len();
         let pos: Vec<Vec3> = old.state.position.iter().copied().chain(new.iter().map(|p| p.position)).collect();
         let rad: Vec<f64> = old.radius.iter().copied().chain(new.iter().map(|p| p.radius)).collect();
@@ -113,7 +113,7 @@ impl Simulation {
     /// radius; ∞ disables the check).
     pub fn add_particles_with_overlap(&mut self, new: &[NewParticle], material: MaterialId, max_overlap: f64) -> Result<Vec<ParticleId>> {
         overlap_limit(max_overlap)?;
-        let mat = *self.materials.get(material, "material")?;
+        let mat = *self.state.materials.get(material, "material")?;
         if mat.is_rigid() {
             return Err(DemError::param("material", material.0, "is rigid (youngs_modulus = inf); rigid materials are for walls only"));
         }
@@ -135,12 +135,12 @@ impl Simulation {
             finite3("velocities", &p.velocity).map_err(row)?;
             finite3("angular_velocities", &p.angular_velocity).map_err(row)?;
         }
-        check_size_ratio(self.particles.radius.iter().copied().chain(new.iter().map(|p| p.radius)))?;
-        self.particles.try_reserve(new.len())?;
+        check_size_ratio(self.state.particles.radius.iter().copied().chain(new.iter().map(|p| p.radius)))?;
+        self.state.particles.try_reserve(new.len())?;
         self.check_insertion(new, max_overlap)?;
-        self.list.invalidate();
-        self.ready = false;
-        Ok(new.iter().map(|p| self.particles.push(p, mat.density, material)).collect())
+        self.state.list.invalidate();
+        self.state.ready = false;
+        Ok(new.iter().map(|p| self.state.particles.push(p, mat.density, material)).collect())
     }
 
     /// Adds a wall of any shape with a prescribed motion, refusing it where it overlaps a
@@ -154,12 +154,12 @@ impl Simulation {
     /// disables the check).
     pub fn add_wall_with_overlap(&mut self, shape: WallShape, material: MaterialId, motion: Motion, max_overlap: f64) -> Result<WallId> {
         overlap_limit(max_overlap)?;
-        self.materials.get(material, "material")?;
+        self.state.materials.get(material, "material")?;
         let wall = Wall::new(shape, material, motion);
         self.check_wall_over_particles(&wall, max_overlap)?;
-        self.walls.push(wall);
-        self.ready = false;
-        Ok(WallId(self.walls.len() as u32 - 1))
+        self.state.walls.push(wall);
+        self.state.ready = false;
+        Ok(WallId(self.state.walls.len() as u32 - 1))
     }
 
     /// Refuses a new wall that overlaps a particle by more than `limit` of its radius, naming
@@ -168,7 +168,7 @@ impl Simulation {
         if !limit.is_finite() {
             return Ok(());
         }
-        let p = &self.particles;
+        let p = &self.state.particles;
         let mut found = Vec::new();
         let worst = (0..p.len())
             .filter_map(|k| {
@@ -186,7 +186,7 @@ impl Simulation {
             };
             return Err(DemError::param(
                 "wall",
-                format!("new {kind} {}", self.walls.len()),
+                format!("new {kind} {}", self.state.walls.len()),
                 format!(
                     "overlaps particle {id} by {overlap:.3e} m = {:.1} % of its radius (max_overlap = {:.1} %); it would launch the particle when \
                      the run starts. Move the wall, remove the particles first, or raise max_overlap if the overlap is intended",
@@ -223,7 +223,7 @@ impl Simulation {
         what: &str,
         max_overlap: f64,
     ) -> Result<(WallId, MeshReport)> {
-        self.materials.get(material, "material")?;
+        self.state.materials.get(material, "material")?;
         let (mesh, report) = MeshShape::new(vertices, triangles, what)?;
         Ok((self.add_wall_with_overlap(WallShape::Mesh(mesh), material, motion, max_overlap)?, report))
     }

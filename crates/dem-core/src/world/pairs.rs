@@ -310,34 +310,33 @@ impl ForceContext<'_> {
     /// early takes wall pieces, which balances the pass better than the measured cuts can
     /// (a piece's time varies from step to step). Returns the part of the pass's time that the
     /// wall pieces took, in proportion to their pieces' times.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn evaluate_pairs<R: RollingModel>(
         &self,
-        list: &mut NeighborList,
+        list: &NeighborList,
         cur: &PairContacts,
-        next: &mut PairContacts,
-        forces: Option<&mut Vec<PairForces>>,
-        energy: Option<&mut Vec<ContactEnergy>>,
+        out: &mut PairWork,
         sums: (&mut [Vec3], &mut [Vec3]),
-        replays: &mut Vec<Replays>,
-        balance: &mut PieceBalance,
         (wall_pieces, walls): (usize, &(dyn Fn(usize) + Sync)),
     ) -> Result<f64> {
         let (p, s) = (self.parts, self.state);
         let pairs = &list.pairs;
+        let PairWork { next, forces, energy, replays, balance, dist, ids } = out;
         // Which pairs touch (a distance test), in list order: the list is cut into a fixed
         // number of pieces (the same for any thread count). Each piece, in parallel, tests its
         // pairs and writes its contacts' list indices and distances, packed, from the piece's
-        // own start in `list.ids` and `list.dist` (which have room for the whole list): runs
-        // that `PieceInput` reads through. Each piece of the pair loop then copies its
-        // contacts' list indices, in order, to their place in `next.pair`. Nothing is written
-        // per listed pair but its test's result.
+        // own start in `ids` and `dist` (which have room for the whole list): runs that
+        // `PieceInput` reads through. Each piece of the pair loop then copies its contacts'
+        // list indices, in order, to their place in `next.pair`. Nothing is written per listed
+        // pair but its test's result. (Room is made first: a failure is a `DemError::Memory`
+        // and the step is not taken.)
+        reserve_headroom(dist, pairs.len(), "the contact test's distances")?;
+        reserve_headroom(ids, pairs.len(), "the contact test's indices")?;
         let piece = pairs.len().div_ceil(TEST_PIECES).max(1);
         let mut counts = [0u32; TEST_PIECES];
-        list.dist.resize(pairs.len(), 0.0);
-        list.ids.resize(pairs.len(), 0);
+        dist.resize(pairs.len(), 0.0);
+        ids.resize(pairs.len(), 0);
         {
-            let (dists, outs, cs) = (Disjoint::new(&mut list.dist), Disjoint::new(&mut list.ids), Disjoint::new(&mut counts));
+            let (dists, outs, cs) = (Disjoint::new(&mut dist[..]), Disjoint::new(&mut ids[..]), Disjoint::new(&mut counts));
             self.team.run_ranges(pairs.len(), piece, &|r| {
                 // SAFETY: each piece alone touches the results of its pairs `r` and its count.
                 let (dists, out, count) = unsafe { (dists.slice(r.clone()), outs.slice(r.clone()), cs.at(r.start / piece)) };
@@ -371,10 +370,10 @@ impl ForceContext<'_> {
         let (force, torque) = sums;
         let input = PieceInput {
             pairs: &list.pairs,
-            dist: &list.dist,
+            dist,
             runs: &runs,
             piece,
-            ids: &list.ids,
+            ids,
             accepted: if list.carried { Accepted::BySlot(&list.prev_slot) } else { Accepted::InOrder(&cur.pair) },
             prev_hist,
             first_pair: &list.first_pair,
@@ -384,27 +383,21 @@ impl ForceContext<'_> {
         // The first list index of each piece (0 for the first: it owns every particle it meets).
         let first_list: [u32; MAX_PIECES] = std::array::from_fn(|c| if c == 0 || c >= pieces { 0 } else { input.id(bounds[c]) });
         let ids_out = Disjoint::new(&mut next.pair.spare_capacity_mut()[..m]);
-        let keep = forces.is_some();
-        // (Empty vectors stand for the outputs not asked for: no allocation.)
-        let (mut no_forces, mut no_energy) = (Vec::new(), Vec::new());
-        let fs = Disjoint::new(match forces {
-            Some(f) => {
-                reserve_headroom(f, m, "the contact forces")?;
-                f.resize(m, PairForces::default());
-                f
-            }
-            None => &mut no_forces,
-        });
-        let track = energy.is_some();
-        let es = Disjoint::new(match energy {
-            Some(e) => {
-                reserve_headroom(e, m, "the contact energies")?;
-                e.clear();
-                e.resize(m, ContactEnergy::default());
-                e
-            }
-            None => &mut no_energy,
-        });
+        // The outputs not asked for are left empty (no allocation).
+        let (keep, track) = (self.keep_forces, self.track_energy);
+        if keep {
+            reserve_headroom(forces, m, "the contact forces")?;
+            forces.resize(m, PairForces::default());
+        } else {
+            forces.clear();
+        }
+        energy.clear();
+        if track {
+            reserve_headroom(energy, m, "the contact energies")?;
+            energy.resize(m, ContactEnergy::default());
+        }
+        let fs = Disjoint::new(&mut forces[..]);
+        let es = Disjoint::new(&mut energy[..]);
         let hs = Disjoint::new(hist);
         // Each piece's time, for the next evaluation's cuts.
         let mut times = [0.0f64; MAX_PIECES];

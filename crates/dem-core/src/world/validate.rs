@@ -39,15 +39,15 @@ fn engine(e: DemError) -> String {
 impl Simulation {
     /// Checks the invariants of a decoded state (see the module documentation).
     pub(super) fn validate(&self) -> Check {
-        positive("dt", self.dt).map_err(engine)?;
-        if !finite(&self.gravity) || !self.time.is_finite() {
+        positive("dt", self.state.dt).map_err(engine)?;
+        if !finite(&self.state.gravity) || !self.state.time.is_finite() {
             return Err("gravity or time is not finite".into());
         }
-        let n_mat = self.materials.len();
-        for (id, m) in self.materials.iter() {
+        let n_mat = self.state.materials.len();
+        for (id, m) in self.state.materials.iter() {
             Material::new(m.density, m.youngs_modulus, m.poisson_ratio).map_err(|e| format!("material {}: {e}", id.0))?;
         }
-        for ((a, b), p) in self.interactions.iter() {
+        for ((a, b), p) in self.state.interactions.iter() {
             if a.0 as usize >= n_mat || b.0 as usize >= n_mat {
                 return Err(format!("an interaction of materials ({}, {}) with {n_mat} materials", a.0, b.0));
             }
@@ -57,25 +57,25 @@ impl Simulation {
         }
         self.validate_particles(n_mat)?;
         self.validate_walls(n_mat)?;
-        let n = self.particles.len();
-        self.list.check(n, self.walls.len())?;
+        let n = self.state.particles.len();
+        self.state.list.check(n, self.state.walls.len())?;
         self.validate_contacts(n)?;
-        if let Some(f) = self.max_insert_overlap {
+        if let Some(f) = self.state.max_insert_overlap {
             overlap_limit(f).map_err(engine)?;
         }
-        if let Some(s) = self.skin {
+        if let Some(s) = self.state.skin {
             if !(s.is_finite() && s > 0.0 && s <= 10.0) {
                 return Err(format!("skin {s}"));
             }
         }
-        if self.ready {
+        if self.state.ready {
             // A state saved ready to step skips `prepare`: its rolling kind and histories must be
             // the ones `prepare` would have made.
             let kind = self.rolling_kind_of().map_err(engine)?;
-            if kind != self.rolling_kind {
-                return Err(format!("rolling kind {:?}, but the interactions make {kind:?}", self.rolling_kind));
+            if kind != self.state.rolling_kind {
+                return Err(format!("rolling kind {:?}, but the interactions make {kind:?}", self.state.rolling_kind));
             }
-            let fits = with_model!(kind.unwrap_or(RollingKind::None), R => holds::<R>(&self.pair_contacts));
+            let fits = with_model!(kind.unwrap_or(RollingKind::None), R => holds::<R>(&self.state.pair_contacts));
             if !fits {
                 return Err("the contacts' histories are not of the rolling model in use".into());
             }
@@ -84,7 +84,7 @@ impl Simulation {
     }
 
     fn validate_particles(&self, n_mat: usize) -> Check {
-        let p = &self.particles;
+        let p = &self.state.particles;
         let n = p.len();
         let s = &p.state;
         let lengths = [p.radius.len(), p.mass.len(), p.inertia.len(), p.material.len(), s.position.len(), s.velocity.len(), s.angular_velocity.len()];
@@ -114,7 +114,7 @@ impl Simulation {
     }
 
     fn validate_walls(&self, n_mat: usize) -> Check {
-        for (w, wall) in self.walls.iter().enumerate() {
+        for (w, wall) in self.state.walls.iter().enumerate() {
             let bad = |why: String| format!("wall {w}: {why}");
             if wall.material.0 as usize >= n_mat {
                 return Err(bad(format!("material {} with {n_mat} materials", wall.material.0)));
@@ -145,27 +145,27 @@ impl Simulation {
     }
 
     fn validate_contacts(&self, n: usize) -> Check {
-        let c = &self.pair_contacts;
+        let c = &self.state.pair_contacts;
         if c.history.len() != c.pair.len() {
             return Err(format!("{} pair contacts with {} histories", c.pair.len(), c.history.len()));
         }
-        let pairs = self.list.pairs.len();
+        let pairs = self.state.list.pairs.len();
         if let Some(k) = c.pair.iter().position(|&p| p != NONE && p as usize >= pairs) {
             return Err(format!("pair contact {k} refers to list entry {} of {pairs}", c.pair[k]));
         }
         if (0..c.history.len()).any(|k| !finite(&c.history.get(k).0.spring)) {
             return Err("a tangential spring is not finite".into());
         }
-        if !(self.pair_forces.is_empty() || self.pair_forces.len() == c.pair.len()) {
-            return Err(format!("{} pair forces for {} pair contacts", self.pair_forces.len(), c.pair.len()));
+        if !(self.state.pair_forces.is_empty() || self.state.pair_forces.len() == c.pair.len()) {
+            return Err(format!("{} pair forces for {} pair contacts", self.state.pair_forces.len(), c.pair.len()));
         }
-        if !(self.wall_blocks.is_empty() || self.wall_blocks.len() == n.div_ceil(WALL_BLOCK)) {
-            return Err(format!("{} wall blocks for {n} particles", self.wall_blocks.len()));
+        if !(self.state.wall_blocks.is_empty() || self.state.wall_blocks.len() == n.div_ceil(WALL_BLOCK)) {
+            return Err(format!("{} wall blocks for {n} particles", self.state.wall_blocks.len()));
         }
-        for (b, block) in self.wall_blocks.iter().enumerate() {
+        for (b, block) in self.state.wall_blocks.iter().enumerate() {
             let rows = b * WALL_BLOCK..((b + 1) * WALL_BLOCK).min(n);
             for r in &block.records {
-                if !rows.contains(&(r.a as usize)) || r.w as usize >= self.walls.len() {
+                if !rows.contains(&(r.a as usize)) || r.w as usize >= self.state.walls.len() {
                     return Err(format!("a wall contact of particle row {} with wall {} in block {b}", r.a, r.w));
                 }
                 if !(r.overlap.is_finite() && finite(&r.normal) && finite(&r.point) && finite(&r.history.tangential.spring)) {
@@ -173,7 +173,7 @@ impl Simulation {
                 }
             }
         }
-        if !self.ledger.is_finite() {
+        if !self.state.ledger.is_finite() {
             return Err("the energy ledger is not finite".into());
         }
         Ok(())
