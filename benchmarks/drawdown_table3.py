@@ -52,6 +52,8 @@ READINGS: dict[str, dict[str, Any]] = {
     "seed-length-pour": dict(rig="seed", mu_r_unit="m", fill="pour"),
     # Poured three times as fast (each pellet lands at about 1.6 m/s instead of 0.8 m/s).
     "seed-length-pour-fast": dict(rig="seed", mu_r_unit="m", fill="pour", fill_speed=1.5),
+    # The pour timed by each layer's fall at 1.5 m/s (the `stream` fill).
+    "seed-length-stream": dict(rig="seed", mu_r_unit="m", fill="stream"),
     "seed-length-cached": dict(rig="seed", mu_r_unit="m", fill="pour", fill_mu_s=0.65, fill_mu_r=0.0003, bed_cache=True),
 }
 

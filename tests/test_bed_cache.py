@@ -6,6 +6,7 @@ resumes on its cached bed."""
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import warnings
@@ -51,6 +52,7 @@ def test_a_fingerprint_is_canonical():
 H = 0.05  # the box's half width
 
 
+@functools.lru_cache(maxsize=None)
 def _box_bed(fill: str, seed: int = 0):
     """1500 spheres of 10–12 mm in a 0.1 m square box, stiff enough (1 MPa) to pack like grains."""
     sim = demcal.Simulation(6e-5, threads=1)
@@ -63,6 +65,8 @@ def _box_bed(fill: str, seed: int = 0):
     lo, hi = (-H, -H, 0.0), (H, H, 0.5)
     if fill == "pour":
         pour_fill(sim, d, m, lo, hi, seed=seed)
+    elif fill == "stream":
+        pour_fill(sim, d, m, lo, hi, seed=seed, speed=1.5, timed=True)
     else:
         rain_fill(sim, d, m, lo, hi, seed=seed)
     fill_time = sim.time
@@ -96,6 +100,19 @@ def test_a_poured_bed_is_a_random_packing_like_a_rained_one():
     assert t_pour < 0.6 * t_rain, (t_pour, t_rain)  # simulated seconds, not wall time
 
 
+def test_a_timed_stream_fills_faster_and_packs_like_the_rain():
+    # The pour timed by each layer's fall, at 1.5 m/s (the draw-down's `stream` fill): one
+    # layer per spacing at that speed, where the pour waits for looks every 10 ms.
+    stream, t_stream = _box_bed("stream")
+    pour, t_pour = _box_bed("pour")
+    rain, _ = _box_bed("rain")
+    assert stream.n_particles == 1500
+    phi_stream, phi_rain = _solid_fraction(stream), _solid_fraction(rain)
+    print(f"solid fraction: stream {phi_stream:.3f} ({t_stream:.2f} s, pour {t_pour:.2f} s), rain {phi_rain:.3f}")
+    assert abs(phi_stream - phi_rain) <= 0.03, (phi_stream, phi_rain)
+    assert t_stream < 0.7 * t_pour, (t_stream, t_pour)  # simulated seconds, fill and settle
+
+
 def test_a_bad_pour_speed_is_refused():
     with pytest.raises(demcal.ParameterError) as e:
         DrawDown(fill_speed=-1.0)
@@ -111,7 +128,7 @@ def test_a_bad_pour_speed_is_refused():
     dict(seed=5), dict(n_particles=301), dict(density=7000.0), dict(youngs_modulus=0.3e6), dict(dt=1.6e-4), dict(fill="rain"),
     dict(fill_mu_s=0.6), dict(fill_mu_r=0.001), dict(rolling="E"), dict(convention="seed"), dict(restitution=0.7),
     dict(rig={"preset": "seed", "outlet": {"width": 0.09}}), dict(psd=PSD.by_mass({0.012: 1.0})), dict(settle_time=0.5),
-    dict(mu_s_wall=0.3), dict(skin=0.6), dict(skin_steps=None),
+    dict(mu_s_wall=0.3), dict(skin=0.6), dict(skin_steps=None), dict(fill="stream"), dict(fill_speed=0.6),
 ])
 def test_every_input_of_the_fill_changes_the_bed_key(change):
     base = BedCache.key(DrawDown(**TINY).bed_inputs())

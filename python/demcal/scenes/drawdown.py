@@ -46,8 +46,12 @@ from demcal.scenes.rig import Rig
 __all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "FILLS", "geometry_bound", "mass_after"]
 
 #: How the upper box is filled (``demcal.scenes.fill``): ``rain``, two lattice layers at a time,
-#: each batch left to come to rest; ``pour``, a continuous stream of layers at ``fill_speed``.
-FILLS = ("rain", "pour")
+#: each batch left to come to rest; ``pour``, a continuous stream of layers at ``fill_speed``,
+#: each layer inserted after a look every 10 ms; ``stream``, the pour with each layer timed by
+#: the fall of the one before (at 1.5 m/s by default: docs/drawdown.md, "Filling").
+FILLS = ("rain", "pour", "stream")
+#: The fill speed of each fill that pours (m/s; ``fill_speed`` overrides it).
+FILL_SPEEDS = {"rain": 0.5, "pour": 0.5, "stream": 1.5}
 #: Steps of travel each particle's share of the neighbour skin covers (``Simulation.skin_steps``):
 #: the falling stream otherwise rebuilds the list every few steps (docs/drawdown.md, "Speed").
 SKIN_STEPS: int | None = 20
@@ -202,7 +206,7 @@ class DrawDown:
                  eta_r: float = 0.3, j_n: float = 0.4, psd: PSD = SEED_PELLETS, n_particles: int | None = None, density: float = 7860.0,
                  youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25, restitution: float = 0.75, dt: float = 1.7e-4,
                  scale: float = 1.0, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0, seed: int = 0,
-                 fill: str = "rain", fill_speed: float = 0.5, fill_mu_s: float | None = None, fill_mu_r: float | None = None,
+                 fill: str = "rain", fill_speed: float | None = None, fill_mu_s: float | None = None, fill_mu_r: float | None = None,
                  resettle_time: float = 0.5, bed_cache: str | Path | None = None, skin: float = 0.5,
                  skin_steps: int | None = SKIN_STEPS, threads: int | None = None, keep_pair_forces: bool = False, quick: bool = False) -> None:
         if quick:
@@ -221,6 +225,7 @@ class DrawDown:
                 raise _error(name, w, "must be finite and >= 0")
         if fill not in FILLS:
             raise _error("fill", fill, f"valid: {', '.join(FILLS)}")
+        fill_speed = FILL_SPEEDS[fill] if fill_speed is None else fill_speed
         if skin_steps is not None and not (isinstance(skin_steps, int) and not isinstance(skin_steps, bool) and 1 <= skin_steps <= 10_000):
             raise _error("skin_steps", skin_steps, "must be a number of steps in 1..10000, or None")
         mu_r_unit = mu_r_unit_of(convention, mu_r_unit)
@@ -430,8 +435,8 @@ class DrawDown:
         if k.t_open is not None:
             self._open(k.t_open)
         lo, hi = (-wu, -du, zf), (wu, du, zf + rig.upper.height)
-        if k.fill == "pour":
-            pour_fill(sim, diameters, self.material, lo, hi, seed=k.seed, speed=k.fill_speed, on_layer=tick)
+        if k.fill in ("pour", "stream"):
+            pour_fill(sim, diameters, self.material, lo, hi, seed=k.seed, speed=k.fill_speed, on_layer=tick, timed=k.fill == "stream")
         else:
             rain_fill(sim, diameters, self.material, lo, hi, seed=k.seed, on_batch=tick)
         return sim, settle(sim, k.settle_time, on_check=tick)

@@ -12,7 +12,10 @@ before has fallen one lattice spacing, one spacing above the bed's surface (esti
 volume poured so far, or the highest slow particle, whichever is higher). The bed grows under a
 continuous stream, each particle landing at about sqrt(speed² + 2 g a), as in a rain fill, but
 with no waiting: about three times less simulated time for the seed's bed (docs/drawdown.md,
-"Filling").
+"Filling"). It looks every ``check_every`` (10 ms) whether the layer before has fallen far
+enough, so a layer takes a whole number of looks; with ``timed=True`` (the draw-down's
+``stream`` fill) it runs exactly the time the layer before needs to fall the rest of the way
+(from ``speed``, under gravity), so the stream's flux is one layer per spacing at ``speed``.
 """
 
 from __future__ import annotations
@@ -93,12 +96,14 @@ def _lattice(dmax: float, lo: tuple[float, float, float], hi: tuple[float, float
 
 def pour_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
               seed: int, speed: float = 0.5, packing: float = 0.58, on_layer: Callable[[], None] | None = None,
-              keep: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, check_every: float = 0.01) -> np.ndarray:
+              keep: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, check_every: float = 0.01,
+              timed: bool = False) -> np.ndarray:
     """Pours spheres of `diameters` into the box lo–hi one lattice layer at a time and returns
     their ids (see the module documentation). `packing` is the solid fraction assumed for the
     bed's surface estimate; a looser bed only raises the insertion height to its highest slow
     particle. The last layer is inserted moving: settle the bed afterwards (:func:`settle`).
-    `on_layer` is called after each inserted layer."""
+    `on_layer` is called after each inserted layer. `timed` waits for the layer before by its
+    fall time instead of by looks every `check_every`."""
     if not (math.isfinite(speed) and speed >= 0):
         raise _error("fill_speed", speed, "must be finite and >= 0 (m/s)")
     rng = np.random.default_rng(seed)
@@ -119,8 +124,15 @@ def pour_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[f
             still = v < slow
             if still.any():
                 z_ins = max(z_ins, float(z[still].max()) + a)
-            if float(z.max()) > z_ins - a:  # the layer before has not fallen a spacing yet
-                sim.run(check_every)
+            gap = float(z.max()) - (z_ins - a)
+            if gap > 0:  # the layer before has not fallen a spacing yet
+                if timed:
+                    # The time to fall the gap from `speed` under gravity (a particle slowed by
+                    # the bed is looked at again after it).
+                    g = 9.81
+                    sim.run(max((math.sqrt(speed * speed + 2.0 * g * gap) - speed) / g, sim.dt))
+                else:
+                    sim.run(check_every)
                 continue
         pts = np.column_stack([layer, np.full(len(layer), z_ins)])[: len(d)]
         pts[:, :2] += rng.uniform(-0.02, 0.02, (len(pts), 2)) * dmax
