@@ -22,7 +22,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>)> {
     if bytes.len() >= 84 {
         let count = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
         if bytes.len() == 84 + 50 * count {
-            return Ok(binary(&bytes[84..], count));
+            return binary(&bytes[84..], count).map_err(|reason| DemError::geometry(name, reason));
         }
     }
     let text =
@@ -30,18 +30,27 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>)> {
     ascii(text).map_err(|reason| DemError::geometry(name, reason))
 }
 
-fn binary(body: &[u8], count: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+/// The triangles of a binary STL's body; refuses an empty one and a vertex that is not finite
+/// (a NaN or an infinity in the file), naming its triangle.
+fn binary(body: &[u8], count: usize) -> std::result::Result<(Vec<Vec3>, Vec<[u32; 3]>), String> {
+    if count == 0 {
+        return Err("a binary STL with no triangles".into());
+    }
     let f = |o: usize| f32::from_le_bytes([body[o], body[o + 1], body[o + 2], body[o + 3]]) as f64;
     let mut v = Vec::with_capacity(3 * count);
     for t in 0..count {
         let base = 50 * t + 12;
         for k in 0..3 {
             let o = base + 12 * k;
-            v.push(Vec3::new(f(o), f(o + 4), f(o + 8)));
+            let x = Vec3::new(f(o), f(o + 4), f(o + 8));
+            if !x.iter().all(|c| c.is_finite()) {
+                return Err(format!("binary triangle {t}: vertex {k} is ({}, {}, {}), not finite", x.x, x.y, x.z));
+            }
+            v.push(x);
         }
     }
     let tris = (0..count as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
-    (v, tris)
+    Ok((v, tris))
 }
 
 /// The words of an ASCII STL with their line numbers, read one grammar step at a time; every

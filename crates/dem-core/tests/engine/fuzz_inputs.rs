@@ -1,6 +1,7 @@
 //! Bounded fuzzing of what the engine reads from files: the STL reader and the checkpoint
 //! loader take any bytes without a panic, and what they accept is well formed. A fixed number
-//! of cases each (proptest, deterministic seed from proptest's default), so CI time is bounded.
+//! of cases each from a fixed seed (proptest's default seed is random), so CI time is bounded
+//! and a run repeats; the binary cases that a random body rarely hits are tested directly.
 
 use crate::checkpoint_restart::{reseal, small_checkpoint};
 use dem_core::walls::stl;
@@ -57,8 +58,37 @@ fn apply(bytes: &mut Vec<u8>, edits: &[(f64, u8, u8)]) {
     }
 }
 
+#[test]
+fn a_binary_stl_with_a_non_finite_vertex_or_no_triangles_is_refused() {
+    let file = |count: u32, xs: &[f32]| {
+        let mut bytes = vec![0u8; 80];
+        bytes.extend_from_slice(&count.to_le_bytes());
+        for t in 0..count as usize {
+            bytes.extend_from_slice(&[0u8; 12]);
+            for k in 0..9 {
+                bytes.extend_from_slice(&xs[(9 * t + k) % xs.len()].to_le_bytes());
+            }
+            bytes.extend_from_slice(&[0u8; 2]);
+        }
+        bytes
+    };
+    let good = stl::parse(&file(2, &[0.0, 1.0, 0.5]), "good").unwrap();
+    assert_eq!(good.1.len(), 2);
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let e = stl::parse(&file(2, &[0.0, 1.0, 0.5, 0.0, 0.2, 0.1, 0.3, 0.4, 0.6, 0.7, 0.8, bad]), "bad.stl").unwrap_err().to_string();
+        assert!(e.contains("bad.stl") && e.contains("triangle 1") && e.contains("not finite"), "{e}");
+    }
+    let e = stl::parse(&file(0, &[0.0]), "empty.stl").unwrap_err().to_string();
+    assert!(e.contains("no triangles"), "{e}");
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_d3ca_1000_0001),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn stl_reader_takes_any_bytes(bytes in prop::collection::vec(any::<u8>(), 0..600)) {
