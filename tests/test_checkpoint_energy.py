@@ -18,7 +18,7 @@ from conftest import jittered_lattice
 
 KEYS = {"kinetic_translational", "kinetic_rotational", "potential_gravity", "elastic_normal", "elastic_tangential", "elastic_rolling",
         "wall_work", "dissipated_normal_damping", "dissipated_tangential_damping", "dissipated_friction", "dissipated_rolling",
-        "dissipated", "total"}
+        "dissipated_adhesion", "external_work", "dissipated", "total"}
 
 
 def scene(threads: int = 2) -> demcal.Simulation:

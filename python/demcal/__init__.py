@@ -6,13 +6,14 @@ side (scenes, measurement, calibration, the ``demcal`` command line).
 
 from __future__ import annotations
 
-from demcal import motion, rolling, vtk
+from demcal import cohesion, motion, rolling, vtk
 from demcal._core import Simulation, __version__
 from demcal.errors import (CheckpointError, DemError, EngineFault, GeometryError, GeometryWarning, ParameterError, SimulationBusy,
                            SimulationDiverged, TimeStepWarning)
 
 __all__ = [
     "Simulation",
+    "cohesion",
     "rolling",
     "motion",
     "vtk",

@@ -6,7 +6,21 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Rotate", "RollingModel", "Simulation", "Translate", "__version__", "read_stl", "rolling_model", "rolling_registry", "write_stl"]
+__all__ = [
+    "CohesionModel",
+    "Rotate",
+    "RollingModel",
+    "Simulation",
+    "Translate",
+    "__version__",
+    "cohesion_model",
+    "cohesion_registry",
+    "jkr_closed_forms",
+    "read_stl",
+    "rolling_model",
+    "rolling_registry",
+    "write_stl",
+]
 
 __version__: str
 
@@ -36,6 +50,7 @@ class Simulation:
         rolling: RollingModel | str | None = None,
         k_n: float | None = None,
         characteristic_velocity: float | None = None,
+        cohesion: CohesionModel | None = None,
     ) -> None: ...
     def add_particles(
         self,
@@ -105,6 +120,40 @@ class Simulation:
     @property
     def materials(self) -> _I: ...
     def kinetic_energy(self) -> tuple[float, float]: ...
+    def set_velocities(self, ids: _ArrayLike, velocities: _ArrayLike) -> None: ...
+    def set_angular_velocities(self, ids: _ArrayLike, angular_velocities: _ArrayLike) -> None: ...
+    def set_positions(self, ids: _ArrayLike, positions: _ArrayLike, max_overlap: float | None = None) -> None: ...
+    def set_frozen(self, ids: _ArrayLike, frozen: bool = True) -> None: ...
+    @property
+    def frozen(self) -> npt.NDArray[np.bool_]: ...
+    def set_external(self, ids: _ArrayLike, force: _ArrayLike | None = None, torque: _ArrayLike | None = None) -> None: ...
+    def remove_particles(self, ids: _ArrayLike) -> tuple[int, float]: ...
+    @property
+    def removed(self) -> tuple[int, float]: ...
+    def add_sink(
+        self,
+        box: tuple[_ArrayLike, _ArrayLike] | None = ...,
+        cylinder: tuple[_ArrayLike, _ArrayLike, float, float] | None = None,
+        beyond: tuple[_ArrayLike, _ArrayLike] | None = None,
+        every: int = 100,
+    ) -> int: ...
+    def sink_log(self, k: int) -> dict[str, Any]: ...
+    def add_source(
+        self,
+        radii: _ArrayLike,
+        material: int,
+        rate: float | None = None,
+        mass_rate: float | None = None,
+        box: tuple[_ArrayLike, _ArrayLike] | None = ...,
+        cylinder: tuple[_ArrayLike, _ArrayLike, float, float] | None = None,
+        weights: _ArrayLike | None = None,
+        velocity: _ArrayLike | None = None,
+        every: int = 100,
+        start: float = 0.0,
+        stop: float = ...,
+        seed: int = 0,
+    ) -> int: ...
+    def source_inserted(self, k: int) -> tuple[int, float]: ...
     @property
     def max_insert_overlap(self) -> float: ...
     @max_insert_overlap.setter
@@ -136,6 +185,20 @@ class RollingModel:
 
 def rolling_model(key: str, params: dict[str, Any]) -> RollingModel: ...
 def rolling_registry() -> list[dict[str, Any]]: ...
+
+@final
+class CohesionModel:
+    """An adhesion model with its coefficient; build it with demcal.cohesion.model."""
+
+    @property
+    def key(self) -> str: ...
+    @property
+    def params(self) -> dict[str, float]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+
+def cohesion_model(key: str, params: dict[str, Any]) -> CohesionModel: ...
+def cohesion_registry() -> list[dict[str, str]]: ...
+def jkr_closed_forms(work: float, radius: float, youngs: float, force: float | None = None) -> dict[str, float]: ...
 
 @final
 class Translate:

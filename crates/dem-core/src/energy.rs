@@ -23,6 +23,9 @@
 //!   conserve; it is small and is booked here).
 //! - Rolling resistance dissipates the work its torques take from the bodies,
 //!   −(M_i·ω_i + M_j·ω_j) Δt, less what its springs keep.
+//! - Adhesion: the SJKR and JKR forces are conservative, their energy part of the normal
+//!   spring's ([`crate::contact::cohesion`]); a JKR contact loses −U(δ = 0) when it forms, the
+//!   hysteresis of its snap-in, booked as dissipated.
 //! - Walls put in F·v_wall(x_c) Δt per contact (F on the particle), less their share of rolling
 //!   torque power.
 
@@ -50,6 +53,8 @@ pub struct ContactEnergy {
     pub rolling: f64,
     /// Work done by a wall on the particle.
     pub wall_work: f64,
+    /// Lost when a JKR contact forms (its hysteresis, see [`crate::contact::cohesion`]).
+    pub adhesion: f64,
 }
 
 impl ContactEnergy {
@@ -81,6 +86,7 @@ impl ContactEnergy {
             tangential_before: half_st * d.spring_loaded_sq,
             rolling: d.rolling_energy,
             wall_work,
+            adhesion: 0.0,
         }
     }
 
@@ -96,6 +102,7 @@ impl ContactEnergy {
         self.tangential_before += o.tangential_before;
         self.rolling += o.rolling;
         self.wall_work += o.wall_work;
+        self.adhesion += o.adhesion;
     }
 }
 
@@ -118,6 +125,11 @@ pub struct EnergyLedger {
     pub friction: f64,
     /// Dissipated by rolling resistance.
     pub rolling: f64,
+    /// Lost by adhesion hysteresis (JKR contacts forming).
+    pub adhesion: f64,
+    /// Work done on the particles by the external forces and torques
+    /// ([`crate::Simulation::set_external`]).
+    pub external_work: f64,
 }
 
 impl EnergyLedger {
@@ -132,6 +144,8 @@ impl EnergyLedger {
             self.tangential_damping,
             self.friction,
             self.rolling,
+            self.adhesion,
+            self.external_work,
         ]
         .iter()
         .all(|x| x.is_finite())
@@ -144,6 +158,7 @@ impl EnergyLedger {
         self.friction += s.slip + (self.elastic_tangential - s.tangential_before);
         self.rolling += -s.rolling_work - (s.rolling - self.elastic_rolling);
         self.wall_work += s.wall_work;
+        self.adhesion += s.adhesion;
         self.elastic_normal = s.normal;
         self.elastic_tangential = s.tangential;
         self.elastic_rolling = s.rolling;
@@ -167,7 +182,7 @@ impl Energy {
     /// Energy dissipated since tracking began, J.
     pub fn dissipated(&self) -> f64 {
         let l = &self.ledger;
-        l.normal_damping + l.tangential_damping + l.friction + l.rolling
+        l.normal_damping + l.tangential_damping + l.friction + l.rolling + l.adhesion
     }
 
     /// Elastic energy stored in the contacts, J.
@@ -176,8 +191,11 @@ impl Energy {
         l.elastic_normal + l.elastic_tangential + l.elastic_rolling
     }
 
-    /// K + V + U + D − W: constant in a closed system, J.
+    /// K + V + U + D − W: constant in a closed system, J (W: the work of the walls and of the
+    /// external forces).
     pub fn total(&self) -> f64 {
-        self.kinetic_translational + self.kinetic_rotational + self.potential_gravity + self.elastic() + self.dissipated() - self.ledger.wall_work
+        self.kinetic_translational + self.kinetic_rotational + self.potential_gravity + self.elastic() + self.dissipated()
+            - self.ledger.wall_work
+            - self.ledger.external_work
     }
 }

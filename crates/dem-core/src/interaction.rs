@@ -1,7 +1,7 @@
 //! Interaction table: contact coefficients per pair of materials.
 
 use crate::contact::normal::{damping_beta, hooke::HookeStiffness};
-use crate::contact::{NormalModel, PairParams, RollingSpec};
+use crate::contact::{Cohesion, NormalModel, PairParams, RollingSpec};
 use crate::error::{non_negative, DemError, Result};
 use crate::material::{EffectiveModuli, MaterialId, MaterialSet};
 use std::collections::BTreeMap;
@@ -19,6 +19,8 @@ pub struct InteractionParams {
     pub no_tension: bool,
     /// Rolling resistance model.
     pub rolling: RollingSpec,
+    /// Adhesion (see [`crate::contact::cohesion`]); set with [`InteractionParams::with_cohesion`].
+    pub cohesion: Cohesion,
 }
 
 impl InteractionParams {
@@ -37,7 +39,17 @@ impl InteractionParams {
                 _ => {}
             }
         }
-        Ok(InteractionParams { restitution, sliding_friction, normal, no_tension, rolling })
+        Ok(InteractionParams { restitution, sliding_friction, normal, no_tension, rolling, cohesion: Cohesion::None })
+    }
+
+    /// These coefficients with adhesion `cohesion`, checked: JKR replaces the Hertz law, so it
+    /// is refused with the linear one.
+    pub fn with_cohesion(self, cohesion: Cohesion) -> Result<Self> {
+        cohesion.check()?;
+        if cohesion.is_jkr() && !matches!(self.normal, NormalModel::Hertz) {
+            return Err(DemError::param("cohesion", "jkr", "JKR replaces the Hertz law: it needs normal='hertz'"));
+        }
+        Ok(InteractionParams { cohesion, ..self })
     }
 }
 
@@ -76,6 +88,7 @@ impl InteractionTable {
     pub fn compile(&self, materials: &MaterialSet) -> CompiledInteractions {
         let n = materials.len();
         let mut pairs = vec![None; n * n];
+        let mut sticky = false;
         for (&(a, b), p) in &self.table {
             let (Ok(ma), Ok(mb)) = (materials.get(a, "material"), materials.get(b, "material")) else {
                 continue;
@@ -90,11 +103,13 @@ impl InteractionTable {
                 normal: p.normal,
                 no_tension: p.no_tension,
                 rolling: p.rolling,
+                cohesion: p.cohesion,
             };
+            sticky |= p.cohesion.is_jkr();
             pairs[a.0 as usize * n + b.0 as usize] = Some(pp);
             pairs[b.0 as usize * n + a.0 as usize] = Some(pp);
         }
-        CompiledInteractions { n, pairs }
+        CompiledInteractions { n, pairs, sticky }
     }
 }
 
@@ -103,6 +118,8 @@ impl InteractionTable {
 pub struct CompiledInteractions {
     n: usize,
     pairs: Vec<Option<PairParams>>,
+    /// Whether a pair's contacts outlive the overlap (JKR).
+    sticky: bool,
 }
 
 impl CompiledInteractions {
@@ -110,5 +127,12 @@ impl CompiledInteractions {
     #[inline(always)]
     pub fn get(&self, a: MaterialId, b: MaterialId) -> Option<&PairParams> {
         self.pairs.get(a.0 as usize * self.n + b.0 as usize).and_then(|p| p.as_ref())
+    }
+
+    /// Whether some pair's contacts hold beyond touching (JKR): the contact tests then keep an
+    /// accepted contact out to its reach ([`Cohesion::reach`]).
+    #[inline(always)]
+    pub fn sticky(&self) -> bool {
+        self.sticky
     }
 }

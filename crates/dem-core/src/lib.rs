@@ -47,4 +47,4 @@ pub use nalgebra;
 pub use particles::{NewParticle, ParticleId};
 pub use timestep::DtSuggestion;
 pub use walls::{AabbBox, MeshReport, Motion, Plane, Rotate, Translate, WallId, WallShape};
-pub use world::{ContactRecord, Partner, Simulation, Timings};
+pub use world::{ContactRecord, Partner, Rate, Region, Removed, Simulation, SinkEvent, SizeDistribution, Timings};

@@ -65,6 +65,12 @@ pub struct ParticleSet {
     /// The state at the current time.
     pub state: ParticleState,
     next_id: u64,
+    /// Which particles are frozen (held in place, still in contact with the others); empty
+    /// while none ever was (see [`crate::Simulation::set_frozen`]).
+    pub frozen: Vec<bool>,
+    /// A force and a torque applied to each particle besides gravity and the contacts, N and
+    /// N·m; empty while none was set (see [`crate::Simulation::set_external`]).
+    pub external: Vec<(Vec3, Vec3)>,
 }
 
 /// A particle to insert.
@@ -103,6 +109,12 @@ impl ParticleSet {
         for v in [&mut s.position, &mut s.velocity, &mut s.angular_velocity, &mut s.force, &mut s.torque] {
             crate::error::try_room(v, extra, what)?;
         }
+        if !self.frozen.is_empty() {
+            crate::error::try_room(&mut self.frozen, extra, what)?;
+        }
+        if !self.external.is_empty() {
+            crate::error::try_room(&mut self.external, extra, what)?;
+        }
         Ok(())
     }
 
@@ -122,24 +134,45 @@ impl ParticleSet {
         self.inertia.push(0.4 * m * p.radius * p.radius);
         self.material.push(material);
         self.state.push(p.position, p.velocity, p.angular_velocity);
+        if !self.frozen.is_empty() {
+            self.frozen.push(false);
+        }
+        if !self.external.is_empty() {
+            self.external.push((Vec3::zeros(), Vec3::zeros()));
+        }
         id
     }
 
     /// Re-orders every per-particle array so that index k holds the particle that was at
     /// `order[k]` (a permutation of 0..len); ids travel with their particles.
     pub(crate) fn permute(&mut self, order: &[u32]) {
-        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
-            assert_eq!(v.len(), order.len(), "a per-particle array out of step with the particles");
+        assert_eq!(self.len(), order.len(), "a permutation of every particle");
+        self.select(order);
+    }
+
+    /// Keeps the particles at `order` (distinct indices), in that order: index k holds the
+    /// particle that was at `order[k]`; the others are dropped. (The optional arrays, `frozen`
+    /// and `external`, stay empty when they are.)
+    pub(crate) fn select(&mut self, order: &[u32]) {
+        let n = self.len();
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32], n: usize) {
+            assert_eq!(v.len(), n, "a per-particle array out of step with the particles");
             *v = order.iter().map(|&o| v[o as usize]).collect();
         }
-        apply(&mut self.id, order);
-        apply(&mut self.radius, order);
-        apply(&mut self.mass, order);
-        apply(&mut self.inertia, order);
-        apply(&mut self.material, order);
+        apply(&mut self.id, order, n);
+        apply(&mut self.radius, order, n);
+        apply(&mut self.mass, order, n);
+        apply(&mut self.inertia, order, n);
+        apply(&mut self.material, order, n);
         let s = &mut self.state;
         for v in [&mut s.position, &mut s.velocity, &mut s.angular_velocity, &mut s.force, &mut s.torque] {
-            apply(v, order);
+            apply(v, order, n);
+        }
+        if !self.frozen.is_empty() {
+            apply(&mut self.frozen, order, n);
+        }
+        if !self.external.is_empty() {
+            apply(&mut self.external, order, n);
         }
     }
 

@@ -25,6 +25,9 @@ mod checkpoint;
 mod timings;
 mod workspace;
 
+pub use edit::Removed;
+pub use sinks::{Region, Sink, SinkEvent};
+pub use sources::{Rate, SizeDistribution, Source};
 use timings::Lap;
 pub use timings::Timings;
 use workspace::{PairWork, Workspace};
@@ -76,10 +79,13 @@ macro_rules! with_model {
 
 // (Declared after `with_model!`, which they use.)
 mod balance;
+mod edit;
 mod evaluate;
 mod force;
 mod insert;
 mod pairs;
+mod sinks;
+mod sources;
 mod step;
 mod validate;
 mod walls;
@@ -138,12 +144,14 @@ pub struct ContactRecord {
     pub history: ContactHistory,
 }
 
-/// Geometry of a particle pair: (overlap, unit normal from j to i, contact point), or `None`
-/// when they do not touch ([`contact::pair::geometry`]).
+/// Geometry of a particle pair in contact: (overlap, unit normal from j to i, contact point),
+/// or `None` for coincident centres ([`contact::pair::geometry`]). The overlap is negative for
+/// a stretched JKR contact.
 #[inline]
 fn pair_geometry(xi: &Vec3, xj: &Vec3, ri: f64, rj: f64) -> Option<(f64, Vec3, Vec3)> {
-    let (touching, overlap, n, point) = pair::geometry::<f64>(xi, xj, ri, rj, pair::distance::<f64>(xi, xj));
-    touching.then_some((overlap, n, point))
+    let dist = pair::distance::<f64>(xi, xj);
+    let (_, overlap, n, point) = pair::geometry::<f64>(xi, xj, ri, rj, dist);
+    (dist != 0.0).then_some((overlap, n, point))
 }
 
 /// A discrete element simulation of spheres: the state a checkpoint saves
@@ -197,6 +205,19 @@ pub(crate) struct State {
     /// Steps of travel at its speed that each particle's share of the skin covers (None: every
     /// share is half the skin); see [`Simulation::set_skin_steps`].
     skin_steps: Option<u32>,
+    /// Particles removed so far ([`Simulation::remove_particles`]).
+    removed: RemovedTotal,
+    /// Regions that remove the particles entering them ([`Simulation::add_sink`]).
+    sinks: Vec<Sink>,
+    /// Regions particles are inserted into during the run ([`Simulation::add_source`]).
+    sources: Vec<Source>,
+}
+
+/// How many particles were removed, and their mass (kg).
+#[derive(Debug, Default, Clone, Copy, serde::Serialize, serde::Deserialize)]
+struct RemovedTotal {
+    count: u64,
+    mass: f64,
 }
 
 /// Default of [`Simulation::set_skin`]: the skin is 0.2 of the smallest radius.
@@ -438,6 +459,11 @@ impl Simulation {
         for k in 0..c.len() {
             let (i, j) = self.state.list.pairs[c.pair[k] as usize];
             let (i, j) = (i as usize, j as usize);
+            // (After a removal that could not be evaluated yet, a contact may name a removed
+            // particle until the next evaluation: it is not reported.)
+            if i >= p.len() || j >= p.len() {
+                continue;
+            }
             // Not kept (or not since they were turned back on): NaN.
             let f = if self.state.pair_forces.len() == c.len() { &self.state.pair_forces[k] } else { &unkept };
             // The positions are those the forces were evaluated at, so the geometry is the same.

@@ -10,8 +10,10 @@
 //! | [`simulation`] | the `Simulation` class |
 //! | [`motion`] | `Translate`, `Rotate` |
 //! | [`rolling`] | rolling models and their registry |
+//! | [`cohesion`] | adhesion models, their registry, the JKR closed forms |
 //! | [`stl`] | STL files |
 
+mod cohesion;
 mod convert;
 mod error;
 mod motion;
@@ -26,6 +28,10 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<simulation::Simulation>()?;
     m.add_class::<rolling::RollingModel>()?;
+    m.add_class::<cohesion::CohesionModel>()?;
+    m.add_function(wrap_pyfunction!(cohesion::cohesion_model, m)?)?;
+    m.add_function(wrap_pyfunction!(cohesion::cohesion_registry, m)?)?;
+    m.add_function(wrap_pyfunction!(cohesion::jkr_closed_forms, m)?)?;
     m.add_class::<motion::Translate>()?;
     m.add_class::<motion::Rotate>()?;
     m.add_function(wrap_pyfunction!(stl::read_stl, m)?)?;

@@ -4,9 +4,14 @@
 // so they take as many arguments as the Python call has keywords.
 #![allow(clippy::too_many_arguments)]
 
+use crate::cohesion::CohesionModel;
+use dem_core::contact::Cohesion;
 use dem_core::walls::stl;
 use dem_core::walls::Motion as CoreMotion;
-use dem_core::{AabbBox, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, Partner, Plane, RollingSpec, Vec3, WallShape};
+use dem_core::{
+    AabbBox, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, ParticleId, Partner, Plane, Region, RollingSpec, Vec3,
+    WallShape,
+};
 use numpy::ndarray::{Array1, Array2};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -147,18 +152,49 @@ impl Engine {
         Ok(id.0 as i64)
     }
 
-    /// The engine's index of each row (row r = particle id r: ids are 0, 1, 2, ... and never
-    /// removed), or None while the engine keeps them in that order.
+    /// The engine's index of each row (rows are in ascending id order: row r is id r until a
+    /// particle is removed), or None while the engine keeps them in that order.
     fn row_index(&self) -> Option<Vec<usize>> {
         let ids = &self.inner.particles().id;
-        if ids.iter().enumerate().all(|(k, i)| i.0 == k as u64) {
+        if ids.windows(2).all(|w| w[0] < w[1]) {
             return None;
         }
-        let mut idx = vec![0usize; ids.len()];
-        for (k, i) in ids.iter().enumerate() {
-            idx[i.0 as usize] = k;
+        if ids.iter().all(|i| (i.0 as usize) < ids.len()) {
+            // Ids 0..n, none removed: each row's index found in one pass.
+            let mut idx = vec![0usize; ids.len()];
+            for (k, i) in ids.iter().enumerate() {
+                idx[i.0 as usize] = k;
+            }
+            return Some(idx);
         }
+        let mut idx: Vec<usize> = (0..ids.len()).collect();
+        idx.sort_unstable_by_key(|&k| ids[k]);
         Some(idx)
+    }
+
+    /// The particles an edit names: an array of ids, or a boolean mask over the rows.
+    fn chosen(&self, py: Python<'_>, which: &Bound<'_, PyAny>) -> Res<Vec<ParticleId>> {
+        let np = py.import("numpy")?;
+        let arr = np.call_method1("asarray", (which,))?;
+        let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+        let n = self.inner.particles().len();
+        if kind == "b" {
+            let mask: Vec<bool> = arr.call_method0("ravel")?.call_method0("tolist")?.extract()?;
+            if mask.len() != n {
+                return Err(param_err("ids", format!("a mask of {} rows", mask.len()), &format!("a boolean mask needs one row per particle ({n})")));
+            }
+            let ids = &self.inner.particles().id;
+            let rows: Vec<ParticleId> = match self.row_index() {
+                None => ids.clone(),
+                Some(idx) => idx.iter().map(|&k| ids[k]).collect(),
+            };
+            return Ok(rows.into_iter().zip(mask).filter(|(_, m)| *m).map(|(i, _)| i).collect());
+        }
+        if !(kind == "i" || kind == "u") && arr.getattr("size")?.extract::<usize>()? > 0 {
+            return Err(param_err("ids", which.repr()?, "must be particle ids (integers) or a boolean mask over the rows"));
+        }
+        let ids: Vec<i64> = arr.call_method0("ravel")?.call_method0("tolist")?.extract()?;
+        ids.iter().map(|&i| if i < 0 { Err(param_err("ids", i, "is not a particle id (ids are >= 0)")) } else { Ok(ParticleId(i as u64)) }).collect()
     }
 
     /// A per-particle array in row (id) order, read-only (a write to a copy would do nothing:
@@ -192,6 +228,29 @@ impl Engine {
         }
         Ok(())
     }
+}
+
+/// The one region given as `box=(lo, hi)`, `cylinder=(base, axis, radius, length)` or
+/// `beyond=(point, normal)`.
+fn region_of(py: Python<'_>, r#box: Option<&Bound<'_, PyAny>>, cylinder: Option<&Bound<'_, PyAny>>, beyond: Option<&Bound<'_, PyAny>>) -> Res<Region> {
+    fn item<'py>(o: &Bound<'py, PyAny>, k: usize, name: &str) -> Res<Bound<'py, PyAny>> {
+        o.get_item(k).map_err(|_| param_err(name, o.repr().map(|r| r.to_string()).unwrap_or_default(), "has too few items"))
+    }
+    let number =
+        |o: &Bound<'_, PyAny>, k: usize, name: &str| -> Res<f64> { item(o, k, "cylinder")?.extract().map_err(|_| param_err(name, "?", "must be a number")) };
+    Ok(match (r#box, cylinder, beyond) {
+        (Some(b), None, None) => Region::Box { lo: vec3(py, &item(b, 0, "box")?, "box lo")?, hi: vec3(py, &item(b, 1, "box")?, "box hi")? },
+        (None, Some(c), None) => Region::Cylinder {
+            base: vec3(py, &item(c, 0, "cylinder")?, "cylinder base")?,
+            axis: vec3(py, &item(c, 1, "cylinder")?, "cylinder axis")?,
+            radius: number(c, 2, "cylinder radius")?,
+            length: number(c, 3, "cylinder length")?,
+        },
+        (None, None, Some(p)) => {
+            Region::Beyond { point: vec3(py, &item(p, 0, "beyond")?, "beyond point")?, normal: vec3(py, &item(p, 1, "beyond")?, "beyond normal")? }
+        }
+        _ => return Err(param_err("region", "given", "give exactly one region: box=, cylinder= (or beyond= for a sink)")),
+    })
 }
 
 #[pymethods]
@@ -235,7 +294,7 @@ impl Simulation {
     }
 
     /// Sets the contact law between materials `m1` and `m2`.
-    #[pyo3(signature = (m1, m2, restitution, sliding_friction, normal = "hertz", no_tension = false, rolling = None, k_n = None, characteristic_velocity = None))]
+    #[pyo3(signature = (m1, m2, restitution, sliding_friction, normal = "hertz", no_tension = false, rolling = None, k_n = None, characteristic_velocity = None, cohesion = None))]
     #[allow(clippy::too_many_arguments)]
     fn set_interaction(
         &self,
@@ -248,6 +307,7 @@ impl Simulation {
         rolling: Option<&Bound<'_, PyAny>>,
         k_n: Option<f64>,
         characteristic_velocity: Option<f64>,
+        cohesion: Option<&Bound<'_, PyAny>>,
     ) -> Res<()> {
         self.write(|this| {
             let n = this.inner.materials().len();
@@ -274,7 +334,15 @@ impl Simulation {
                     }
                 }
             };
-            let p = InteractionParams::new(restitution, sliding_friction, normal, no_tension, rolling)?;
+            let cohesion = match cohesion {
+                None => Cohesion::None,
+                Some(c) if c.is_none() => Cohesion::None,
+                Some(c) => match c.downcast::<CohesionModel>() {
+                    Ok(m) => m.get().cohesion,
+                    Err(_) => return Err(param_err("cohesion", c.repr()?, "must be None or demcal.cohesion.model(...)")),
+                },
+            };
+            let p = InteractionParams::new(restitution, sliding_friction, normal, no_tension, rolling)?.with_cohesion(cohesion)?;
             this.inner.set_interaction(a, b, p).map_err(Error::from)
         })
     }
@@ -312,6 +380,176 @@ impl Simulation {
             let limit = max_overlap.unwrap_or_else(|| this.inner.max_insert_overlap());
             let ids = this.inner.add_particles_with_overlap(&new, mat, limit)?;
             Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any())
+        })
+    }
+
+    /// Sets the velocities (m/s) of the particles `ids` (ids, or a boolean mask over the rows);
+    /// `velocities` is (len(ids), 3). Refuses an unknown or repeated id, a frozen particle, a
+    /// value that is not finite; nothing changes then.
+    fn set_velocities(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, velocities: &Bound<'_, PyAny>) -> Res<()> {
+        self.write(|this| {
+            let ids = this.chosen(py, ids)?;
+            let v = rows(py, Some(velocities), "velocities", ids.len())?;
+            Ok(this.inner.set_velocities(&ids, &v)?)
+        })
+    }
+
+    /// Sets the angular velocities (rad/s) of the particles `ids`, as `set_velocities`.
+    fn set_angular_velocities(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, angular_velocities: &Bound<'_, PyAny>) -> Res<()> {
+        self.write(|this| {
+            let ids = this.chosen(py, ids)?;
+            let w = rows(py, Some(angular_velocities), "angular_velocities", ids.len())?;
+            Ok(this.inner.set_angular_velocities(&ids, &w)?)
+        })
+    }
+
+    /// Moves the particles `ids` to `positions` (m), refusing a move that leaves one
+    /// overlapping a wall or another particle by more than `max_overlap` of the smaller radius
+    /// (default: `max_insert_overlap`; inf disables the check).
+    #[pyo3(signature = (ids, positions, max_overlap = None))]
+    fn set_positions(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, positions: &Bound<'_, PyAny>, max_overlap: Option<f64>) -> Res<()> {
+        self.write(|this| {
+            let ids = this.chosen(py, ids)?;
+            let x = rows(py, Some(positions), "positions", ids.len())?;
+            let limit = max_overlap.unwrap_or_else(|| this.inner.max_insert_overlap());
+            Ok(this.inner.set_positions(&ids, &x, limit)?)
+        })
+    }
+
+    /// Freezes (`frozen=True`: held in place at rest, still in contact with the others, as a
+    /// rough wall of glued spheres) or frees the particles `ids`.
+    #[pyo3(signature = (ids, frozen = true))]
+    fn set_frozen(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, frozen: bool) -> Res<()> {
+        self.write(|this| {
+            let ids = this.chosen(py, ids)?;
+            Ok(this.inner.set_frozen(&ids, frozen)?)
+        })
+    }
+
+    /// Which particles are frozen (N,), a read-only copy.
+    #[getter]
+    fn frozen<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
+        self.read(|this| {
+            let p = this.inner.particles();
+            if p.frozen.is_empty() {
+                return read_only(Array1::from_elem(p.len(), false).into_pyarray(py).into_any());
+            }
+            this.rows(py, &p.frozen, |f| f)
+        })
+    }
+
+    /// Applies `force` (N, rows of 3) and `torque` (N·m) to the particles `ids` from now on,
+    /// besides gravity and the contacts; zeros take them off. Their work is in `energy()`.
+    #[pyo3(signature = (ids, force = None, torque = None))]
+    fn set_external(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, force: Option<&Bound<'_, PyAny>>, torque: Option<&Bound<'_, PyAny>>) -> Res<()> {
+        self.write(|this| {
+            let ids = this.chosen(py, ids)?;
+            let f = rows(py, force, "force", ids.len())?;
+            let t = rows(py, torque, "torque", ids.len())?;
+            Ok(this.inner.set_external(&ids, &f, &t)?)
+        })
+    }
+
+    /// Removes the particles `ids` (ids, or a boolean mask over the rows) with their contacts;
+    /// the others keep their ids, which are never reused. Returns (count, mass in kg).
+    fn remove_particles(&self, py: Python<'_>, ids: &Bound<'_, PyAny>) -> Res<(usize, f64)> {
+        self.write(|this| {
+            let ids = this.chosen(py, ids)?;
+            let r = this.inner.remove_particles(&ids)?;
+            Ok((r.count, r.mass))
+        })
+    }
+
+    /// Particles removed since the simulation began: (count, mass in kg).
+    #[getter]
+    fn removed(&self) -> Res<(u64, f64)> {
+        self.read(|this| Ok(this.inner.removed()))
+    }
+
+    /// Adds a sink: every `every` steps the particles whose centres lie in the region are
+    /// removed and logged (`sink_log`). Give exactly one region: `box=(lo, hi)`,
+    /// `cylinder=(base, axis, radius, length)` or `beyond=(point, normal)` (the side the normal
+    /// points to). Returns the sink's index.
+    #[pyo3(signature = (r#box = None, cylinder = None, beyond = None, every = 100))]
+    fn add_sink(
+        &self,
+        py: Python<'_>,
+        r#box: Option<&Bound<'_, PyAny>>,
+        cylinder: Option<&Bound<'_, PyAny>>,
+        beyond: Option<&Bound<'_, PyAny>>,
+        every: i64,
+    ) -> Res<usize> {
+        self.write(|this| {
+            let region = region_of(py, r#box, cylinder, beyond)?;
+            if every < 1 {
+                return Err(param_err("every", every, "must be at least 1 step"));
+            }
+            Ok(this.inner.add_sink(region, every as u64)?)
+        })
+    }
+
+    /// Adds a source: every `every` steps from `start` to `stop` (s) it inserts the spheres its
+    /// rate has made due, at random overlap-free points of the region (`box=(lo, hi)` or
+    /// `cylinder=(base, axis, radius, length)`), radii drawn from `radii` with number `weights`
+    /// (equal by default), material `material`, velocity `velocity`. Give `rate` (spheres/s) or
+    /// `mass_rate` (kg/s). `seed` fixes the draws. Returns the source's index.
+    #[pyo3(signature = (radii, material, rate = None, mass_rate = None, r#box = None, cylinder = None, weights = None, velocity = None, every = 100, start = 0.0, stop = f64::INFINITY, seed = 0))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_source(
+        &self,
+        py: Python<'_>,
+        radii: &Bound<'_, PyAny>,
+        material: i64,
+        rate: Option<f64>,
+        mass_rate: Option<f64>,
+        r#box: Option<&Bound<'_, PyAny>>,
+        cylinder: Option<&Bound<'_, PyAny>>,
+        weights: Option<&Bound<'_, PyAny>>,
+        velocity: Option<&Bound<'_, PyAny>>,
+        every: i64,
+        start: f64,
+        stop: f64,
+        seed: u64,
+    ) -> Res<usize> {
+        self.write(|this| {
+            let region = region_of(py, r#box, cylinder, None)?;
+            let mat = material_id(material, "material", this.inner.materials().len())?;
+            let radius: Vec<f64> = float_array(py, radii, "radii", &[None])?.iter().copied().collect();
+            let weight: Vec<f64> = match weights {
+                Some(w) if !w.is_none() => float_array(py, w, "weights", &[Some(radius.len())])?.iter().copied().collect(),
+                _ => vec![1.0; radius.len()],
+            };
+            let rate = match (rate, mass_rate) {
+                (Some(q), None) => dem_core::Rate::Count(q),
+                (None, Some(q)) => dem_core::Rate::Mass(q),
+                _ => return Err(param_err("rate", "given", "give exactly one of rate= (spheres/s) or mass_rate= (kg/s)")),
+            };
+            let v = match velocity {
+                Some(v) if !v.is_none() => vec3(py, v, "velocity")?,
+                _ => Vec3::zeros(),
+            };
+            if every < 1 {
+                return Err(param_err("every", every, "must be at least 1 step"));
+            }
+            let sizes = dem_core::SizeDistribution { radius, weight };
+            Ok(this.inner.add_source(region, sizes, mat, rate, v, every as u64, (start, stop), seed)?)
+        })
+    }
+
+    /// What source `k` has inserted: (count, mass in kg).
+    fn source_inserted(&self, k: usize) -> Res<(u64, f64)> {
+        self.read(|this| Ok(this.inner.source(k)?.inserted))
+    }
+
+    /// What sink `k` removed: arrays `time` (s), `count` and `mass` (kg), one entry per removal.
+    fn sink_log<'py>(&self, py: Python<'py>, k: usize) -> Res<Bound<'py, PyDict>> {
+        self.read(|this| {
+            let log = this.inner.sink_log(k)?;
+            let d = PyDict::new(py);
+            d.set_item("time", Array1::from_iter(log.iter().map(|e| e.time)).into_pyarray(py))?;
+            d.set_item("count", Array1::from_iter(log.iter().map(|e| e.count as i64)).into_pyarray(py))?;
+            d.set_item("mass", Array1::from_iter(log.iter().map(|e| e.mass)).into_pyarray(py))?;
+            Ok(d)
         })
     }
 
@@ -601,8 +839,9 @@ impl Simulation {
             Ok(d)
         })
     }
-    /// Stable particle ids (a read-only copy): 0, 1, 2, ... in the order the particles were added, which is
-    /// the row order of every per-particle array (the engine may keep them in another order).
+    /// Stable particle ids (a read-only copy): 0, 1, 2, ... in the order the particles were added
+    /// (with gaps where some were removed: ids are never reused), which is the row order of every
+    /// per-particle array (the engine may keep them in another order).
     #[getter]
     fn ids<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
         self.read(|this| this.rows(py, &this.inner.particles().id, |i| i.0 as i64))
@@ -736,9 +975,10 @@ impl Simulation {
 
     /// Every term of the energy balance, J: kinetic (translational, rotational), gravitational
     /// potential, elastic energy in the contacts (normal, tangential, rolling), work done by
-    /// moving walls, energy dissipated since tracking began (normal damping, tangential damping,
-    /// sliding friction, rolling resistance), and `total` = K + V + U + D − W, constant in a
-    /// closed system. Needs `track_energy = True`.
+    /// moving walls and by external forces, energy dissipated since tracking began (normal
+    /// damping, tangential damping, sliding friction, rolling resistance, adhesion hysteresis),
+    /// and `total` = K + V + U + D − W, constant in a closed system (nothing removed). Needs
+    /// `track_energy = True`.
     fn energy<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyDict>> {
         self.write(|this| {
             if !this.inner.energy_tracking() {
@@ -759,6 +999,8 @@ impl Simulation {
                 ("dissipated_tangential_damping", l.tangential_damping),
                 ("dissipated_friction", l.friction),
                 ("dissipated_rolling", l.rolling),
+                ("dissipated_adhesion", l.adhesion),
+                ("external_work", l.external_work),
                 ("dissipated", e.dissipated()),
                 ("total", e.total()),
             ] {

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from demcal._core import RollingModel, Simulation
+from demcal._core import CohesionModel, RollingModel, Simulation
 from demcal.measure import radial_heap_angle
 
 __all__ = ["HeapResult", "poured_heap"]
@@ -69,18 +69,19 @@ def poured_heap(rolling: RollingModel | None, *, n: int = 600, radius: float = 0
                 sliding_friction: float = 0.5, restitution: float = 0.5, youngs_modulus: float = 1e6,
                 density: float = 2500.0, dt: float = 4e-5, batch: int = 12, interval: float = 0.03,
                 drop_diameters: float = 3.0, settle: float = 1.0, seed: int = 0, threads: int | None = None,
-                sample_every: float = 0.05) -> HeapResult:
+                sample_every: float = 0.05, cohesion: CohesionModel | None = None) -> HeapResult:
     """Pours `n` spheres (radius ± `spread`) onto a floor, `batch` every `interval` seconds from
     `drop_diameters` above the heap top, settles for `settle` seconds, and measures the heap.
 
-    The same rolling model acts between particles and with the floor.
+    The same rolling model, and adhesion `cohesion` (:func:`demcal.cohesion.model`), act between
+    particles and with the floor.
     """
     rng = np.random.default_rng(seed)
     sim = Simulation(dt, gravity=(0.0, 0.0, -9.81), threads=threads)
     m = sim.add_material(density=density, youngs_modulus=youngs_modulus, poisson_ratio=0.25)
     floor = sim.add_material(density=density, youngs_modulus=youngs_modulus, poisson_ratio=0.25)
     for b in (m, floor):
-        sim.set_interaction(m, b, restitution=restitution, sliding_friction=sliding_friction, rolling=rolling)
+        sim.set_interaction(m, b, restitution=restitution, sliding_friction=sliding_friction, rolling=rolling, cohesion=cohesion)
     sim.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), material=floor)
     d = 2.0 * radius
     t0 = time.perf_counter()

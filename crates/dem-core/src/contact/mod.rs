@@ -4,6 +4,7 @@
 //! overlap is δ = R_i + R_j − |x_i − x_j|, the relative velocity at the contact point is
 //! v = (v_i + ω_i × r_i) − (v_j + ω_j × r_j). Forces returned act on i; j receives the opposite.
 
+pub mod cohesion;
 pub mod lanes;
 pub mod normal;
 pub mod pair;
@@ -13,6 +14,7 @@ pub mod tangential;
 use crate::material::EffectiveModuli;
 use crate::math::Vec3;
 use crate::real::{Coef, Mask, Real, Vector};
+pub use cohesion::Cohesion;
 pub use normal::NormalModel;
 pub use rolling::{RollingHistory, RollingModel, RollingSpec, Springs};
 use tangential::mindlin::{self, TangentialHistory};
@@ -32,6 +34,8 @@ pub struct PairParams {
     pub no_tension: bool,
     /// Rolling model.
     pub rolling: RollingSpec,
+    /// Adhesion.
+    pub cohesion: Cohesion,
 }
 
 /// Everything a contact remembers between steps.
@@ -143,8 +147,12 @@ pub fn resolve_history<R: RollingModel, const E: bool>(p: &PairParams, c: &Conta
 pub struct LawOutput<T: Real> {
     /// Normal force along n (after the no-tension clip), N.
     pub normal_force: T,
-    /// Elastic part of it, N.
+    /// Its conservative part (elastic and adhesive), N.
     pub normal_elastic: T,
+    /// The normal load of the Coulomb limit and the rolling models (≥ 0), N.
+    pub normal_load: T,
+    /// The normal stiffness the rolling models read (F_el/δ of the repulsive part), N/m.
+    pub normal_stiffness: T,
     /// v·n, m/s.
     pub normal_velocity: T,
     /// The tangential update.
@@ -176,27 +184,51 @@ pub fn law<T: Real, R: RollingModel>(
     rolling: &mut <R::History as Springs>::Regs<T>,
     dt: T,
 ) -> LawOutput<T> {
+    // Two copies of the law, so the one without adhesion carries none of its code. The lanes
+    // take only pairs without adhesion and call that copy (`pair::resolve`).
+    if matches!(p.each[0].cohesion, Cohesion::None) {
+        law_with::<T, R, false>(p, rp, c, spring, rolling, dt)
+    } else {
+        law_with::<T, R, true>(p, rp, c, spring, rolling, dt)
+    }
+}
+
+/// [`law`] without (`ADHESION` false) or with the pair's cohesion model.
+#[inline(always)]
+pub(crate) fn law_with<T: Real, R: RollingModel, const ADHESION: bool>(
+    p: &Coef<'_, T, PairParams>,
+    rp: Option<&Coef<'_, T, R::Params>>,
+    c: &ContactInput<T>,
+    spring: &T::V,
+    rolling: &mut <R::History as Springs>::Regs<T>,
+    dt: T,
+) -> LawOutput<T> {
     let n = c.normal;
     let vn = c.velocity.dot(&n);
     let vt = c.velocity - n.scale(vn);
     let model = Coef::<T, NormalModel> { each: T::arr(|l| &p.each[l].normal), one: p.one.map(|q| &q.normal) };
-    let nout = normal::evaluate(
-        &model,
-        &normal::NormalInput {
-            overlap: c.overlap,
-            normal_velocity: vn,
-            radius: c.radius,
-            mass: c.mass,
-            youngs: p.num(|q| q.moduli.youngs),
-            shear: p.num(|q| q.moduli.shear),
-            damping_ratio_t: p.num(|q| q.moduli.damping_ratio_t),
-            beta: p.num(|q| q.beta),
-        },
-    );
+    let input = normal::NormalInput {
+        overlap: c.overlap,
+        normal_velocity: vn,
+        radius: c.radius,
+        mass: c.mass,
+        youngs: p.num(|q| q.moduli.youngs),
+        shear: p.num(|q| q.moduli.shear),
+        damping_ratio_t: p.num(|q| q.moduli.damping_ratio_t),
+        beta: p.num(|q| q.beta),
+    };
     let zero = T::splat(0.0);
-    let clip = p.mask(|q| q.no_tension).and(nout.force.lt(zero));
-    let force_n = T::select(clip, zero, nout.force);
-    let normal_load = force_n.max(zero);
+    // (Without adhesion the rolling models' stiffness F_el/δ is taken where they read it, so
+    // it is not held across the Mindlin update.)
+    let (nout, force_n, normal_elastic, normal_load, adhesive_stiffness) = if ADHESION {
+        adhesive_normal(p, c, &model, &input)
+    } else {
+        let nout = normal::evaluate(&model, &input);
+        let clip = p.mask(|q| q.no_tension).and(nout.force.lt(zero));
+        let force_n = T::select(clip, zero, nout.force);
+        (nout, force_n, nout.elastic, force_n.max(zero), zero)
+    };
+    let stiffness = || if ADHESION { adhesive_stiffness } else { nout.elastic / c.overlap };
     let tout = mindlin::update(
         spring,
         &mindlin::TangentialInput {
@@ -218,7 +250,7 @@ pub fn law<T: Real, R: RollingModel>(
                 radius: c.radius,
                 mass: c.mass,
                 normal_load,
-                normal_stiffness: nout.elastic / c.overlap,
+                normal_stiffness: stiffness(),
                 tangential_stiffness: nout.tangential_stiffness,
                 dt,
             };
@@ -228,7 +260,9 @@ pub fn law<T: Real, R: RollingModel>(
     };
     LawOutput {
         normal_force: force_n,
-        normal_elastic: nout.elastic,
+        normal_elastic,
+        normal_load,
+        normal_stiffness: stiffness(),
         normal_velocity: vn,
         tangential: tout,
         tangential_velocity: vt,
@@ -237,6 +271,64 @@ pub fn law<T: Real, R: RollingModel>(
         rolling: roll,
         torque_i: c.lever_i.cross(&ft) + roll.on_i,
         torque_j: c.lever_j.cross(&(-ft)) + roll.on_j,
+    }
+}
+
+/// The normal part of [`law`] with adhesion: the normal law's output, the normal force (after
+/// the no-tension clip on its repulsive part, with the adhesion added), its conservative part,
+/// the normal load of the Coulomb limit and the rolling models, and the stiffness they read
+/// (see [`cohesion`]).
+#[inline(always)]
+fn adhesive_normal<T: Real>(
+    p: &Coef<'_, T, PairParams>,
+    c: &ContactInput<T>,
+    model: &Coef<'_, T, NormalModel>,
+    input: &normal::NormalInput<T>,
+) -> (normal::NormalOutput<T>, T, T, T, T) {
+    let zero = T::splat(0.0);
+    // (One contact at a time: the lanes take no adhesive pairs, see `pair::lane_coefs`; written
+    // for lanes all the same.)
+    match p.each[0].cohesion {
+        Cohesion::Jkr { .. } => {
+            let jkr = |l: usize| {
+                let q = p.each[l];
+                cohesion::Jkr::new(if let Cohesion::Jkr { work } = q.cohesion { work } else { 0.0 }, c.radius.lane(l), q.moduli.youngs)
+            };
+            let a = T::from_fn(|l| jkr(l).contact_radius(c.overlap.lane(l)));
+            let nout = normal::hertz::evaluate_at_radius(input, a);
+            let adhesion = T::from_fn(|l| jkr(l).force_parts(a.lane(l)).1);
+            let clip = p.mask(|q| q.no_tension).and(nout.force.lt(zero));
+            let force_n = T::select(clip, zero, nout.force) + adhesion;
+            let pull = T::from_fn(|l| jkr(l).pull_off_force());
+            let kn = T::splat(4.0 / 3.0) * input.youngs * a;
+            (nout, force_n, nout.elastic + adhesion, (force_n + T::splat(2.0) * pull).max(zero), kn)
+        }
+        _ => {
+            // SJKR and SJKR2 (and none, which `law` sends elsewhere: its adhesion is 0).
+            let nout = normal::evaluate(model, input);
+            let clip = p.mask(|q| q.no_tension).and(nout.force.lt(zero));
+            let repulsive = T::select(clip, zero, nout.force);
+            let coef = Coef::<T, Cohesion> { each: T::arr(|l| &p.each[l].cohesion), one: p.one.map(|q| &q.cohesion) };
+            let ci = cohesion::CohesionInput { overlap: c.overlap, radii: [c.bodies.radius_i, c.bodies.radius_j], radius: c.radius, wall: c.bodies.wall };
+            let adhesion = cohesion::sjkr_force(&coef, &ci);
+            (nout, repulsive + adhesion, nout.elastic + adhesion, repulsive.max(zero), nout.elastic / c.overlap)
+        }
+    }
+}
+
+/// The energy stored in the normal direction of a contact after `law` gave `out`, J: the
+/// normal law's (see [`NormalModel::potential`]) and the adhesion's (see [`cohesion`]).
+fn normal_potential(p: &PairParams, c: &ContactInput, out: &LawOutput<f64>) -> f64 {
+    match p.cohesion {
+        Cohesion::None => p.normal.potential(out.normal_elastic, c.overlap),
+        Cohesion::Sjkr { .. } | Cohesion::Sjkr2 { .. } => {
+            let ci = cohesion::CohesionInput { overlap: c.overlap, radii: [c.bodies.radius_i, c.bodies.radius_j], radius: c.radius, wall: c.bodies.wall };
+            p.normal.potential(out.normal_stiffness * c.overlap, c.overlap) + cohesion::sjkr_potential(&p.cohesion, &ci)
+        }
+        Cohesion::Jkr { work } => {
+            let j = cohesion::Jkr::new(work, c.radius, p.moduli.youngs);
+            j.potential(j.contact_radius(c.overlap))
+        }
     }
 }
 
@@ -276,8 +368,8 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
                 bodies: c.bodies,
                 radius: c.radius,
                 mass: c.mass,
-                normal_load: out.normal_force.max(0.0),
-                normal_stiffness: out.normal_elastic / c.overlap,
+                normal_load: out.normal_load,
+                normal_stiffness: out.normal_stiffness,
                 tangential_stiffness: out.tangential_stiffness,
                 dt,
             };
@@ -289,7 +381,7 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
         normal_velocity: out.normal_velocity,
         normal_elastic: out.normal_elastic,
         normal_total: out.normal_force,
-        normal_energy: p.normal.potential(out.normal_elastic, c.overlap),
+        normal_energy: normal_potential(p, c, &out),
         tangential_velocity: out.tangential_velocity,
         tangential_damping: out.tangential_damping,
         tangential_stiffness: out.tangential_stiffness,

@@ -8,7 +8,7 @@
 
 use super::rolling::{Bodies, RollingModel, Springs};
 use super::tangential::mindlin::TangentialHistory;
-use super::{law, ContactInput, PairParams};
+use super::{law_with, Cohesion, ContactInput, PairParams};
 use crate::real::{Coef, Mask, Real, Vector};
 
 /// Two particles of a pair (of each lane's): their positions, velocities and constants.
@@ -104,10 +104,11 @@ pub fn contact<T: Real>(c: &PairBodies<T>) -> (T::Mask, ContactInput<T>) {
 
 /// The coefficients of rolling model `R` in every lane's pair, if the lanes can be evaluated
 /// side by side: `R` evaluates side by side ([`RollingModel::HAS_LANES`]), every pair uses it,
-/// and all use one normal law.
+/// all use one normal law, and none has adhesion (adhesive contacts run one by one, so the lanes
+/// carry no code of it).
 #[inline(always)]
 pub fn lane_coefs<'a, T: Real, R: RollingModel>(p: &Coef<'a, T, PairParams>) -> Option<Coef<'a, T, R::Params>> {
-    if !R::HAS_LANES || !p.all(|q| q.normal.same_law(&p.each[0].normal)) {
+    if !R::HAS_LANES || !p.all(|q| q.normal.same_law(&p.each[0].normal) && matches!(q.cohesion, Cohesion::None)) {
         return None;
     }
     p.part(|q| R::params(&q.rolling))
@@ -128,7 +129,7 @@ pub fn resolve<T: Real, R: RollingModel>(
     let (touching, input) = contact(c);
     let spring = T::gather(T::arr(|l| &prev[l].0.spring));
     let mut rolling = R::History::gather::<T>(T::arr(|l| &prev[l].1));
-    let out = law::<T, R>(p, Some(rp), &input, &spring, &mut rolling, T::splat(dt));
+    let out = law_with::<T, R, false>(p, Some(rp), &input, &spring, &mut rolling, T::splat(dt));
     let mut pf = PairOutput { force: input.normal.scale(out.normal_force) + out.tangential.force, torque_i: out.torque_i, torque_j: out.torque_j };
     let mut xi_t = out.tangential.spring;
     R::History::scatter::<T>(rolling, &mut T::project(next, |h| &mut h.1));
@@ -186,7 +187,8 @@ mod tests {
             inertia: num(c.inertia),
         };
         let (touching, input) = contact(&c1);
-        if !touching {
+        // (As the force loop's `pair`: a JKR contact the contact test kept holds stretched.)
+        if !(touching || (p.cohesion.is_jkr() && c1.dist != 0.0)) {
             *t = Default::default();
             *r = Default::default();
             return [Vec3::zeros(); 3];
@@ -218,6 +220,7 @@ mod tests {
             normal,
             no_tension,
             rolling,
+            cohesion: Cohesion::None,
         }
     }
 
@@ -396,6 +399,18 @@ mod tests {
         let hooke = [HookeStiffness::Given(2e3), HookeStiffness::FromImpactVelocity(1.0), HookeStiffness::Given(5e4)];
         let p: Vec<PairParams> = hooke.iter().enumerate().map(|(k, h)| params(c, NormalModel::Hooke(*h), k == 1)).collect();
         every_mix::<TypeCModified>(&p, |rng| EpsdPairHistory { i: EpsdHistory { spring: spring(rng) }, j: EpsdHistory::default() });
+    }
+
+    #[test]
+    fn adhesive_pairs_are_not_put_side_by_side() {
+        let c = epsd_specs(RollingSpec::CModified)[5];
+        let dry = params(c, HERTZ, false);
+        for coh in [Cohesion::Sjkr { energy_density: 3e4 }, Cohesion::Sjkr2 { energy_density: 3e4 }, Cohesion::Jkr { work: 0.1 }] {
+            let wet = PairParams { cohesion: coh, ..dry };
+            assert!(lane_coefs::<F<2>, TypeCModified>(&Coef::new([&wet, &wet])).is_none(), "{coh:?}");
+            assert!(lane_coefs::<F<2>, TypeCModified>(&Coef::new([&dry, &wet])).is_none(), "{coh:?} beside none");
+        }
+        assert!(lane_coefs::<F<2>, TypeCModified>(&Coef::new([&dry, &dry])).is_some());
     }
 
     #[test]

@@ -52,6 +52,11 @@ impl State {
                 *f = g * m;
                 *t = Vec3::zeros();
             });
+            // The external forces after the weights, as the step adds them (see `edit`).
+            for (k, (ef, et)) in self.particles.external.iter().enumerate() {
+                force[k] += ef;
+                torque[k] += et;
+            }
         }
         let ctx = ForceContext {
             parts: &self.particles,

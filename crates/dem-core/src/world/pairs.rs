@@ -231,6 +231,46 @@ where
     n
 }
 
+impl ForceContext<'_> {
+    /// The contact test of `t` when some pair's contacts hold beyond touching (JKR, see
+    /// [`crate::contact::cohesion`]): a pair is a contact when its spheres touch, as in
+    /// [`test_piece`] (the same bits), or when it was an accepted contact (`accepted`) and is
+    /// stretched less than its reach δ_c. One by one; returns the number of contacts.
+    pub(super) fn sticky_contacts(&self, accepted: Accepted<'_>, t: TestPiece<'_>) -> u32 {
+        let (p, position) = (self.parts, self.state.position);
+        let mut cursor = match accepted {
+            Accepted::InOrder(prev) => prev.partition_point(|&q| q < t.first),
+            Accepted::BySlot(_) => 0,
+        };
+        let mut n = 0u32;
+        for (k, &(i, j)) in t.pairs.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let dist = pair::distance::<f64>(&position[i], &position[j]);
+            let (mut keep, overlap) = pair::touch(ri, rj, dist);
+            let id = t.first + k as u32;
+            if !keep && dist != 0.0 {
+                let q = self.params(p.material[i], p.material[j]);
+                if q.cohesion.holds(overlap, ri * rj / (ri + rj), q.moduli.youngs) {
+                    keep = match accepted {
+                        Accepted::BySlot(slots) => slots[id as usize] != NONE,
+                        Accepted::InOrder(prev) => {
+                            while prev.get(cursor).is_some_and(|&q| q < id) {
+                                cursor += 1;
+                            }
+                            prev.get(cursor) == Some(&id)
+                        }
+                    };
+                }
+            }
+            t.dists[n as usize] = dist;
+            t.out[n as usize] = id;
+            n += keep as u32;
+        }
+        n
+    }
+}
+
 /// [`test_piece`] with the widest lanes the processor has (see [`SIMD_DISPATCH`]).
 pub(super) fn test_contacts(position: &[Vec3], radius: &[f64], t: TestPiece<'_>) -> u32 {
     #[cfg(target_arch = "x86_64")]
@@ -333,6 +373,8 @@ impl ForceContext<'_> {
         reserve_headroom(ids, pairs.len(), "the contact test's indices")?;
         let piece = pairs.len().div_ceil(TEST_PIECES).max(1);
         let mut counts = [0u32; TEST_PIECES];
+        let accepted = if list.carried { Accepted::BySlot(&list.prev_slot) } else { Accepted::InOrder(&cur.pair) };
+        let sticky = self.params.sticky();
         dist.resize(pairs.len(), 0.0);
         ids.resize(pairs.len(), 0);
         {
@@ -340,7 +382,8 @@ impl ForceContext<'_> {
             self.team.run_ranges(pairs.len(), piece, &|r| {
                 // SAFETY: each piece alone touches the results of its pairs `r` and its count.
                 let (dists, out, count) = unsafe { (dists.slice(r.clone()), outs.slice(r.clone()), cs.at(r.start / piece)) };
-                *count = test_contacts(s.position, &p.radius, TestPiece { pairs: &pairs[r.clone()], first: r.start as u32, dists, out });
+                let t = TestPiece { pairs: &pairs[r.clone()], first: r.start as u32, dists, out };
+                *count = if sticky { self.sticky_contacts(accepted, t) } else { test_contacts(s.position, &p.radius, t) };
             });
         }
         let mut runs = [0usize; TEST_PIECES + 1];
@@ -374,7 +417,7 @@ impl ForceContext<'_> {
             runs: &runs,
             piece,
             ids,
-            accepted: if list.carried { Accepted::BySlot(&list.prev_slot) } else { Accepted::InOrder(&cur.pair) },
+            accepted,
             prev_hist,
             first_pair: &list.first_pair,
             force: Disjoint::new(force),
@@ -514,7 +557,7 @@ impl ForceContext<'_> {
             let h = &mut hs[o];
             *h = if slot == NONE { Default::default() } else { input.prev_hist[slot as usize] };
             let (i, j) = input.pairs[k];
-            let (pf, e) = self.pair::<R, E>(i as usize, j as usize, input.dist(&mut at, start + o), &mut h.0, &mut h.1);
+            let (pf, e) = self.pair::<R, E>(i as usize, j as usize, input.dist(&mut at, start + o), &mut h.0, &mut h.1, slot == NONE);
             if K {
                 fs[o] = pf;
             }
@@ -589,7 +632,8 @@ impl ForceContext<'_> {
     }
 
     /// Contact of the touching particles at indices i, j (id i < id j), `dist` apart, updating
-    /// `history`; and its energy terms when `E` (else zeros, computing nothing extra).
+    /// `history` (`fresh`: a contact new in this evaluation); and its energy terms when `E`
+    /// (else zeros, computing nothing extra).
     #[inline(always)]
     pub(super) fn pair<R: RollingModel, const E: bool>(
         &self,
@@ -598,6 +642,7 @@ impl ForceContext<'_> {
         dist: f64,
         tangential: &mut TangentialHistory,
         rolling: &mut R::History,
+        fresh: bool,
     ) -> (PairForces, ContactEnergy) {
         let (p, s) = (self.parts, self.state);
         let bodies = PairBodies::<f64> {
@@ -610,14 +655,23 @@ impl ForceContext<'_> {
             inertia: [p.inertia[i], p.inertia[j]],
         };
         let (touching, input) = pair::contact(&bodies);
-        if !touching {
+        let params = self.params(p.material[i], p.material[j]);
+        // (A JKR contact the contact test kept holds while stretched: see `sticky_contacts`.)
+        if !(touching || (params.cohesion.is_jkr() && dist != 0.0)) {
             *tangential = TangentialHistory::default();
             *rolling = R::History::default();
             return Default::default();
         }
-        let (forces, detail) = contact::resolve_detailed::<R, E>(self.params(p.material[i], p.material[j]), &input, tangential, rolling, self.dt);
-        let energy =
-            if E { ContactEnergy::of(&detail, &forces, &s.angular_velocity[i], &s.angular_velocity[j], None, self.dt) } else { ContactEnergy::default() };
+        let (forces, detail) = contact::resolve_detailed::<R, E>(params, &input, tangential, rolling, self.dt);
+        let energy = if E {
+            let mut e = ContactEnergy::of(&detail, &forces, &s.angular_velocity[i], &s.angular_velocity[j], None, self.dt);
+            if fresh {
+                e.adhesion = params.cohesion.formation_loss(input.radius, params.moduli.youngs);
+            }
+            e
+        } else {
+            ContactEnergy::default()
+        };
         (PairForces::from_forces(&forces), energy)
     }
 }

@@ -15,6 +15,9 @@ impl Simulation {
         }
         self.work.compiled = self.state.interactions.compile(&self.state.materials);
         self.state.rolling_kind = self.rolling_kind_of()?;
+        if self.work.compiled.sticky() {
+            self.check_adhesion_reach()?;
+        }
         if !self.state.particles.is_empty() {
             let vmax = self.state.particles.state.velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
             if let Ok(s) = suggest_dt(self, (2.0 * vmax).clamp(1.0, f64::MAX)) {
@@ -61,6 +64,34 @@ impl Simulation {
             }
         }
         Ok(kind)
+    }
+
+    /// Refuses a JKR pair whose contacts would hold beyond the neighbour skin (the list and the
+    /// wall candidates see a contact only that far past touching): δ_c at the largest radius
+    /// (a wall's R* = R, the largest a pair of materials can have) must stay under the skin.
+    pub(super) fn check_adhesion_reach(&self) -> Result<()> {
+        let radius = &self.state.particles.radius;
+        let (rmin, rmax) = radius.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+        if radius.is_empty() {
+            return Ok(());
+        }
+        let skin = self.skin() * rmin;
+        for (&(a, b), q) in self.state.interactions.iter() {
+            if !q.cohesion.is_jkr() {
+                continue;
+            }
+            let (Ok(ma), Ok(mb)) = (self.state.materials.get(a, "material"), self.state.materials.get(b, "material")) else { continue };
+            let Ok(moduli) = crate::material::EffectiveModuli::of(ma, mb) else { continue };
+            let reach = q.cohesion.reach(rmax, moduli.youngs);
+            if reach >= skin {
+                return Err(DemError::param(
+                    "cohesion",
+                    format!("jkr between materials {} and {}", a.0, b.0),
+                    format!("its contacts hold to δ_c = {reach:.3e} m past touching, beyond the neighbour skin {skin:.3e} m: raise sim.skin or lower the work of adhesion"),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Makes the evaluation just done the accepted one: contacts, slots, wall histories and loads.
@@ -137,6 +168,10 @@ impl Simulation {
         next.swap_forces(&mut self.state.particles.state);
         let opts = HalfStepOptions { weights: Some(self.state.gravity), moved_from: self.state.list.moved_from() };
         let half = integrator::first_half_on(team, &self.state.particles, &mut next, dt, opts);
+        let p = &self.state.particles;
+        if !(p.frozen.is_empty() && p.external.is_empty()) {
+            self.after_first_half(&mut next);
+        }
         if half.fast && !self.work.fast_reported {
             self.report_fast_particle(&next);
         }
@@ -177,12 +212,24 @@ impl Simulation {
                 quantity: quantity.into(),
             });
         }
+        if !self.state.particles.frozen.is_empty() {
+            self.hold_frozen(&mut next);
+        }
+        if self.state.track_energy && !self.state.particles.external.is_empty() {
+            self.state.ledger.external_work += self.external_work(&self.state.particles.state, &next);
+        }
         std::mem::swap(&mut self.state.particles.state, &mut next);
         self.work.next = next;
         self.commit_contacts();
         self.state.steps += 1;
         self.state.time += dt;
         self.work.timings.steps += 1;
+        if !self.state.sinks.is_empty() {
+            self.apply_sinks()?;
+        }
+        if !self.state.sources.is_empty() {
+            self.apply_sources()?;
+        }
         lap.mark(&mut self.work.timings.other);
         Ok(())
     }

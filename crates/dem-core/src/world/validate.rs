@@ -52,8 +52,24 @@ impl Simulation {
                 return Err(format!("an interaction of materials ({}, {}) with {n_mat} materials", a.0, b.0));
             }
             InteractionParams::new(p.restitution, p.sliding_friction, p.normal, p.no_tension, p.rolling)
+                .and_then(|q| q.with_cohesion(p.cohesion))
                 .and_then(|_| p.rolling.check())
                 .map_err(|e| format!("interaction ({}, {}): {e}", a.0, b.0))?;
+        }
+        for (k, sink) in self.state.sinks.iter().enumerate() {
+            if sink.region.checked().is_err() || sink.every == 0 || sink.log.iter().any(|e| !(e.time.is_finite() && e.mass.is_finite())) {
+                return Err(format!("sink {k}: {sink:?}"));
+            }
+        }
+        for (k, src) in self.state.sources.iter().enumerate() {
+            let (Rate::Count(q) | Rate::Mass(q)) = src.rate;
+            let sizes_ok = !src.sizes.radius.is_empty()
+                && src.sizes.radius.len() == src.sizes.weight.len()
+                && src.sizes.radius.iter().all(|r| r.is_finite() && *r > 0.0)
+                && src.sizes.weight.iter().all(|w| w.is_finite() && *w >= 0.0);
+            if src.region.checked().is_err() || !sizes_ok || !(q.is_finite() && q > 0.0) || src.every == 0 || src.material.0 as usize >= n_mat {
+                return Err(format!("source {k}: {src:?}"));
+            }
         }
         self.validate_particles(n_mat)?;
         self.validate_walls(n_mat)?;
@@ -96,6 +112,12 @@ impl Simulation {
         all_positive("inertia", &p.inertia)?;
         if let Some(k) = p.material.iter().position(|m| m.0 as usize >= n_mat) {
             return Err(format!("material {} of row {k} with {n_mat} materials", p.material[k].0));
+        }
+        if !(p.frozen.is_empty() || p.frozen.len() == n) || !(p.external.is_empty() || p.external.len() == n) {
+            return Err(format!("{} frozen flags and {} external forces for {n} particles", p.frozen.len(), p.external.len()));
+        }
+        if let Some(k) = p.external.iter().position(|(f, t)| !(finite(f) && finite(t))) {
+            return Err(format!("the external force of row {k} is not finite"));
         }
         all_finite("position", &s.position)?;
         all_finite("velocity", &s.velocity)?;

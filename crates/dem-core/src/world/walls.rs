@@ -107,9 +107,11 @@ impl ForceContext<'_> {
     /// by their sub-contact id; meshes by matching the normal to its previous contacts with wall `w`, so the history follows a
     /// sphere from one triangle to its neighbour.
     #[inline(always)]
-    pub(super) fn wall_history(prev: &[WallRecord], w: u32, sub: u8, normal: &Vec3, mesh: bool, taken: &mut [bool; 8]) -> (u8, ContactHistory) {
+    /// Also says whether the contact was among them.
+    pub(super) fn wall_history(prev: &[WallRecord], w: u32, sub: u8, normal: &Vec3, mesh: bool, taken: &mut [bool; 8]) -> (u8, ContactHistory, bool) {
         if !mesh {
-            return (sub, prev.iter().filter(|r| r.w == w).find(|r| r.sub == sub).map(|r| r.history).unwrap_or_default());
+            let found = prev.iter().filter(|r| r.w == w).find(|r| r.sub == sub).map(|r| r.history);
+            return (sub, found.unwrap_or_default(), found.is_some());
         }
         let mut best: Option<(f64, u8, ContactHistory)> = None;
         for r in prev.iter().filter(|r| r.w == w) {
@@ -121,6 +123,7 @@ impl ForceContext<'_> {
                 best = Some((d, r.sub, r.history));
             }
         }
+        let found = best.is_some();
         let (s, h) = match best {
             Some((_, s, h)) => (s, h),
             None => {
@@ -133,7 +136,7 @@ impl ForceContext<'_> {
             }
         };
         taken[s as usize] = true;
-        (s, h)
+        (s, h, found)
     }
 
     /// Contacts of particle `a` with the walls, appended to `block.records` (`prev`: its accepted
@@ -149,9 +152,20 @@ impl ForceContext<'_> {
                 continue;
             }
             block.scratch.clear();
-            wall.contacts(&x, r, &mut block.scratch);
+            // A JKR contact holds while stretched less than its reach δ_c: the wall is searched
+            // that much further, and a contact not touching kept only if it was accepted.
+            let reach = if self.params.sticky() {
+                let q = self.params(p.material[a], wall.material);
+                q.cohesion.reach(r, q.moduli.youngs)
+            } else {
+                0.0
+            };
+            wall.contacts(&x, r + reach, &mut block.scratch);
             let mut taken = [false; 8];
-            for &(sub, wc) in &block.scratch {
+            for &(sub, mut wc) in &block.scratch {
+                if reach > 0.0 {
+                    wc.overlap -= reach;
+                }
                 let n = wc.normal;
                 let point = x - n * (r - 0.5 * wc.overlap);
                 let lever_i = point - x;
@@ -178,11 +192,19 @@ impl ForceContext<'_> {
                         wall: true,
                     },
                 };
-                let (sub, mut history) = Self::wall_history(prev, w as u32, sub, &n, wall.is_mesh(), &mut taken);
+                let (sub, mut history, found) = Self::wall_history(prev, w as u32, sub, &n, wall.is_mesh(), &mut taken);
+                if wc.overlap <= 0.0 && !found {
+                    taken[sub as usize] = false;
+                    continue;
+                }
                 let params = self.params(p.material[a], wall.material);
                 let forces = if self.track_energy {
                     let (forces, detail) = contact::resolve_history::<R, true>(params, &input, &mut history, self.dt);
-                    block.energy.push(ContactEnergy::of(&detail, &forces, &s.angular_velocity[a], &wall_omega, Some(&wall_velocity), self.dt));
+                    let mut e = ContactEnergy::of(&detail, &forces, &s.angular_velocity[a], &wall_omega, Some(&wall_velocity), self.dt);
+                    if !found {
+                        e.adhesion = params.cohesion.formation_loss(r, params.moduli.youngs);
+                    }
+                    block.energy.push(e);
                     forces
                 } else {
                     contact::resolve::<R>(params, &input, &mut history, self.dt)

@@ -13,12 +13,16 @@ fn settle(threads: usize) -> Vec<Vec3> {
 }
 
 fn settle_with(threads: usize, rolling: RollingSpec) -> Vec<Vec3> {
+    settle_law(threads, dem_core::InteractionParams { rolling, ..Law::hertz(0.5, 0.5).params() })
+}
+
+fn settle_law(threads: usize, law: dem_core::InteractionParams) -> Vec<Vec3> {
     let mut sim = Simulation::new(2e-5, Vec3::new(0.0, 0.0, -9.81)).unwrap();
     sim.set_threads(Some(threads)).unwrap();
     let m = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
     let w = sim.add_material(Material::new(2500.0, 5e6, 0.25).unwrap());
     for b in [m, w] {
-        sim.set_interaction(m, b, dem_core::InteractionParams { rolling, ..Law::hertz(0.5, 0.5).params() }).unwrap();
+        sim.set_interaction(m, b, law).unwrap();
     }
     open_box(&mut sim, 0.1, w);
     // A jittered lattice of 1 000 polydisperse spheres.
@@ -48,6 +52,18 @@ fn one_two_and_three_threads_give_the_same_bits() {
     assert!(same(&one, &two), "1 and 2 threads differ");
     assert!(same(&one, &three), "1 and 3 threads differ");
     assert_eq!(two, again);
+}
+
+#[test]
+fn cohesive_beds_give_the_same_bits_on_any_thread_count() {
+    use dem_core::contact::Cohesion;
+    // JKR (stretched contacts kept by the contact test, through list rebuilds) and SJKR.
+    for coh in [Cohesion::Jkr { work: 0.3 }, Cohesion::Sjkr { energy_density: 2e4 }] {
+        let law = Law::hertz(0.5, 0.5).params().with_cohesion(coh).unwrap();
+        let one = settle_law(1, law);
+        assert!(same_bits(&one, &settle_law(2, law)), "{}: 1 and 2 threads differ", coh.key());
+        assert!(same_bits(&one, &settle_law(3, law)), "{}: 1 and 3 threads differ", coh.key());
+    }
 }
 
 fn same_bits(u: &[Vec3], v: &[Vec3]) -> bool {

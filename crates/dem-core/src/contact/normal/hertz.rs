@@ -28,6 +28,18 @@ pub fn evaluate<T: Real>(inp: &NormalInput<T>) -> NormalOutput<T> {
     NormalOutput { force: elastic - gamma_n * inp.normal_velocity, elastic, tangential_stiffness: s_t, tangential_damping: gamma_t }
 }
 
+/// The Hertz law's stiffnesses and forces at contact radius `a` in place of √(R* δ): the
+/// repulsive part of the JKR law ([`crate::contact::cohesion`]), F = 4 E* a³/(3R*) − γ_n v_n.
+#[inline(always)]
+pub fn evaluate_at_radius<T: Real>(inp: &NormalInput<T>, a: T) -> NormalOutput<T> {
+    let s_n = T::splat(2.0) * inp.youngs * a;
+    let elastic = T::splat(2.0 / 3.0) * s_n * a * a / inp.radius;
+    let gamma_n = T::splat(-2.0 * SQRT_5_6) * inp.beta * (s_n * inp.mass).sqrt();
+    let s_t = T::splat(8.0) * inp.shear * a;
+    let gamma_t = gamma_n * inp.damping_ratio_t;
+    NormalOutput { force: elastic - gamma_n * inp.normal_velocity, elastic, tangential_stiffness: s_t, tangential_damping: gamma_t }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
