@@ -139,6 +139,13 @@ impl ForceContext<'_> {
         (s, h, found)
     }
 
+    /// How far past touching a JKR contact of particle `a` with `wall` holds (0 without JKR).
+    #[inline(never)]
+    fn wall_reach(&self, a: usize, wall: &Wall) -> f64 {
+        let q = self.params(self.parts.material[a], wall.material);
+        q.cohesion.reach(self.parts.radius[a], q.moduli.youngs)
+    }
+
     /// Contacts of particle `a` with the walls, appended to `block.records` (`prev`: its accepted
     /// wall contacts). Masked walls are tested only if their bit is set in `candidates`.
     #[inline(never)]
@@ -154,18 +161,12 @@ impl ForceContext<'_> {
             block.scratch.clear();
             // A JKR contact holds while stretched less than its reach δ_c: the wall is searched
             // that much further, and a contact not touching kept only if it was accepted.
-            let reach = if self.params.sticky() {
-                let q = self.params(p.material[a], wall.material);
-                q.cohesion.reach(r, q.moduli.youngs)
-            } else {
-                0.0
-            };
-            wall.contacts(&x, r + reach, &mut block.scratch);
+            let sticky = self.params.sticky();
+            let reach = if sticky { self.wall_reach(a, wall) } else { 0.0 };
+            wall.contacts(&x, if sticky { r + reach } else { r }, &mut block.scratch);
             let mut taken = [false; 8];
-            for &(sub, mut wc) in &block.scratch {
-                if reach > 0.0 {
-                    wc.overlap -= reach;
-                }
+            for &(sub, wc) in &block.scratch {
+                let wc = if sticky { crate::walls::WallContact { overlap: wc.overlap - reach, ..wc } } else { wc };
                 let n = wc.normal;
                 let point = x - n * (r - 0.5 * wc.overlap);
                 let lever_i = point - x;
@@ -193,7 +194,7 @@ impl ForceContext<'_> {
                     },
                 };
                 let (sub, mut history, found) = Self::wall_history(prev, w as u32, sub, &n, wall.is_mesh(), &mut taken);
-                if wc.overlap <= 0.0 && !found {
+                if sticky && wc.overlap <= 0.0 && !found {
                     taken[sub as usize] = false;
                     continue;
                 }
