@@ -30,6 +30,7 @@ pub mod material;
 pub mod math;
 mod neighbors;
 pub mod particles;
+pub mod periodic;
 pub mod real;
 mod team;
 pub mod timestep;
@@ -45,6 +46,7 @@ pub use math::Vec3;
 /// The nalgebra version the engine is built on, for downstream crates.
 pub use nalgebra;
 pub use particles::{NewParticle, ParticleId};
+pub use periodic::Periodic;
 pub use timestep::DtSuggestion;
 pub use walls::{AabbBox, MeshReport, Motion, Plane, Rotate, Translate, WallId, WallShape};
 pub use world::{ContactRecord, Partner, Rate, Region, Removed, Simulation, SinkEvent, SizeDistribution, Timings};

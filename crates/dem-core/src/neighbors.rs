@@ -39,7 +39,8 @@ use crate::contact::rolling::PairHistories;
 use crate::contact::{ContactForces, ContactHistory};
 use crate::error::try_room;
 use crate::math::Vec3;
-use crate::particles::ParticleSet;
+use crate::particles::{ParticleSet, ParticleState};
+use crate::periodic::Periodic;
 use crate::walls::{Wall, WallContact};
 use nalgebra::Isometry3;
 use rayon::prelude::*;
@@ -282,6 +283,15 @@ impl NeighborList {
         (!self.built_at.is_empty()).then_some((&self.built_at[..], &self.limit2[..]))
     }
 
+    /// Particle `k` was wrapped across a periodic boundary by `shift`: its position at the build
+    /// moves with it, so the distance it has travelled since is unchanged.
+    #[inline]
+    pub(crate) fn shift_built(&mut self, k: usize, shift: &Vec3) {
+        if let Some(x) = self.built_at.get_mut(k) {
+            *x += shift;
+        }
+    }
+
     /// Whether the list must be rebuilt for positions `pos` and `walls`. `moved`, when known,
     /// says whether some particle is farther than half the skin from where it was at the build
     /// (the test of [`NeighborList::moved_from`], done by the integrator): this pass is then
@@ -315,21 +325,22 @@ impl NeighborList {
         m
     }
 
-    /// Rebuilds the list for `pos`, carrying the slots of the contacts in `cur` over to the new
-    /// one; `cur.pair` is re-indexed into the new list (so it stays valid if the step that
-    /// rebuilt is not accepted). The skin and each particle's share of it follow `rule` (the
-    /// speeds are `vel`). If memory for the new list cannot be had, a
-    /// [`crate::DemError::Memory`] with the list and `cur` as they were (the room is made before
-    /// anything changes).
+    /// Rebuilds the list for the positions of `kin`, carrying the slots of the contacts in `cur`
+    /// over to the new one; `cur.pair` is re-indexed into the new list (so it stays valid if the
+    /// step that rebuilt is not accepted). The skin and each particle's share of it follow
+    /// `rule` (the speeds are `kin`'s); with periodic axes pairs are found through their nearest
+    /// images. If memory for the new list cannot be had, a [`crate::DemError::Memory`] with the
+    /// list and `cur` as they were (the room is made before anything changes).
     pub(crate) fn rebuild(
         &mut self,
         parts: &ParticleSet,
-        pos: &[Vec3],
-        vel: &[Vec3],
+        kin: &ParticleState,
         walls: &[Wall],
         cur: &mut PairContacts,
         rule: SkinRule,
+        periodic: &Periodic,
     ) -> crate::Result<()> {
+        let (pos, vel) = (&kin.position[..], &kin.velocity[..]);
         let n = pos.len();
         let rmin = parts.radius.iter().copied().fold(f64::INFINITY, f64::min);
         let skin = if rmin.is_finite() { rule.fraction * rmin } else { 0.0 };
@@ -374,7 +385,7 @@ impl NeighborList {
             try_room(wall_mask, n.saturating_sub(wall_mask.len()), what)
         };
         let reach = if each { Reach::Each(&self.share) } else { Reach::Margin(skin) };
-        self.cells.pairs_within_first(pos, &parts.radius, reach, &mut self.pairs, Some(&mut self.first_pair), &mut room)?;
+        self.cells.pairs_within_first(pos, &parts.radius, reach, periodic, &mut self.pairs, Some(&mut self.first_pair), &mut room)?;
         self.builds += 1;
         self.skin = skin;
         // Each pair as (smaller id, larger id); no old slot yet.

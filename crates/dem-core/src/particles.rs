@@ -71,6 +71,11 @@ pub struct ParticleSet {
     /// A force and a torque applied to each particle besides gravity and the contacts, N and
     /// N·m; empty while none was set (see [`crate::Simulation::set_external`]).
     pub external: Vec<(Vec3, Vec3)>,
+    /// With periodic boundaries: how many periods each particle has crossed along x, y and z
+    /// (LAMMPS' image flags; the unwrapped position is `position + image · L`). `None` while no
+    /// axis is periodic (see [`crate::Simulation::set_periodic`]); an `Option`, not an empty
+    /// vector, since a periodic simulation may have no particles yet.
+    pub image: Option<Vec<[i32; 3]>>,
 }
 
 /// A particle to insert.
@@ -115,6 +120,9 @@ impl ParticleSet {
         if !self.external.is_empty() {
             crate::error::try_room(&mut self.external, extra, what)?;
         }
+        if let Some(img) = &mut self.image {
+            crate::error::try_room(img, extra, what)?;
+        }
         Ok(())
     }
 
@@ -139,6 +147,9 @@ impl ParticleSet {
         }
         if !self.external.is_empty() {
             self.external.push((Vec3::zeros(), Vec3::zeros()));
+        }
+        if let Some(img) = &mut self.image {
+            img.push([0; 3]);
         }
         id
     }
@@ -173,6 +184,9 @@ impl ParticleSet {
         }
         if !self.external.is_empty() {
             apply(&mut self.external, order, n);
+        }
+        if let Some(img) = &mut self.image {
+            apply(img, order, n);
         }
     }
 

@@ -13,6 +13,7 @@ use crate::material::{Material, MaterialId, MaterialSet};
 use crate::math::Vec3;
 use crate::neighbors::{reserve_headroom, NeighborList, PairContacts, PairForces, SkinRule, WallBlock, WallForces, WallRecord, NONE, WALL_BLOCK};
 use crate::particles::{NewParticle, ParticleId, ParticleSet, ParticleState};
+use crate::periodic::Periodic;
 use crate::real::{Coef, Mask, Real, Vector};
 use crate::team::{piece_range, Disjoint, Team};
 use crate::timestep::{suggest_dt, DtSuggestion};
@@ -84,6 +85,7 @@ mod evaluate;
 mod force;
 mod insert;
 mod pairs;
+mod periodic;
 mod sinks;
 mod sources;
 mod step;
@@ -211,6 +213,8 @@ pub(crate) struct State {
     sinks: Vec<Sink>,
     /// Regions particles are inserted into during the run ([`Simulation::add_source`]).
     sources: Vec<Source>,
+    /// Periodic boundaries ([`Simulation::set_periodic`]).
+    periodic: Periodic,
 }
 
 /// How many particles were removed, and their mass (kg).
@@ -467,8 +471,8 @@ impl Simulation {
             // Not kept (or not since they were turned back on): NaN.
             let f = if self.state.pair_forces.len() == c.len() { &self.state.pair_forces[k] } else { &unkept };
             // The positions are those the forces were evaluated at, so the geometry is the same.
-            let (overlap, normal, point) =
-                pair_geometry(&s.position[i], &s.position[j], p.radius[i], p.radius[j]).unwrap_or((0.0, Vec3::zeros(), s.position[i]));
+            let xj = self.state.periodic.image(&s.position[i], &s.position[j]);
+            let (overlap, normal, point) = pair_geometry(&s.position[i], &xj, p.radius[i], p.radius[j]).unwrap_or((0.0, Vec3::zeros(), s.position[i]));
             // The tangential force lies in the contact plane: the split along n recovers both parts.
             let fn_ = normal * f.force.dot(&normal);
             let ft = f.force - fn_;
@@ -478,7 +482,7 @@ impl Simulation {
                 torque_i: f.torque_i,
                 torque_j: f.torque_j,
                 rolling_torque_i: f.torque_i - (point - s.position[i]).cross(&ft),
-                rolling_torque_j: f.torque_j - (point - s.position[j]).cross(&(-ft)),
+                rolling_torque_j: f.torque_j - (point - xj).cross(&(-ft)),
             };
             let (tangential, rolling) = c.history.get(k);
             let history = ContactHistory { tangential, rolling };
@@ -593,7 +597,14 @@ impl Simulation {
         let (kt, kr) = self.state.particles.kinetic_energy();
         let p = &self.state.particles;
         let g = self.state.gravity;
-        let potential = p.state.position.iter().zip(&p.mass).map(|(x, m)| -m * g.dot(x)).sum();
+        // (With periodic axes, at the unwrapped positions: a particle that fell through a
+        // periodic floor keeps losing potential energy.)
+        let l = self.state.periodic.lengths();
+        let unwrapped = |k: usize| match &p.image {
+            Some(img) => p.state.position[k] + Vec3::from_fn(|a, _| img[k][a] as f64 * l[a]),
+            None => p.state.position[k],
+        };
+        let potential = (0..p.len()).map(|k| -p.mass[k] * g.dot(&unwrapped(k))).sum();
         Ok(Energy { kinetic_translational: kt, kinetic_rotational: kr, potential_gravity: potential, ledger: self.state.ledger })
     }
 

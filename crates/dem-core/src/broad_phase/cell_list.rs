@@ -18,6 +18,7 @@
 
 use crate::error::try_room;
 use crate::math::Vec3;
+use crate::periodic::Periodic;
 use rayon::prelude::*;
 
 /// Placement of the grid: lower corner, cell edge and its inverse, cells per axis.
@@ -63,6 +64,91 @@ pub struct CellList {
     far: Vec<Vec<(u32, u32)>>,
     /// The slots (in cell order) of the wide particles.
     wide: Vec<u32>,
+    /// With periodic axes: the particles and their shifted copies that the search runs on.
+    images: Images,
+}
+
+/// The points a search with periodic axes runs on: the particles (first, as given), then a
+/// shifted copy of each one within reach of a boundary, for each shift it needs (see
+/// [`Periodic::shifts`]), with the particle it copies.
+#[derive(Debug, Clone, Default)]
+struct Images {
+    pos: Vec<Vec3>,
+    radius: Vec<f64>,
+    /// Each point's own reach, with [`Reach::Each`].
+    share: Vec<f64>,
+    /// Per copy (point n + c): the particle it copies.
+    owner: Vec<u32>,
+}
+
+impl Images {
+    /// The particles `pos`, `radius` (and `each` reach) and their copies across the boundaries
+    /// of `periodic`: every particle within the longest pair reach of a boundary, plus how far
+    /// any particle lies outside the span along that axis. Refused if a period is no more than
+    /// twice that (see [`Periodic::check_reach`]).
+    fn build(&mut self, periodic: &Periodic, pos: &[Vec3], radius: &[f64], margin: f64, each: Option<&[f64]>) -> crate::Result<()> {
+        let reach = match each {
+            None => 2.0 * radius.iter().copied().fold(0.0, f64::max) + margin,
+            Some(s) => 2.0 * radius.iter().zip(s).map(|(r, s)| r + s).fold(0.0, f64::max),
+        };
+        let mut cut = Vec3::repeat(reach);
+        for k in 0..3 {
+            if let Some((lo, hi)) = periodic.span(k) {
+                cut[k] += pos.iter().map(|x| (lo - x[k]).max(x[k] - hi)).fold(0.0, f64::max);
+            }
+        }
+        periodic.check_reach(&cut)?;
+        let n = pos.len();
+        let what = || format!("the periodic images of {n} particles");
+        for v in [&mut self.radius, &mut self.share] {
+            v.clear();
+            try_room(v, n, what)?;
+        }
+        self.pos.clear();
+        try_room(&mut self.pos, n, what)?;
+        self.owner.clear();
+        self.pos.extend_from_slice(pos);
+        self.radius.extend_from_slice(radius);
+        if let Some(s) = each {
+            self.share.extend_from_slice(s);
+        }
+        let mut shifts = Vec::with_capacity(8);
+        for (k, x) in pos.iter().enumerate() {
+            periodic.shifts(x, &cut, &mut shifts);
+            for s in &shifts {
+                if self.pos.try_reserve(1).is_err()
+                    || self.radius.try_reserve(1).is_err()
+                    || self.owner.try_reserve(1).is_err()
+                    || self.share.try_reserve(1).is_err()
+                {
+                    return Err(crate::DemError::Memory { what: what(), bytes: 64 * self.pos.len() });
+                }
+                self.pos.push(x + s);
+                self.radius.push(radius[k]);
+                self.owner.push(k as u32);
+                if let Some(e) = each {
+                    self.share.push(e[k]);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The pair of particles a pair of points `(lo, hi)` (lo < hi) of a search over `n`
+    /// particles and their copies stands for, or `None` if another point pair lists it: a pair
+    /// of copies, or a particle and a copy of a lower index (the pair is listed once, from the
+    /// copy of its higher index next to its lower one).
+    #[inline(always)]
+    fn pair(&self, n: usize, (lo, hi): (u32, u32)) -> Option<(u32, u32)> {
+        if (hi as usize) < n {
+            Some((lo, hi))
+        } else if lo as usize >= n {
+            None
+        } else {
+            let b = self.owner[hi as usize - n];
+            (lo < b).then_some((lo, b))
+        }
+    }
 }
 
 impl CellList {
@@ -79,6 +165,13 @@ impl CellList {
     /// A [`crate::DemError::Memory`] if `out` cannot grow (then `out` is unchanged).
     pub fn overlapping_pairs(&mut self, pos: &[Vec3], radius: &[f64], out: &mut Vec<(u32, u32)>) -> crate::Result<()> {
         self.pairs_within(pos, radius, 0.0, out)
+    }
+
+    /// [`CellList::overlapping_pairs`] with periodic boundaries: pairs that overlap through
+    /// their nearest images count too (each pair once). A [`crate::DemError::Parameter`] if a
+    /// period is no more than twice the largest diameter plus how far a particle lies outside it.
+    pub fn overlapping_pairs_periodic(&mut self, pos: &[Vec3], radius: &[f64], periodic: &Periodic, out: &mut Vec<(u32, u32)>) -> crate::Result<()> {
+        self.pairs_within_first(pos, radius, Reach::Margin(0.0), periodic, out, None, &mut |_| Ok(()))
     }
 
     /// The particle indices in cell order (cells of the pair search's size, x fastest, then y,
@@ -163,33 +256,29 @@ impl CellList {
     /// with skin `margin`), appending to `out` (cleared). A [`crate::DemError::Memory`] if
     /// `out` cannot grow (then `out` is unchanged).
     pub fn pairs_within(&mut self, pos: &[Vec3], radius: &[f64], margin: f64, out: &mut Vec<(u32, u32)>) -> crate::Result<()> {
-        self.pairs_within_first(pos, radius, Reach::Margin(margin), out, None, &mut |_| Ok(()))
+        self.pairs_within_first(pos, radius, Reach::Margin(margin), &Periodic::default(), out, None, &mut |_| Ok(()))
     }
 
     /// [`CellList::pairs_within`] with a [`Reach`], also writing each particle's lowest index in
     /// `out` (or `u32::MAX`) to `first`, when given, in the same pass. `reserve(pairs)` is called with
     /// the number of pairs found before `out` or `first` is touched, with the room `out` and
     /// `first` need already had: a caller makes room for what goes with the pairs there, so
-    /// that a failed allocation changes nothing.
+    /// that a failed allocation changes nothing. With periodic axes (`periodic`), pairs closer
+    /// through their nearest images are found too, by a search over the particles and their
+    /// copies across the boundaries (see [`Images`]).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn pairs_within_first(
         &mut self,
         pos: &[Vec3],
         radius: &[f64],
         reach: Reach<'_>,
+        periodic: &Periodic,
         out: &mut Vec<(u32, u32)>,
         first: Option<&mut Vec<u32>>,
         reserve: &mut dyn FnMut(usize) -> crate::Result<()>,
     ) -> crate::Result<()> {
         let mut first = first;
         let n = pos.len();
-        if n < 2 {
-            out.clear();
-            if let Some(f) = first.as_deref_mut() {
-                f.clear();
-                f.resize(n, u32::MAX);
-            }
-            return reserve(0);
-        }
         // A uniform margin is added to each pair's radii; each particle's own reach is added to
         // its radius (the cells are then sized by the smallest reach).
         let (margin, each) = match reach {
@@ -199,6 +288,29 @@ impl CellList {
                 (0.0, Some(s))
             }
         };
+        // With periodic axes the search runs over the particles and their copies; the copies'
+        // pairs are mapped back to the particles when the list is assembled. (A period too
+        // short is refused even for one particle: it would meet its own image.)
+        let mut images = std::mem::take(&mut self.images);
+        let with_images = periodic.active() && n > 0;
+        if with_images {
+            if let Err(e) = images.build(periodic, pos, radius, margin, each) {
+                self.images = images;
+                return Err(e);
+            }
+        }
+        if n < 2 {
+            self.images = images;
+            out.clear();
+            if let Some(f) = first.as_deref_mut() {
+                f.clear();
+                f.resize(n, u32::MAX);
+            }
+            return reserve(0);
+        }
+        let n_real = n;
+        let (pos, radius, each, n) =
+            if with_images { (&images.pos[..], &images.radius[..], each.map(|_| &images.share[..]), images.pos.len()) } else { (pos, radius, each, n) };
         let sizing = each.map_or(margin, |s| 2.0 * s.par_iter().copied().with_min_len(8192).reduce(|| f64::INFINITY, f64::min));
         let g = self.grid(pos, radius, sizing);
         let (start, sorted) = (&self.start, &self.sorted);
@@ -276,9 +388,15 @@ impl CellList {
         }
         let refused = refused.into_inner();
         if refused > 0 {
+            self.images = images;
             return Err(crate::DemError::Memory { what: format!("the neighbour search of {n} particles"), bytes: refused });
         }
         let chunks = &self.chunks;
+        // The pairs of the points searched, as pairs of particles (with periodic axes: each
+        // pair once, see `Images::pair`).
+        let images_ref = &images;
+        let listed = move |&p: &(u32, u32)| if with_images { images_ref.pair(n_real, p) } else { Some(p) };
+        let n = n_real;
         // A pair is found from whichever of its particles comes first in the cell order; list
         // it under its lower index (a stable counting sort), the grouping the full stencil gave:
         // the force loop then meets each particle's pairs where its data is in memory order.
@@ -286,18 +404,23 @@ impl CellList {
         group.clear();
         group.resize(n + 1, 0);
         let far = &self.far;
-        for &(lo, _) in chunks.iter().chain(far).flatten() {
+        for (lo, _) in chunks.iter().chain(far).flatten().filter_map(listed) {
             group[lo as usize + 1] += 1;
         }
         for k in 0..n {
             group[k + 1] += group[k];
         }
         let total = group[n] as usize;
-        try_room(out, total.saturating_sub(out.len()), || format!("the neighbour list ({total} pairs)"))?;
-        if let Some(f) = first.as_deref_mut() {
-            try_room(f, n.saturating_sub(f.len()), || format!("the neighbour list ({n} particles)"))?;
+        let room = try_room(out, total.saturating_sub(out.len()), || format!("the neighbour list ({total} pairs)"))
+            .and_then(|_| match first.as_deref_mut() {
+                Some(f) => try_room(f, n.saturating_sub(f.len()), || format!("the neighbour list ({n} particles)")),
+                None => Ok(()),
+            })
+            .and_then(|_| reserve(total));
+        if let Err(e) = room {
+            self.images = images;
+            return Err(e);
         }
-        reserve(total)?;
         // Nothing below allocates: `out` and `first` are changed only now.
         out.clear();
         if let Some(f) = first.as_deref_mut() {
@@ -305,7 +428,7 @@ impl CellList {
             f.resize(n, u32::MAX);
         }
         let dst = out.spare_capacity_mut();
-        for &(lo, hi) in chunks.iter().chain(far).flatten() {
+        for (lo, hi) in chunks.iter().chain(far).flatten().filter_map(listed) {
             let at = &mut group[lo as usize];
             dst[*at as usize].write((lo, hi));
             if let Some(first) = first.as_deref_mut() {
@@ -316,6 +439,7 @@ impl CellList {
             }
             *at += 1;
         }
+        self.images = images;
         // SAFETY: the loop above wrote each of the `total` slots once (the counts sum to it).
         unsafe { out.set_len(total) };
         Ok(())
@@ -436,8 +560,13 @@ mod tests {
     }
 
     fn check_reach(what: &str, pos: &[Vec3], rad: &[f64], reach: Reach<'_>) -> usize {
+        check_periodic(what, pos, rad, reach, &Periodic::default())
+    }
+
+    /// [`check_reach`] with periodic axes: the brute-force pairs by nearest image.
+    fn check_periodic(what: &str, pos: &[Vec3], rad: &[f64], reach: Reach<'_>, periodic: &Periodic) -> usize {
         let (mut out, mut first) = (Vec::new(), Vec::new());
-        CellList::default().pairs_within_first(pos, rad, reach, &mut out, Some(&mut first), &mut |_| Ok(())).unwrap();
+        CellList::default().pairs_within_first(pos, rad, reach, periodic, &mut out, Some(&mut first), &mut |_| Ok(())).unwrap();
         let what = format!("{what}, {reach:?}").chars().take(80).collect::<String>();
         // Each particle's first pair, as the force loop's ownership needs it.
         let lowest: Vec<u32> = (0..pos.len() as u32).map(|k| out.iter().position(|&(a, b)| a == k || b == k).map_or(u32::MAX, |p| p as u32)).collect();
@@ -455,7 +584,7 @@ mod tests {
                     Reach::Margin(m) => rad[a] + rad[b] + m,
                     Reach::Each(s) => (rad[a] + s[a]) + (rad[b] + s[b]),
                 };
-                if (pos[a] - pos[b]).norm_squared() < within * within {
+                if (periodic.image(&pos[a], &pos[b]) - pos[a]).norm_squared() < within * within {
                     brute.push((a as u32, b as u32));
                 }
             }
@@ -482,6 +611,31 @@ mod tests {
         // A row of particles (one cell thick) with wide ones, at the grid's edges.
         let row: Vec<Vec3> = (0..n).map(|_| Vec3::new(rnd() * 0.5, 0.001 * rnd(), 0.0)).collect();
         assert!(check_reach("row", &row, &rad, Reach::Each(&few)) > 0);
+    }
+
+    #[test]
+    fn periodic_pairs_match_brute_force_by_nearest_image() {
+        // A 5 cm cube periodic in x and y (corners included), then in all three axes; some
+        // particles a little outside the span (they moved since they were wrapped).
+        let mut rnd = uniform(99);
+        let n = 1500;
+        let pos: Vec<Vec3> = (0..n).map(|_| Vec3::new(rnd() * 0.05 - 0.0003, rnd() * 0.05, rnd() * 0.05 + 0.0002)).collect();
+        let rad: Vec<f64> = (0..n).map(|_| 0.0005 + 0.001 * rnd()).collect();
+        let few: Vec<f64> = (0..n).map(|_| if rnd() < 0.1 { 0.004 * rnd() } else { 0.0004 }).collect();
+        let mut p = Periodic::default();
+        p.set(0, Some((0.0, 0.05))).unwrap();
+        p.set(1, Some((0.0, 0.05))).unwrap();
+        let plain = check_reach("plain", &pos, &rad, Reach::Margin(0.0008));
+        let xy = check_periodic("x, y", &pos, &rad, Reach::Margin(0.0008), &p);
+        assert!(xy > plain, "no pair across the boundaries: {xy} vs {plain}");
+        check_periodic("x, y, each", &pos, &rad, Reach::Each(&few), &p);
+        p.set(2, Some((0.0, 0.05))).unwrap();
+        assert!(check_periodic("x, y, z", &pos, &rad, Reach::Margin(0.0), &p) > 0);
+        // A period too short for the reach is refused, naming the axis.
+        let mut thin = Periodic::default();
+        thin.set(1, Some((0.0, 0.005))).unwrap();
+        let err = CellList::default().overlapping_pairs_periodic(&pos, &rad, &thin, &mut Vec::new()).unwrap_err();
+        assert!(err.to_string().contains("periodic = y"), "{err}");
     }
 
     #[test]

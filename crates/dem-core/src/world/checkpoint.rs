@@ -26,7 +26,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"DEMCALCK";
 /// Bumped whenever the serialised layout changes.
-const FORMAT: u32 = 13;
+const FORMAT: u32 = 14;
 /// Magic, format, payload length and checksum.
 const HEADER: usize = 8 + 4 + 8 + 4;
 

@@ -95,7 +95,7 @@ impl Simulation {
             let p = &self.state.particles;
             let mut pos = p.state.position.clone();
             for (&k, x) in ks.iter().zip(x) {
-                pos[k] = *x;
+                pos[k] = self.wrapped(x).0;
             }
             let mut moved = vec![false; p.len()];
             ks.iter().for_each(|&k| moved[k] = true);
@@ -121,8 +121,9 @@ impl Simulation {
                 }
             }
             let mut pairs = Vec::new();
-            crate::broad_phase::CellList::default().overlapping_pairs(&pos, &p.radius, &mut pairs)?;
-            let overlap = |a: usize, b: usize| p.radius[a] + p.radius[b] - (pos[a] - pos[b]).norm();
+            let periodic = &self.state.periodic;
+            crate::broad_phase::CellList::default().overlapping_pairs_periodic(&pos, &p.radius, periodic, &mut pairs)?;
+            let overlap = |a: usize, b: usize| p.radius[a] + p.radius[b] - (periodic.image(&pos[a], &pos[b]) - pos[a]).norm();
             let bad = pairs
                 .iter()
                 .map(|&(a, b)| (a as usize, b as usize))
@@ -133,8 +134,14 @@ impl Simulation {
                 return Err(refuse(k, format!("particle {}", p.id[o].0), overlap(a, b), p.radius[a].min(p.radius[b])));
             }
         }
+        // (With periodic axes, into the span: the image flags count from the new place.)
         for (&k, x) in ks.iter().zip(x) {
-            self.state.particles.state.position[k] = *x;
+            let (x, img) = self.wrapped(x);
+            let p = &mut self.state.particles;
+            p.state.position[k] = x;
+            if let Some(image) = &mut p.image {
+                image[k] = img;
+            }
         }
         self.state.list.invalidate();
         self.state.ready = false;

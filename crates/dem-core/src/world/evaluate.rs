@@ -13,7 +13,7 @@ impl State {
         if self.list.is_stale(&kin.position, &self.walls, moved) {
             let ahead = self.skin_steps.map(|k| (k as f64 * self.dt, self.gravity.norm()));
             let rule = SkinRule { fraction: self.skin.unwrap_or(SKIN), ahead, time };
-            self.list.rebuild(&self.particles, &kin.position, &kin.velocity, &self.walls, &mut self.pair_contacts, rule)?;
+            self.list.rebuild(&self.particles, kin, &self.walls, &mut self.pair_contacts, rule, &self.periodic)?;
         }
         relayout(&mut self.pair_contacts, self.rolling_kind.unwrap_or(RollingKind::None));
         Ok(())
@@ -70,6 +70,7 @@ impl State {
             track_energy: self.track_energy,
             keep_forces: !self.pair_forces_off,
             team,
+            periodic: self.periodic.active().then_some(self.periodic),
         };
         // The rolling model is picked here, once; the loops below are generic over it.
         let kind = self.rolling_kind.unwrap_or(RollingKind::None);

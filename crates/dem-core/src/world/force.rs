@@ -22,6 +22,9 @@ pub(super) struct ForceContext<'a> {
     pub(super) keep_forces: bool,
     /// The threads the passes run on.
     pub(super) team: &'a Team,
+    /// The periodic boundaries, when some axis is periodic (pairs then meet through their
+    /// nearest images).
+    pub(super) periodic: Option<Periodic>,
 }
 
 impl ForceContext<'_> {

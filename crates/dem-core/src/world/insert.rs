@@ -90,15 +90,14 @@ impl Simulation {
         let pos: Vec<Vec3> = old.state.position.iter().copied().chain(new.iter().map(|p| p.position)).collect();
         let rad: Vec<f64> = old.radius.iter().copied().chain(new.iter().map(|p| p.radius)).collect();
         let mut pairs = Vec::new();
-        crate::broad_phase::CellList::default().overlapping_pairs(&pos, &rad, &mut pairs)?;
-        let worst = pairs
-            .iter()
-            .map(|&(a, b)| (a.max(b) as usize, a.min(b) as usize))
-            .filter(|&(k, o)| k >= n_old && rad[k] + rad[o] - (pos[k] - pos[o]).norm() > limit * rad[k].min(rad[o]))
-            .min();
+        let periodic = &self.state.periodic;
+        crate::broad_phase::CellList::default().overlapping_pairs_periodic(&pos, &rad, periodic, &mut pairs)?;
+        let overlap = |k: usize, o: usize| rad[k] + rad[o] - (periodic.image(&pos[k], &pos[o]) - pos[k]).norm();
+        let worst =
+            pairs.iter().map(|&(a, b)| (a.max(b) as usize, a.min(b) as usize)).filter(|&(k, o)| k >= n_old && overlap(k, o) > limit * rad[k].min(rad[o])).min();
         if let Some((k, o)) = worst {
             let what = if o < n_old { format!("particle {}", old.id[o].0) } else { format!("new row {}", o - n_old) };
-            return Err(refuse(k - n_old, what, rad[k] + rad[o] - (pos[k] - pos[o]).norm(), rad[k].min(rad[o])));
+            return Err(refuse(k - n_old, what, overlap(k, o), rad[k].min(rad[o])));
         }
         Ok(())
     }
@@ -136,11 +135,29 @@ impl Simulation {
             finite3("angular_velocities", &p.angular_velocity).map_err(row)?;
         }
         check_size_ratio(self.state.particles.radius.iter().copied().chain(new.iter().map(|p| p.radius)))?;
+        // With periodic axes a particle placed outside the span enters it at its image (the
+        // periods crossed are its image flags: its unwrapped position is where it was placed).
+        let (owned, images): (Vec<NewParticle>, Vec<[i32; 3]>) = if self.state.periodic.active() {
+            new.iter()
+                .map(|p| {
+                    let (position, img) = self.wrapped(&p.position);
+                    (NewParticle { position, ..*p }, img)
+                })
+                .unzip()
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        let new = if self.state.periodic.active() { &owned[..] } else { new };
         self.state.particles.try_reserve(new.len())?;
         self.check_insertion(new, max_overlap)?;
         self.state.list.invalidate();
         self.state.ready = false;
-        Ok(new.iter().map(|p| self.state.particles.push(p, mat.density, material)).collect())
+        let n0 = self.state.particles.len();
+        let ids = new.iter().map(|p| self.state.particles.push(p, mat.density, material)).collect();
+        if let Some(img) = &mut self.state.particles.image {
+            img[n0..].copy_from_slice(&images);
+        }
+        Ok(ids)
     }
 
     /// Adds a wall of any shape with a prescribed motion, refusing it where it overlaps a

@@ -198,7 +198,7 @@ pub(super) struct TestPiece<'a> {
 /// `pair_geometry`'s, so the same bits and every pair kept a contact. Returns the number of
 /// contacts.
 #[inline(always)]
-pub(super) fn test_piece<const N: usize>(position: &[Vec3], radius: &[f64], t: TestPiece<'_>) -> u32
+pub(super) fn test_piece<const N: usize>(position: &[Vec3], radius: &[f64], periodic: Option<&Periodic>, t: TestPiece<'_>) -> u32
 where
     W<N>: Simd<N>,
 {
@@ -216,7 +216,7 @@ where
         let i: [usize; N] = std::array::from_fn(|l| t.pairs[k + l].0 as usize);
         let j: [usize; N] = std::array::from_fn(|l| t.pairs[k + l].1 as usize);
         let xi = F::<N>::gather(std::array::from_fn(|l| &position[i[l]]));
-        let xj = F::<N>::gather(std::array::from_fn(|l| &position[j[l]]));
+        let xj = partners::<N>(position, &i, &j, periodic);
         let dist = pair::distance::<F<N>>(&xi, &xj);
         let (touching, _) = pair::touch(F::from_fn(|l| radius[i[l]]), F::from_fn(|l| radius[j[l]]), dist);
         for l in 0..N {
@@ -225,10 +225,35 @@ where
     }
     for k in whole..t.pairs.len() {
         let (i, j) = (t.pairs[k].0 as usize, t.pairs[k].1 as usize);
-        let dist = pair::distance::<f64>(&position[i], &position[j]);
+        let dist = pair::distance::<f64>(&position[i], &partner(position, i, j, periodic));
         record(&mut t, &mut n, k, dist, pair::touch(radius[i], radius[j], dist).0);
     }
     n
+}
+
+/// The positions of the pairs' j particles, `N` side by side: with periodic axes, each one's
+/// image nearest its i (see [`crate::periodic`]).
+#[inline(always)]
+pub(super) fn partners<const N: usize>(position: &[Vec3], i: &[usize; N], j: &[usize; N], periodic: Option<&Periodic>) -> <F<N> as Real>::V
+where
+    W<N>: Simd<N>,
+{
+    match periodic {
+        None => F::<N>::gather(std::array::from_fn(|l| &position[j[l]])),
+        Some(p) => {
+            let image: [Vec3; N] = std::array::from_fn(|l| p.image(&position[i[l]], &position[j[l]]));
+            F::<N>::gather(std::array::from_fn(|l| &image[l]))
+        }
+    }
+}
+
+/// The position of a pair's j particle: with periodic axes, its image nearest i.
+#[inline(always)]
+pub(super) fn partner(position: &[Vec3], i: usize, j: usize, periodic: Option<&Periodic>) -> Vec3 {
+    match periodic {
+        None => position[j],
+        Some(p) => p.image(&position[i], &position[j]),
+    }
 }
 
 impl ForceContext<'_> {
@@ -246,7 +271,7 @@ impl ForceContext<'_> {
         for (k, &(i, j)) in t.pairs.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
             let (ri, rj) = (p.radius[i], p.radius[j]);
-            let dist = pair::distance::<f64>(&position[i], &position[j]);
+            let dist = pair::distance::<f64>(&position[i], &partner(position, i, j, self.periodic.as_ref()));
             let (mut keep, overlap) = pair::touch(ri, rj, dist);
             let id = t.first + k as u32;
             if !keep && dist != 0.0 {
@@ -272,17 +297,17 @@ impl ForceContext<'_> {
 }
 
 /// [`test_piece`] with the widest lanes the processor has (see [`SIMD_DISPATCH`]).
-pub(super) fn test_contacts(position: &[Vec3], radius: &[f64], t: TestPiece<'_>) -> u32 {
+pub(super) fn test_contacts(position: &[Vec3], radius: &[f64], periodic: Option<&Periodic>, t: TestPiece<'_>) -> u32 {
     #[cfg(target_arch = "x86_64")]
     if SIMD_DISPATCH.load(std::sync::atomic::Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx") {
         #[target_feature(enable = "avx")]
-        unsafe fn avx(position: &[Vec3], radius: &[f64], t: TestPiece<'_>) -> u32 {
-            test_piece::<4>(position, radius, t)
+        unsafe fn avx(position: &[Vec3], radius: &[f64], periodic: Option<&Periodic>, t: TestPiece<'_>) -> u32 {
+            test_piece::<4>(position, radius, periodic, t)
         }
         // SAFETY: the processor has AVX (checked just above).
-        return unsafe { avx(position, radius, t) };
+        return unsafe { avx(position, radius, periodic, t) };
     }
-    test_piece::<2>(position, radius, t)
+    test_piece::<2>(position, radius, periodic, t)
 }
 
 /// One piece of the pair loop's work: its contacts `start..start + hs.len()` (list indices `ks`,
@@ -383,7 +408,7 @@ impl ForceContext<'_> {
                 // SAFETY: each piece alone touches the results of its pairs `r` and its count.
                 let (dists, out, count) = unsafe { (dists.slice(r.clone()), outs.slice(r.clone()), cs.at(r.start / piece)) };
                 let t = TestPiece { pairs: &pairs[r.clone()], first: r.start as u32, dists, out };
-                *count = if sticky { self.sticky_contacts(accepted, t) } else { test_contacts(s.position, &p.radius, t) };
+                *count = if sticky { self.sticky_contacts(accepted, t) } else { test_contacts(s.position, &p.radius, self.periodic.as_ref(), t) };
             });
         }
         let mut runs = [0usize; TEST_PIECES + 1];
@@ -616,7 +641,7 @@ impl ForceContext<'_> {
             F::from_fn(|l| v[ends[l]])
         }
         let bodies = PairBodies {
-            position: [vec(s.position, &a), vec(s.position, &b)],
+            position: [vec(s.position, &a), partners::<N>(s.position, &a, &b, self.periodic.as_ref())],
             dist: {
                 let d = input.dists::<N>(at, c);
                 F::from_fn(|l| d[l])
@@ -646,7 +671,7 @@ impl ForceContext<'_> {
     ) -> (PairForces, ContactEnergy) {
         let (p, s) = (self.parts, self.state);
         let bodies = PairBodies::<f64> {
-            position: [s.position[i], s.position[j]],
+            position: [s.position[i], partner(s.position, i, j, self.periodic.as_ref())],
             dist,
             velocity: [s.velocity[i], s.velocity[j]],
             angular_velocity: [s.angular_velocity[i], s.angular_velocity[j]],

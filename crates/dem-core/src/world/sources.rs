@@ -187,8 +187,11 @@ impl Simulation {
             let reach = 2.0 * src.sizes.radius.iter().copied().fold(0.0, f64::max);
             let (lo, hi) = bounds(&src.region, reach);
             let p = &self.state.particles;
+            // (Along a periodic axis every particle is near: one may touch across the boundary.)
+            let periodic = self.state.periodic;
+            let near_along = |x: &Vec3, c: usize| periodic.span(c).is_some() || (x[c] >= lo[c] && x[c] <= hi[c]);
             let mut near: Vec<(Vec3, f64)> =
-                p.state.position.iter().zip(&p.radius).filter(|(x, _)| (0..3).all(|c| x[c] >= lo[c] && x[c] <= hi[c])).map(|(x, &r)| (*x, r)).collect();
+                p.state.position.iter().zip(&p.radius).filter(|(x, _)| (0..3).all(|c| near_along(x, c))).map(|(x, &r)| (*x, r)).collect();
             let mut new = Vec::new();
             let mut scratch = Vec::new();
             loop {
@@ -203,7 +206,8 @@ impl Simulation {
                 let mut placed = None;
                 for _ in 0..TRIES {
                     let Some(x) = point_in(&src.region, r, &mut src.rng) else { break };
-                    let clear = near.iter().all(|(y, ry)| (x - y).norm_squared() >= (r + ry) * (r + ry))
+                    let x = self.wrapped(&x).0;
+                    let clear = near.iter().all(|(y, ry)| (x - periodic.image(&x, y)).norm_squared() >= (r + ry) * (r + ry))
                         && self.state.walls.iter().all(|w| {
                             scratch.clear();
                             w.contacts(&x, r, &mut scratch);

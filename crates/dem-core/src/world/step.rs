@@ -221,6 +221,9 @@ impl Simulation {
         std::mem::swap(&mut self.state.particles.state, &mut next);
         self.work.next = next;
         self.commit_contacts();
+        if self.state.periodic.active() {
+            self.wrap_periodic();
+        }
         self.state.steps += 1;
         self.state.time += dt;
         self.work.timings.steps += 1;

@@ -116,6 +116,24 @@ impl Simulation {
         if !(p.frozen.is_empty() || p.frozen.len() == n) || !(p.external.is_empty() || p.external.len() == n) {
             return Err(format!("{} frozen flags and {} external forces for {n} particles", p.frozen.len(), p.external.len()));
         }
+        match (&p.image, self.state.periodic.active()) {
+            (Some(img), true) if img.len() == n => {}
+            (None, false) => {}
+            (img, on) => {
+                return Err(format!(
+                    "{} image flags for {n} particles with periodic axes {}",
+                    img.as_ref().map_or(0, |i| i.len()),
+                    if on { "on" } else { "off" }
+                ))
+            }
+        }
+        for k in 0..3 {
+            if let Some((lo, hi)) = self.state.periodic.span(k) {
+                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    return Err(format!("periodic span [{lo}, {hi}) along axis {k}"));
+                }
+            }
+        }
         if let Some(k) = p.external.iter().position(|(f, t)| !(finite(f) && finite(t))) {
             return Err(format!("the external force of row {k} is not finite"));
         }

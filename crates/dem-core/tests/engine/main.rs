@@ -14,6 +14,7 @@ mod fuzz_inputs;
 mod histories_survive_rebuilds;
 mod length_scale_invariance;
 mod neighbor_skin;
+mod periodic_boundaries;
 mod restitution_recovered;
 mod rolling_resistance_on_plane;
 mod sliding_to_rolling_on_plane;
