@@ -196,12 +196,26 @@ pub(super) struct TestPiece<'a> {
 
 /// The contact test of `t`, `N` pairs side by side (then one by one): the same operations as
 /// `pair_geometry`'s, so the same bits and every pair kept a contact. Returns the number of
-/// contacts.
+/// contacts. With periodic axes each pair is tested at its nearest image; the choice is made
+/// here, once, so the loop without them is the one it always was.
 #[inline(always)]
 pub(super) fn test_piece<const N: usize>(position: &[Vec3], radius: &[f64], periodic: Option<&Periodic>, t: TestPiece<'_>) -> u32
 where
     W<N>: Simd<N>,
 {
+    match periodic {
+        None => test_piece_in::<N, false>(position, radius, &Periodic::default(), t),
+        Some(p) => test_piece_in::<N, true>(position, radius, p, t),
+    }
+}
+
+/// [`test_piece`] with (`P`) or without periodic images.
+#[inline(always)]
+fn test_piece_in<const N: usize, const P: bool>(position: &[Vec3], radius: &[f64], periodic: &Periodic, t: TestPiece<'_>) -> u32
+where
+    W<N>: Simd<N>,
+{
+    let periodic = P.then_some(periodic);
     let mut n = 0u32;
     // Written whether touching or not (branch-free), kept only if touching; `n <= k`, in range.
     #[inline(always)]
