@@ -6,13 +6,9 @@
 
 use crate::cohesion::CohesionModel;
 use dem_core::contact::Cohesion;
-use dem_core::walls::stl;
 use dem_core::walls::Motion as CoreMotion;
-use dem_core::{
-    AabbBox, HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, ParticleId, Partner, Plane, Region, RollingSpec, Vec3,
-    WallShape,
-};
-use numpy::ndarray::{Array1, Array2};
+use dem_core::{HookeStiffness, InteractionParams, Material, MaterialId, NewParticle, NormalModel, ParticleId, Partner, RollingSpec, Vec3};
+use numpy::ndarray::Array1;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -22,9 +18,11 @@ use std::time::{Duration, Instant};
 
 use crate::convert::*;
 use crate::error::{param_err, Error, Res};
-use crate::motion::motion_of;
 use crate::rolling::RollingModel;
 use dem_core::error::try_room;
+
+mod boundaries;
+mod editing;
 
 /// A discrete element simulation of spheres. SI units, z up.
 ///
@@ -230,39 +228,23 @@ impl Engine {
     }
 }
 
-/// The one region given as `box=(lo, hi)`, `cylinder=(base, axis, radius, length)` or
-/// `beyond=(point, normal)`.
-fn region_of(py: Python<'_>, r#box: Option<&Bound<'_, PyAny>>, cylinder: Option<&Bound<'_, PyAny>>, beyond: Option<&Bound<'_, PyAny>>) -> Res<Region> {
-    fn item<'py>(o: &Bound<'py, PyAny>, k: usize, name: &str) -> Res<Bound<'py, PyAny>> {
-        o.get_item(k).map_err(|_| param_err(name, o.repr().map(|r| r.to_string()).unwrap_or_default(), "has too few items"))
-    }
-    let number =
-        |o: &Bound<'_, PyAny>, k: usize, name: &str| -> Res<f64> { item(o, k, "cylinder")?.extract().map_err(|_| param_err(name, "?", "must be a number")) };
-    Ok(match (r#box, cylinder, beyond) {
-        (Some(b), None, None) => Region::Box { lo: vec3(py, &item(b, 0, "box")?, "box lo")?, hi: vec3(py, &item(b, 1, "box")?, "box hi")? },
-        (None, Some(c), None) => Region::Cylinder {
-            base: vec3(py, &item(c, 0, "cylinder")?, "cylinder base")?,
-            axis: vec3(py, &item(c, 1, "cylinder")?, "cylinder axis")?,
-            radius: number(c, 2, "cylinder radius")?,
-            length: number(c, 3, "cylinder length")?,
-        },
-        (None, None, Some(p)) => {
-            Region::Beyond { point: vec3(py, &item(p, 0, "beyond")?, "beyond point")?, normal: vec3(py, &item(p, 1, "beyond")?, "beyond normal")? }
-        }
-        _ => return Err(param_err("region", "given", "give exactly one region: box=, cylinder= (or beyond= for a sink)")),
-    })
-}
-
 #[pymethods]
 impl Simulation {
     #[new]
-    #[pyo3(signature = (dt, gravity = None, threads = None))]
-    fn new(py: Python<'_>, dt: f64, gravity: Option<&Bound<'_, PyAny>>, threads: Option<i64>) -> Res<Self> {
+    #[pyo3(signature = (dt, gravity = None, threads = None, periodic = None))]
+    fn new(py: Python<'_>, dt: f64, gravity: Option<&Bound<'_, PyAny>>, threads: Option<i64>, periodic: Option<&Bound<'_, PyDict>>) -> Res<Self> {
         let g = match gravity {
             Some(g) => vec3(py, g, "gravity")?,
             None => Vec3::new(0.0, 0.0, -9.81),
         };
-        let inner = dem_core::Simulation::new(dt, g)?;
+        let mut inner = dem_core::Simulation::new(dt, g)?;
+        // `periodic={"y": (lo, hi)}`: as `set_periodic` for each axis.
+        for (axis, span) in periodic.into_iter().flat_map(|d| d.iter()) {
+            let (lo, hi): (f64, f64) = span
+                .extract()
+                .map_err(|_| param_err("periodic", span.repr().map(|r| r.to_string()).unwrap_or_default(), "each axis takes a span (lo, hi) in m"))?;
+            inner.set_periodic(boundaries::axis_of(&axis)?, Some((lo, hi)))?;
+        }
         Self::with_threads(inner, threads)
     }
 
@@ -381,343 +363,6 @@ impl Simulation {
             let ids = this.inner.add_particles_with_overlap(&new, mat, limit)?;
             Ok(Array1::from_iter(ids.iter().map(|i| i.0 as i64)).into_pyarray(py).into_any())
         })
-    }
-
-    /// Sets the velocities (m/s) of the particles `ids` (ids, or a boolean mask over the rows);
-    /// `velocities` is (len(ids), 3). Refuses an unknown or repeated id, a frozen particle, a
-    /// value that is not finite; nothing changes then.
-    fn set_velocities(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, velocities: &Bound<'_, PyAny>) -> Res<()> {
-        self.write(|this| {
-            let ids = this.chosen(py, ids)?;
-            let v = rows(py, Some(velocities), "velocities", ids.len())?;
-            Ok(this.inner.set_velocities(&ids, &v)?)
-        })
-    }
-
-    /// Sets the angular velocities (rad/s) of the particles `ids`, as `set_velocities`.
-    fn set_angular_velocities(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, angular_velocities: &Bound<'_, PyAny>) -> Res<()> {
-        self.write(|this| {
-            let ids = this.chosen(py, ids)?;
-            let w = rows(py, Some(angular_velocities), "angular_velocities", ids.len())?;
-            Ok(this.inner.set_angular_velocities(&ids, &w)?)
-        })
-    }
-
-    /// Moves the particles `ids` to `positions` (m), refusing a move that leaves one
-    /// overlapping a wall or another particle by more than `max_overlap` of the smaller radius
-    /// (default: `max_insert_overlap`; inf disables the check).
-    #[pyo3(signature = (ids, positions, max_overlap = None))]
-    fn set_positions(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, positions: &Bound<'_, PyAny>, max_overlap: Option<f64>) -> Res<()> {
-        self.write(|this| {
-            let ids = this.chosen(py, ids)?;
-            let x = rows(py, Some(positions), "positions", ids.len())?;
-            let limit = max_overlap.unwrap_or_else(|| this.inner.max_insert_overlap());
-            Ok(this.inner.set_positions(&ids, &x, limit)?)
-        })
-    }
-
-    /// Freezes (`frozen=True`: held in place at rest, still in contact with the others, as a
-    /// rough wall of glued spheres) or frees the particles `ids`.
-    #[pyo3(signature = (ids, frozen = true))]
-    fn set_frozen(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, frozen: bool) -> Res<()> {
-        self.write(|this| {
-            let ids = this.chosen(py, ids)?;
-            Ok(this.inner.set_frozen(&ids, frozen)?)
-        })
-    }
-
-    /// Which particles are frozen (N,), a read-only copy.
-    #[getter]
-    fn frozen<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.read(|this| {
-            let p = this.inner.particles();
-            if p.frozen.is_empty() {
-                return read_only(Array1::from_elem(p.len(), false).into_pyarray(py).into_any());
-            }
-            this.rows(py, &p.frozen, |f| f)
-        })
-    }
-
-    /// Applies `force` (N, rows of 3) and `torque` (N·m) to the particles `ids` from now on,
-    /// besides gravity and the contacts; zeros take them off. Their work is in `energy()`.
-    #[pyo3(signature = (ids, force = None, torque = None))]
-    fn set_external(&self, py: Python<'_>, ids: &Bound<'_, PyAny>, force: Option<&Bound<'_, PyAny>>, torque: Option<&Bound<'_, PyAny>>) -> Res<()> {
-        self.write(|this| {
-            let ids = this.chosen(py, ids)?;
-            let f = rows(py, force, "force", ids.len())?;
-            let t = rows(py, torque, "torque", ids.len())?;
-            Ok(this.inner.set_external(&ids, &f, &t)?)
-        })
-    }
-
-    /// Removes the particles `ids` (ids, or a boolean mask over the rows) with their contacts;
-    /// the others keep their ids, which are never reused. Returns (count, mass in kg).
-    fn remove_particles(&self, py: Python<'_>, ids: &Bound<'_, PyAny>) -> Res<(usize, f64)> {
-        self.write(|this| {
-            let ids = this.chosen(py, ids)?;
-            let r = this.inner.remove_particles(&ids)?;
-            Ok((r.count, r.mass))
-        })
-    }
-
-    /// Particles removed since the simulation began: (count, mass in kg).
-    #[getter]
-    fn removed(&self) -> Res<(u64, f64)> {
-        self.read(|this| Ok(this.inner.removed()))
-    }
-
-    /// Adds a sink: every `every` steps the particles whose centres lie in the region are
-    /// removed and logged (`sink_log`). Give exactly one region: `box=(lo, hi)`,
-    /// `cylinder=(base, axis, radius, length)` or `beyond=(point, normal)` (the side the normal
-    /// points to). Returns the sink's index.
-    #[pyo3(signature = (r#box = None, cylinder = None, beyond = None, every = 100))]
-    fn add_sink(
-        &self,
-        py: Python<'_>,
-        r#box: Option<&Bound<'_, PyAny>>,
-        cylinder: Option<&Bound<'_, PyAny>>,
-        beyond: Option<&Bound<'_, PyAny>>,
-        every: i64,
-    ) -> Res<usize> {
-        self.write(|this| {
-            let region = region_of(py, r#box, cylinder, beyond)?;
-            if every < 1 {
-                return Err(param_err("every", every, "must be at least 1 step"));
-            }
-            Ok(this.inner.add_sink(region, every as u64)?)
-        })
-    }
-
-    /// Adds a source: every `every` steps from `start` to `stop` (s) it inserts the spheres its
-    /// rate has made due, at random overlap-free points of the region (`box=(lo, hi)` or
-    /// `cylinder=(base, axis, radius, length)`), radii drawn from `radii` with number `weights`
-    /// (equal by default), material `material`, velocity `velocity`. Give `rate` (spheres/s) or
-    /// `mass_rate` (kg/s). `seed` fixes the draws. Returns the source's index.
-    #[pyo3(signature = (radii, material, rate = None, mass_rate = None, r#box = None, cylinder = None, weights = None, velocity = None, every = 100, start = 0.0, stop = f64::INFINITY, seed = 0))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_source(
-        &self,
-        py: Python<'_>,
-        radii: &Bound<'_, PyAny>,
-        material: i64,
-        rate: Option<f64>,
-        mass_rate: Option<f64>,
-        r#box: Option<&Bound<'_, PyAny>>,
-        cylinder: Option<&Bound<'_, PyAny>>,
-        weights: Option<&Bound<'_, PyAny>>,
-        velocity: Option<&Bound<'_, PyAny>>,
-        every: i64,
-        start: f64,
-        stop: f64,
-        seed: u64,
-    ) -> Res<usize> {
-        self.write(|this| {
-            let region = region_of(py, r#box, cylinder, None)?;
-            let mat = material_id(material, "material", this.inner.materials().len())?;
-            let radius: Vec<f64> = float_array(py, radii, "radii", &[None])?.iter().copied().collect();
-            let weight: Vec<f64> = match weights {
-                Some(w) if !w.is_none() => float_array(py, w, "weights", &[Some(radius.len())])?.iter().copied().collect(),
-                _ => vec![1.0; radius.len()],
-            };
-            let rate = match (rate, mass_rate) {
-                (Some(q), None) => dem_core::Rate::Count(q),
-                (None, Some(q)) => dem_core::Rate::Mass(q),
-                _ => return Err(param_err("rate", "given", "give exactly one of rate= (spheres/s) or mass_rate= (kg/s)")),
-            };
-            let v = match velocity {
-                Some(v) if !v.is_none() => vec3(py, v, "velocity")?,
-                _ => Vec3::zeros(),
-            };
-            if every < 1 {
-                return Err(param_err("every", every, "must be at least 1 step"));
-            }
-            let sizes = dem_core::SizeDistribution { radius, weight };
-            Ok(this.inner.add_source(region, sizes, mat, rate, v, every as u64, (start, stop), seed)?)
-        })
-    }
-
-    /// What source `k` has inserted: (count, mass in kg).
-    fn source_inserted(&self, k: usize) -> Res<(u64, f64)> {
-        self.read(|this| Ok(this.inner.source(k)?.inserted))
-    }
-
-    /// What sink `k` removed: arrays `time` (s), `count` and `mass` (kg), one entry per removal.
-    fn sink_log<'py>(&self, py: Python<'py>, k: usize) -> Res<Bound<'py, PyDict>> {
-        self.read(|this| {
-            let log = this.inner.sink_log(k)?;
-            let d = PyDict::new(py);
-            d.set_item("time", Array1::from_iter(log.iter().map(|e| e.time)).into_pyarray(py))?;
-            d.set_item("count", Array1::from_iter(log.iter().map(|e| e.count as i64)).into_pyarray(py))?;
-            d.set_item("mass", Array1::from_iter(log.iter().map(|e| e.mass)).into_pyarray(py))?;
-            Ok(d)
-        })
-    }
-
-    /// Adds an infinite plane through `point` whose `normal` points into the free side; returns
-    /// the wall id. Every wall method refuses (ParameterError naming the particle) a wall that
-    /// overlaps an existing sphere by more than `max_overlap` of its radius (default: the
-    /// `max_insert_overlap` property; `inf` disables the check).
-    #[pyo3(signature = (point, normal, material, max_overlap = None))]
-    fn add_plane(&self, py: Python<'_>, point: &Bound<'_, PyAny>, normal: &Bound<'_, PyAny>, material: i64, max_overlap: Option<f64>) -> Res<i64> {
-        self.write(|this| {
-            let mat = material_id(material, "material", this.inner.materials().len())?;
-            let plane = Plane::new(vec3(py, point, "point")?, vec3(py, normal, "normal")?)?;
-            let limit = max_overlap.unwrap_or_else(|| this.inner.max_insert_overlap());
-            Ok(this.inner.add_wall_with_overlap(WallShape::Plane(plane), mat, CoreMotion::default(), limit)?.0 as i64)
-        })
-    }
-
-    /// Adds an axis-aligned box `lo`–`hi`; `inside=True` keeps particles in, `False` keeps them
-    /// out. Returns the wall id.
-    #[pyo3(signature = (lo, hi, material, inside = true, motion = None, max_overlap = None))]
-    fn add_box(
-        &self,
-        py: Python<'_>,
-        lo: &Bound<'_, PyAny>,
-        hi: &Bound<'_, PyAny>,
-        material: i64,
-        inside: bool,
-        motion: Option<&Bound<'_, PyAny>>,
-        max_overlap: Option<f64>,
-    ) -> Res<i64> {
-        self.write(|this| {
-            let mat = material_id(material, "material", this.inner.materials().len())?;
-            let b = AabbBox::new(vec3(py, lo, "lo")?, vec3(py, hi, "hi")?, inside)?;
-            let motion = motion_of(motion)?;
-            let limit = max_overlap.unwrap_or_else(|| this.inner.max_insert_overlap());
-            Ok(this.inner.add_wall_with_overlap(WallShape::Box(b), mat, motion, limit)?.0 as i64)
-        })
-    }
-
-    /// Adds a triangle mesh (vertices (N, 3) in m, triangles (M, 3) of vertex indices). Coincident
-    /// vertices are merged and degenerate triangles dropped, with a `GeometryWarning` saying how
-    /// many. Returns the wall id.
-    #[pyo3(signature = (vertices, triangles, material, motion = None, max_overlap = None))]
-    fn add_mesh(
-        &self,
-        py: Python<'_>,
-        vertices: &Bound<'_, PyAny>,
-        triangles: &Bound<'_, PyAny>,
-        material: i64,
-        motion: Option<&Bound<'_, PyAny>>,
-        max_overlap: Option<f64>,
-    ) -> Res<i64> {
-        self.write(|this| {
-            let mat = material_id(material, "material", this.inner.materials().len())?;
-            let v = vec3s_of(&float_array(py, vertices, "vertices", &[None, Some(3)])?);
-            let t = triangles_of(py, triangles)?;
-            let motion = motion_of(motion)?;
-            this.mesh(py, &v, &t, mat, motion, "triangles", max_overlap)
-        })
-    }
-
-    /// Adds a triangle mesh read from an ASCII or binary STL file, scaled then offset.
-    #[pyo3(signature = (path, material, scale = 1.0, offset = None, motion = None, max_overlap = None))]
-    fn add_stl(
-        &self,
-        py: Python<'_>,
-        path: std::path::PathBuf,
-        material: i64,
-        scale: f64,
-        offset: Option<&Bound<'_, PyAny>>,
-        motion: Option<&Bound<'_, PyAny>>,
-        max_overlap: Option<f64>,
-    ) -> Res<i64> {
-        self.write(|this| {
-            let mat = material_id(material, "material", this.inner.materials().len())?;
-            if !(scale.is_finite() && scale > 0.0) {
-                return Err(param_err("scale", scale, "must be finite and > 0"));
-            }
-            let off = match offset {
-                Some(o) if !o.is_none() => vec3(py, o, "offset")?,
-                _ => Vec3::zeros(),
-            };
-            let motion = motion_of(motion)?;
-            let (v, t) = stl::read(&path)?;
-            let v: Vec<Vec3> = v.into_iter().map(|x| x * scale + off).collect();
-            this.mesh(py, &v, &t, mat, motion, &path.display().to_string(), max_overlap)
-        })
-    }
-
-    /// Replaces a wall's prescribed motion (None: the wall stops); its current pose is kept.
-    #[pyo3(signature = (wall_id, motion))]
-    fn set_wall_motion(&self, wall_id: i64, motion: Option<&Bound<'_, PyAny>>) -> Res<()> {
-        self.write(|this| {
-            let w = self::wall_id(wall_id, this.inner.walls().len())?;
-            let m = motion_of(motion)?;
-            this.inner.set_wall_motion(w, m).map_err(Error::from)
-        })
-    }
-
-    /// Force the particles exerted on a wall in the last step, N (array of 3).
-    fn wall_force<'py>(&self, py: Python<'py>, wall_id: i64) -> Res<Bound<'py, PyAny>> {
-        self.read(|this| {
-            let w = self::wall_id(wall_id, this.inner.walls().len())?;
-            let f = this.inner.wall_force(w)?;
-            Ok(Array1::from_vec(vec![f.x, f.y, f.z]).into_pyarray(py).into_any())
-        })
-    }
-
-    /// Torque of those forces about the point `about`, N·m (array of 3).
-    #[pyo3(signature = (wall_id, about = None))]
-    fn wall_torque<'py>(&self, py: Python<'py>, wall_id: i64, about: Option<&Bound<'py, PyAny>>) -> Res<Bound<'py, PyAny>> {
-        self.read(|this| {
-            let w = self::wall_id(wall_id, this.inner.walls().len())?;
-            let c = match about {
-                Some(a) if !a.is_none() => vec3(py, a, "about")?,
-                _ => Vec3::zeros(),
-            };
-            let t = this.inner.wall_torque(w, c)?;
-            Ok(Array1::from_vec(vec![t.x, t.y, t.z]).into_pyarray(py).into_any())
-        })
-    }
-
-    /// Current vertex positions of a wall's surface (N, 3), m: a mesh's vertices, a box's eight
-    /// corners, a plane's drawing square (side 1 m).
-    fn wall_vertices<'py>(&self, py: Python<'py>, wall_id: i64) -> Res<Bound<'py, PyAny>> {
-        self.read(|this| {
-            let w = self::wall_id(wall_id, this.inner.walls().len())?;
-            let (v, _) = this.inner.wall(w)?.surface(1.0);
-            Ok(vec3_array(py, v.into_iter()))
-        })
-    }
-
-    /// A wall's surface as (vertices (N, 3), triangles (M, 3)), for output; planes are drawn as
-    /// a square of side `plane_size` m.
-    #[pyo3(signature = (wall_id, plane_size = 1.0))]
-    fn wall_surface<'py>(&self, py: Python<'py>, wall_id: i64, plane_size: f64) -> Res<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        self.read(|this| {
-            let w = self::wall_id(wall_id, this.inner.walls().len())?;
-            let (v, t) = this.inner.wall(w)?.surface(plane_size);
-            let tri = Array2::from_shape_vec((t.len(), 3), t.iter().flatten().map(|&i| i as i64).collect()).expect("m×3");
-            Ok((vec3_array(py, v.into_iter()), tri.into_pyarray(py).into_any()))
-        })
-    }
-
-    /// The kind of each wall: ``plane``, ``box`` (particles inside), ``box-outside`` (an
-    /// obstacle) or ``mesh``. A box's surface (`wall_surface`) is 12 triangles, two per face, in
-    /// the order −z, +z, −y, +y, −x, +x.
-    #[getter]
-    fn wall_kinds(&self) -> Res<Vec<&'static str>> {
-        self.read(|this| {
-            Ok(this
-                .inner
-                .walls()
-                .iter()
-                .map(|w| match &w.shape {
-                    WallShape::Plane(_) => "plane",
-                    WallShape::Box(b) if b.inside => "box",
-                    WallShape::Box(_) => "box-outside",
-                    WallShape::Mesh(_) => "mesh",
-                })
-                .collect())
-        })
-    }
-
-    /// Material id of each wall.
-    #[getter]
-    fn wall_materials<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
-        self.read(|this| Ok(Array1::from_iter(this.inner.walls().iter().map(|w| w.material.0 as i64)).into_pyarray(py).into_any()))
     }
 
     /// Advances `n` steps (GIL released; Ctrl-C stops between chunks).
