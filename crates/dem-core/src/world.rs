@@ -599,12 +599,7 @@ impl Simulation {
         let g = self.state.gravity;
         // (With periodic axes, at the unwrapped positions: a particle that fell through a
         // periodic floor keeps losing potential energy.)
-        let l = self.state.periodic.lengths();
-        let unwrapped = |k: usize| match &p.image {
-            Some(img) => p.state.position[k] + Vec3::from_fn(|a, _| img[k][a] as f64 * l[a]),
-            None => p.state.position[k],
-        };
-        let potential = (0..p.len()).map(|k| -p.mass[k] * g.dot(&unwrapped(k))).sum();
+        let potential = self.unwrapped_positions().iter().zip(&p.mass).map(|(x, m)| -m * g.dot(x)).sum();
         Ok(Energy { kinetic_translational: kt, kinetic_rotational: kr, potential_gravity: potential, ledger: self.state.ledger })
     }
 
