@@ -139,6 +139,25 @@ impl ForceContext<'_> {
         (s, h, found)
     }
 
+    /// A mesh contact seen from the side the sphere came from. A mesh face has two sides: a sphere
+    /// pressed into one so far that its centre crosses the face (soft particles hit hard: an
+    /// overlap of a radius takes 2.9 m/s for the seed's 10 mm pellets) would find itself touching
+    /// the other side and be pushed on through. If the previous step had a contact with wall `w`
+    /// whose normal is opposite this one's and the two are close enough for the centre to have
+    /// crossed between them (their distances to the face, r − overlap each, add up to less than
+    /// half a radius), the contact keeps the previous side: the normal is turned back and the
+    /// overlap measured from that side, r + distance. The contact then matches its history and
+    /// pushes the sphere back, as a plane would.
+    #[inline(always)]
+    pub(super) fn through(prev: &[WallRecord], w: u32, wc: crate::walls::WallContact, r: f64) -> crate::walls::WallContact {
+        let crossed = prev.iter().filter(|q| q.w == w).any(|q| q.normal.dot(&wc.normal) < -0.5 && 2.0 * r - q.overlap - wc.overlap < 0.5 * r);
+        if crossed {
+            crate::walls::WallContact { normal: -wc.normal, overlap: 2.0 * r - wc.overlap }
+        } else {
+            wc
+        }
+    }
+
     /// How far past touching a JKR contact of particle `a` with `wall` holds (0 without JKR).
     #[inline(never)]
     fn wall_reach(&self, a: usize, wall: &Wall) -> f64 {
@@ -167,6 +186,7 @@ impl ForceContext<'_> {
             let mut taken = [false; 8];
             for &(sub, wc) in &block.scratch {
                 let wc = if sticky { crate::walls::WallContact { overlap: wc.overlap - reach, ..wc } } else { wc };
+                let wc = if wall.is_mesh() { Self::through(prev, w as u32, wc, r) } else { wc };
                 let n = wc.normal;
                 let point = x - n * (r - 0.5 * wc.overlap);
                 let lever_i = point - x;

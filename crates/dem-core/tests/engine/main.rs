@@ -18,6 +18,7 @@ mod periodic_boundaries;
 mod restitution_recovered;
 mod rolling_resistance_on_plane;
 mod sliding_to_rolling_on_plane;
+mod soft_impact_on_mesh;
 mod spatial_sort;
 mod spinning_spheres_no_slip;
 mod state_editing;
