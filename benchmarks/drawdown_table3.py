@@ -54,6 +54,8 @@ READINGS: dict[str, dict[str, Any]] = {
     "seed-length-pour-fast": dict(rig="seed", mu_r_unit="m", fill="pour", fill_speed=1.5),
     # The pour timed by each layer's fall at 1.5 m/s (the `stream` fill).
     "seed-length-stream": dict(rig="seed", mu_r_unit="m", fill="stream"),
+    # The bed placed at rest by sequential deposition with rolling, then settled (`deposit`).
+    "seed-length-deposit": dict(rig="seed", mu_r_unit="m", fill="deposit"),
     "seed-length-cached": dict(rig="seed", mu_r_unit="m", fill="pour", fill_mu_s=0.65, fill_mu_r=0.0003, bed_cache=True),
 }
 

@@ -21,7 +21,7 @@ from demcal.fingerprint import canonical, fingerprint
 from demcal.psd import PSD
 from demcal.scenes import DrawDown
 from demcal.scenes.bed_cache import BedCache
-from demcal.scenes.fill import pour_fill, rain_fill, settle
+from demcal.scenes.fill import deposit_fill, pour_fill, rain_fill, settle
 
 # A 300-sphere draw-down (the calibration tests' TINY) with the fill's friction fixed.
 TINY = dict(scale=0.3, n_particles=300, t_max=3.0, settle_time=0.4, convention="per-radius", fill="pour", fill_mu_s=0.5, fill_mu_r=0.0,
@@ -67,6 +67,10 @@ def _box_bed(fill: str, seed: int = 0):
         pour_fill(sim, d, m, lo, hi, seed=seed)
     elif fill == "stream":
         pour_fill(sim, d, m, lo, hi, seed=seed, speed=1.5, timed=True)
+    elif fill == "deposit":
+        deposit_fill(sim, d, m, lo, hi, seed=seed)
+    elif fill == "deposit-in-parts":
+        deposit_fill(sim, d, m, lo, hi, seed=seed, chunks=3, pause=0.05)
     else:
         rain_fill(sim, d, m, lo, hi, seed=seed)
     fill_time = sim.time
@@ -113,6 +117,56 @@ def test_a_timed_stream_fills_faster_and_packs_like_the_rain():
     assert t_stream < 0.7 * t_pour, (t_stream, t_pour)  # simulated seconds, fill and settle
 
 
+def test_a_deposited_bed_starts_at_rest_and_settles_like_the_rain():
+    # Sequential deposition with rolling places the whole bed at once, at rest and without
+    # overlaps (to 0.1 % of a radius), about 0.57 solid (Visscher & Bolsterli's 0.58 for one size);
+    # the settle then packs it under its weight as the rain's impacts do.
+    sim = demcal.Simulation(6e-5, threads=1)
+    m = sim.add_material(density=2500.0, youngs_modulus=1e6, poisson_ratio=0.25)
+    d = PSD.by_number({0.010: 0.5, 0.012: 0.5}).sample(1500, seed=0)
+    deposit_fill(sim, d, m, (-H, -H, 0.0), (H, H, 0.5), seed=0)
+    x, r = sim.positions, sim.radii
+    assert np.all(np.abs(x[:, :2]) <= H - r[:, None] + 1e-12) and np.all(x[:, 2] >= r - 1e-12)
+    assert sim.kinetic_energy() == (0.0, 0.0)
+    c = sim.contacts()
+    rmin = np.minimum(r[c["i"]], r[c["j"]])
+    assert np.all(c["overlap"] <= 1e-3 * rmin + 1e-15), float((c["overlap"] / rmin).max())
+    placed = _solid_fraction(sim)
+    dep, t_dep = _box_bed("deposit")
+    rain, _ = _box_bed("rain")
+    stream, t_stream = _box_bed("stream")
+    phi_dep, phi_rain = _solid_fraction(dep), _solid_fraction(rain)
+    print(f"solid fraction: deposited {placed:.3f}, settled {phi_dep:.3f} ({t_dep:.2f} s + settle), rain {phi_rain:.3f}; stream fill {t_stream:.2f} s")
+    assert 0.52 <= placed <= 0.62, placed
+    assert abs(phi_dep - phi_rain) <= 0.03, (phi_dep, phi_rain)
+    assert t_dep == 0.0
+    # In parts, each deposited onto the bed as it is and given 0.05 s to take its weight.
+    parts, t_parts = _box_bed("deposit-in-parts")
+    assert parts.n_particles == 1500 and abs(t_parts - 0.1) < 1e-3
+    assert abs(_solid_fraction(parts) - phi_rain) <= 0.03, (_solid_fraction(parts), phi_rain)
+
+
+def test_a_bad_deposit_is_refused():
+    sim = demcal.Simulation(6e-5, threads=1)
+    m = sim.add_material(density=2500.0, youngs_modulus=1e6, poisson_ratio=0.25)
+    with pytest.raises(demcal.ParameterError) as e:
+        deposit_fill(sim, np.full(3, 0.01), m, (0, 0, 0), (1, 1, 1), seed=0, candidates=0)
+    assert e.value.parameter == "candidates"
+    with pytest.raises(demcal.ParameterError) as e:
+        deposit_fill(sim, np.full(3, 0.01), m, (0, 0, 0), (0.005, 1, 1), seed=0)
+    assert e.value.parameter == "region"
+    with pytest.raises(demcal.ParameterError) as e:
+        deposit_fill(sim, np.full(3, 0.01), m, (0, 0, 0), (1, 1, 1), seed=0, chunks=0)
+    assert e.value.parameter == "chunks"
+    with pytest.raises(demcal.ParameterError) as e:
+        demcal._core.deposit([0.01, -0.01], np.zeros((2, 1, 2)), (0, 0, 0), (1, 1))
+    assert e.value.parameter == "radii"
+    with pytest.raises(demcal.ParameterError) as e:
+        demcal._core.deposit([0.01], np.zeros((1, 1, 2)), (0, 0, 0), (1, 1), resting=np.zeros((1, 3)))
+    assert e.value.parameter == "resting"
+    assert sim.n_particles == 0
+
+
 def test_a_bad_pour_speed_is_refused():
     with pytest.raises(demcal.ParameterError) as e:
         DrawDown(fill_speed=-1.0)
@@ -128,7 +182,7 @@ def test_a_bad_pour_speed_is_refused():
     dict(seed=5), dict(n_particles=301), dict(density=7000.0), dict(youngs_modulus=0.3e6), dict(dt=1.6e-4), dict(fill="rain"),
     dict(fill_mu_s=0.6), dict(fill_mu_r=0.001), dict(rolling="E"), dict(convention="seed"), dict(restitution=0.7),
     dict(rig={"preset": "seed", "outlet": {"width": 0.09}}), dict(psd=PSD.by_mass({0.012: 1.0})), dict(settle_time=0.5),
-    dict(mu_s_wall=0.3), dict(skin=0.6), dict(skin_steps=None), dict(fill="stream"), dict(fill_speed=0.6),
+    dict(mu_s_wall=0.3), dict(skin=0.6), dict(skin_steps=None), dict(fill="stream"), dict(fill_speed=0.6), dict(fill="deposit"),
 ])
 def test_every_input_of_the_fill_changes_the_bed_key(change):
     base = BedCache.key(DrawDown(**TINY).bed_inputs())

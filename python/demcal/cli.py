@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from demcal import __version__
+from demcal.scenes.drawdown import FILLS
 
 __all__ = ["main"]
 
@@ -242,9 +243,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="what mu_r is, overriding the convention: 1 = per radius (cap mu_r R F_N), m = a length (cap mu_r F_N)")
     d.add_argument("--scale", type=float, default=None, help="shrink the box width and heights (default 1, seed-sized)")
     d.add_argument("--quick", action="store_true", help="a scaled scene (scale 0.4, about 5200 particles) for a first look")
-    d.add_argument("--fill", default=None, choices=["rain", "pour", "stream"], help="how the upper box is filled: rain (two layers at a time, "
-                   "each left to rest; default), pour (a continuous stream, about 3x less simulated time) or stream (the pour "
-                   "timed by each layer's fall, at 1.5 m/s: the fastest)")
+    d.add_argument("--fill", default=None, choices=list(FILLS), help="how the upper box is filled: rain (two layers at a time, "
+                   "each left to rest; default), pour (a continuous stream, about 3x less simulated time), stream (the pour "
+                   "timed by each layer's fall, at 1.5 m/s) or deposit (the bed placed at rest by sequential deposition, "
+                   "then settled: the fastest)")
     d.add_argument("--bed-cache", default=None, metavar="DIR", help="keep the filled, settled bed in DIR and reuse it on the next run "
                    "with the same rig, PSD, material, fill and seed (see docs/drawdown.md)")
     d.add_argument("--out", default="out/drawdown", help="output folder (default out/drawdown)")

@@ -29,6 +29,7 @@ pub mod interaction;
 pub mod material;
 pub mod math;
 mod neighbors;
+pub mod packing;
 pub mod particles;
 pub mod periodic;
 pub mod real;

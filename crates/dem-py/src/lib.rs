@@ -11,12 +11,14 @@
 //! | [`motion`] | `Translate`, `Rotate` |
 //! | [`rolling`] | rolling models and their registry |
 //! | [`cohesion`] | adhesion models, their registry, the JKR closed forms |
+//! | [`packing`] | geometric packings (sequential deposition) |
 //! | [`stl`] | STL files |
 
 mod cohesion;
 mod convert;
 mod error;
 mod motion;
+mod packing;
 mod rolling;
 mod simulation;
 mod stl;
@@ -34,6 +36,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cohesion::jkr_closed_forms, m)?)?;
     m.add_class::<motion::Translate>()?;
     m.add_class::<motion::Rotate>()?;
+    m.add_function(wrap_pyfunction!(packing::deposit, m)?)?;
     m.add_function(wrap_pyfunction!(stl::read_stl, m)?)?;
     m.add_function(wrap_pyfunction!(stl::write_stl, m)?)?;
     m.add_function(wrap_pyfunction!(rolling::rolling_model, m)?)?;

@@ -29,7 +29,7 @@ import time
 import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -40,7 +40,7 @@ from demcal.errors import parameter_error as _error
 from demcal.psd import PSD, SEED_PELLETS
 from demcal.scenes.bed_cache import BedCache
 from demcal.scenes.conventions import CONVENTIONS, mu_r_unit_of, rolling_model
-from demcal.scenes.fill import pour_fill, rain_fill, settle
+from demcal.scenes.fill import deposit_fill, pour_fill, rain_fill, settle
 from demcal.scenes.rig import Rig
 
 __all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "FILLS", "geometry_bound", "mass_after"]
@@ -48,10 +48,16 @@ __all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "FILLS", 
 #: How the upper box is filled (``demcal.scenes.fill``): ``rain``, two lattice layers at a time,
 #: each batch left to come to rest; ``pour``, a continuous stream of layers at ``fill_speed``,
 #: each layer inserted after a look every 10 ms; ``stream``, the pour with each layer timed by
-#: the fall of the one before (at 1.5 m/s by default: docs/drawdown.md, "Filling").
-FILLS = ("rain", "pour", "stream")
-#: The fill speed of each fill that pours (m/s; ``fill_speed`` overrides it).
-FILL_SPEEDS = {"rain": 0.5, "pour": 0.5, "stream": 1.5}
+#: the fall of the one before (at 1.5 m/s by default); ``deposit``, the whole bed placed at rest
+#: by sequential deposition, then settled (docs/drawdown.md, "Filling").
+FILLS = ("rain", "pour", "stream", "deposit")
+#: The fill speed of each fill that pours (m/s; ``fill_speed`` overrides it; unused by ``deposit``).
+FILL_SPEEDS = {"rain": 0.5, "pour": 0.5, "stream": 1.5, "deposit": 0.0}
+#: The ``deposit`` fill builds the bed in this many parts, each deposited onto the bed as it is and
+#: given ``DEPOSIT_PAUSE`` (s) to take its weight: a bed deposited whole and then let go sinks onto
+#: itself at once and packs denser than the rain (docs/drawdown.md, "Filling").
+DEPOSIT_CHUNKS = 16
+DEPOSIT_PAUSE = 0.05
 #: Steps of travel each particle's share of the neighbour skin covers (``Simulation.skin_steps``):
 #: the falling stream otherwise rebuilds the list every few steps (docs/drawdown.md, "Speed").
 SKIN_STEPS: int | None = 20
@@ -190,6 +196,9 @@ class DrawDownParams:
     resettle_time: float
     skin: float
     skin_steps: int | None
+    still_time: float
+    still_energy: float
+
 
 class DrawDown:
     """The draw-down scene on a rig; the material and the model are keywords."""
@@ -208,13 +217,15 @@ class DrawDown:
                  scale: float = 1.0, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0, seed: int = 0,
                  fill: str = "rain", fill_speed: float | None = None, fill_mu_s: float | None = None, fill_mu_r: float | None = None,
                  resettle_time: float = 0.5, bed_cache: str | Path | None = None, skin: float = 0.5,
-                 skin_steps: int | None = SKIN_STEPS, threads: int | None = None, keep_pair_forces: bool = False, quick: bool = False) -> None:
+                 skin_steps: int | None = SKIN_STEPS, still_time: float = 1.0, still_energy: float = 1e-4, threads: int | None = None,
+                 keep_pair_forces: bool = False, quick: bool = False) -> None:
         if quick:
             # The quick settings, unless given explicitly (a keyword left at its default takes them).
             scale = self.QUICK["scale"] if scale == 1.0 else scale
             t_max = self.QUICK["t_max"] if t_max == 40.0 else t_max
             settle_time = self.QUICK["settle_time"] if settle_time == 3.0 else settle_time
-        for name, v in (("scale", scale), ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max), ("skin", skin)):
+        for name, v in (("scale", scale), ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max), ("skin", skin),
+                        ("still_time", still_time), ("still_energy", still_energy)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise _error(name, v, "must be finite and > 0")
         optional: tuple[tuple[str, float | None], ...] = (("mu_r", mu_r), ("mu_s", mu_s), ("fill_mu_s", fill_mu_s), ("fill_mu_r", fill_mu_r),
@@ -243,7 +254,8 @@ class DrawDown:
             restitution=float(restitution), dt=float(dt), scale=float(scale), rig=self.rig.to_dict(), t_open=None if t_open is None else float(t_open),
             t_max=float(t_max), settle_time=float(settle_time), seed=int(seed), n_particles=self.n_particles, fill=fill, fill_speed=float(fill_speed),
             fill_mu_s=float(mu_s if fill_mu_s is None else fill_mu_s), fill_mu_r=float(mu_r if fill_mu_r is None else fill_mu_r),
-            resettle_time=float(resettle_time), skin=float(skin), skin_steps=skin_steps)
+            resettle_time=float(resettle_time), skin=float(skin), skin_steps=skin_steps, still_time=float(still_time),
+            still_energy=float(still_energy))
         # Walls whose friction is not given follow the particles' (in the fill too).
         self._wall_follows = (mu_s_wall is None, mu_r_wall is None)
         self.bed_cache = BedCache(bed_cache) if bed_cache is not None else None
@@ -286,6 +298,8 @@ class DrawDown:
                 "eta_r", "j_n", "fill", "fill_speed", "settle_time", "t_open", "skin", "skin_steps")
         out: dict[str, Any] = {n: getattr(k, n) for n in keys}
         out["friction"] = self.friction("fill")
+        if k.fill == "deposit":
+            out["deposit"] = {"chunks": DEPOSIT_CHUNKS, "pause": DEPOSIT_PAUSE}
         out["psd"] = {"diameters": list(self.psd.diameters), "number_fractions": list(self.psd.number_fractions), "spread": self.psd.spread}
         return out
 
@@ -321,8 +335,15 @@ class DrawDown:
             self.sim.set_wall_motion(self.walls[name], motion)
 
     # ---- running ----------------------------------------------------------------------------
-    def run(self, progress: bool = True, vtk: Any = None, vtk_every: float = 0.5) -> DrawDownResult:
-        """Fills, settles, opens the flap, runs until still (or t_max) and measures."""
+    def run(self, progress: bool = True, vtk: Any = None, vtk_every: float = 0.5,
+            watch: Callable[[float, float, Callable[[], DrawDownResult]], None] | None = None) -> DrawDownResult:
+        """Fills, settles, opens the flap, runs until still (or t_max) and measures.
+
+        Still: the discharged mass has not changed by half a particle, and the kinetic energy
+        per kilogram has stayed below `still_energy`, for `still_time` after the flap has
+        opened. `watch(t, still_for, measure)`, if given, is called at every look after the
+        opening (every 0.05 s) with the time since the opening, how long the bed has been still
+        and a function that measures every criterion now (a :class:`DrawDownResult`)."""
         k = self.params
         rig = self.rig
         t_wall = time.perf_counter()
@@ -385,13 +406,18 @@ class DrawDown:
             # The falling stream: below the plates and moving down faster than 0.25 m/s.
             falling.append((sim.time - t_open, float(masses[below & (sim.velocities[:, 2] < -0.25)].sum())))
             ke = sum(sim.kinetic_energy()) / inserted
-            if abs(lower - last_mass) < 0.5 * masses.min() and ke < 1e-4 and sim.time - t_open > rig.opening_time:
+            if abs(lower - last_mass) < 0.5 * masses.min() and ke < k.still_energy and sim.time - t_open > rig.opening_time:
                 still_since = sim.time if still_since is None else still_since
-                if sim.time - still_since >= 1.0:
-                    break
             else:
                 still_since = None
             last_mass = lower
+            if watch is not None:
+                def now() -> DrawDownResult:
+                    return self._measure(sim, list(series), list(falling), inserted, time.perf_counter() - t_wall, sim.steps - steps0,
+                                         max_overlap[0], settled, t_open)
+                watch(sim.time - t_open, 0.0 if still_since is None else sim.time - still_since, now)
+            if still_since is not None and sim.time - still_since >= k.still_time:
+                break
         discharge = sim.n_particles * (sim.steps - steps_open) / max(time.perf_counter() - wall_open, 1e-9)
         if bar is not None:
             bar.close()
@@ -435,7 +461,9 @@ class DrawDown:
         if k.t_open is not None:
             self._open(k.t_open)
         lo, hi = (-wu, -du, zf), (wu, du, zf + rig.upper.height)
-        if k.fill in ("pour", "stream"):
+        if k.fill == "deposit":
+            deposit_fill(sim, diameters, self.material, lo, hi, seed=k.seed, chunks=DEPOSIT_CHUNKS, pause=DEPOSIT_PAUSE, on_chunk=tick)
+        elif k.fill in ("pour", "stream"):
             pour_fill(sim, diameters, self.material, lo, hi, seed=k.seed, speed=k.fill_speed, on_layer=tick, timed=k.fill == "stream")
         else:
             rain_fill(sim, diameters, self.material, lo, hi, seed=k.seed, on_batch=tick)

@@ -16,6 +16,11 @@ with no waiting: about three times less simulated time for the seed's bed (docs/
 enough, so a layer takes a whole number of looks; with ``timed=True`` (the draw-down's
 ``stream`` fill) it runs exactly the time the layer before needs to fall the rest of the way
 (from ``speed``, under gravity), so the stream's flux is one layer per spacing at ``speed``.
+
+``deposit_fill`` runs no dynamics to fill: sequential deposition with rolling
+(:func:`demcal._core.deposit`; each particle dropped at a random point of the cross-section and
+rolled into a pocket of those placed before, Visscher & Bolsterli 1972) builds the whole bed at
+rest, about 0.57 solid, and a settle lets it take its weight. It does not use the lattice.
 """
 
 from __future__ import annotations
@@ -25,10 +30,10 @@ from typing import Callable
 
 import numpy as np
 
-from demcal._core import Simulation
+from demcal._core import Simulation, deposit
 from demcal.errors import parameter_error as _error
 
-__all__ = ["rain_fill", "pour_fill", "settle"]
+__all__ = ["rain_fill", "pour_fill", "deposit_fill", "settle"]
 
 
 def rain_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
@@ -141,6 +146,45 @@ def pour_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[f
         done += len(d)
         if on_layer is not None:
             on_layer()
+    return np.concatenate(ids) if ids else np.zeros(0, np.int64)
+
+
+def deposit_fill(sim: Simulation, diameters: np.ndarray, material: int, lo: tuple[float, float, float], hi: tuple[float, float, float],
+                 seed: int, candidates: int = 1, chunks: int = 1, pause: float = 0.1,
+                 on_chunk: Callable[[], None] | None = None) -> np.ndarray:
+    """Places spheres of `diameters` (in their order) in the box lo–hi by sequential deposition
+    with rolling, at rest, and returns their ids. Each sphere is dropped at `candidates` random
+    points of the cross-section (drawn with `seed`) and kept where it rests lowest (1: the
+    classic algorithm; more flattens the surface). With `chunks` > 1 the bed is built in that
+    many parts, each deposited onto the particles as they are and given `pause` (s) to take its
+    weight before the next, so no part of the bed is loaded by all of it at once. The bed may rise
+    above `hi[2]` (the box's walls must reach above it); settle it afterwards (:func:`settle`)."""
+    if not (isinstance(candidates, int) and candidates >= 1):
+        raise _error("candidates", candidates, "must be an integer >= 1")
+    if not (isinstance(chunks, int) and chunks >= 1):
+        raise _error("chunks", chunks, "must be an integer >= 1")
+    if not (math.isfinite(pause) and pause >= 0):
+        raise _error("pause", pause, "must be finite and >= 0 (s)")
+    rng = np.random.default_rng(seed)
+    r = 0.5 * np.asarray(diameters, dtype=float)
+    if np.any(hi[0] - lo[0] < 2 * r) or np.any(hi[1] - lo[1] < 2 * r):
+        raise _error("region", f"{lo}–{hi}", f"too narrow for particles of {float(np.max(diameters)) * 1e3:.1f} mm")
+    u = rng.uniform(size=(len(r), candidates, 2))
+    cand = np.empty_like(u)
+    for a in range(2):
+        cand[..., a] = lo[a] + r[:, None] + u[..., a] * (hi[a] - lo[a] - 2 * r[:, None])
+    ids = []
+    bounds = np.linspace(0, len(r), chunks + 1).round().astype(int)
+    for c, (b0, b1) in enumerate(zip(bounds[:-1], bounds[1:])):
+        if b1 == b0:
+            continue
+        resting = (sim.positions, sim.radii) if sim.n_particles else (None, None)
+        pos = deposit(r[b0:b1], cand[b0:b1], lo, hi[:2], *resting)
+        ids.append(sim.add_particles(pos, r[b0:b1], material=material))
+        if c < chunks - 1 and pause > 0:
+            sim.run(pause)
+        if on_chunk is not None:
+            on_chunk()
     return np.concatenate(ids) if ids else np.zeros(0, np.int64)
 
 
