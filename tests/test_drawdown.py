@@ -53,6 +53,33 @@ def test_criteria_are_finite_and_physical(small_runs):
     assert np.all(np.diff(m) > -1e-9)
 
 
+def test_a_shorter_still_time_stops_where_the_default_run_first_was_still_that_long():
+    # `watch` measures every criterion at each look; a run with still_time = 0.1 s must stop at
+    # the first look where the default run (1 s) had been still for 0.1 s, with the same bits
+    # there. (This 500-sphere scene trickles on: it is never still for long, nor below 1e-4 J/kg.)
+    warnings.simplefilter("ignore")
+    seen = []
+    looks = []
+
+    def watch(t, still_for, measure):
+        looks.append(t)
+        if not seen and still_for >= 0.1:
+            seen.append((t, measure().criteria()))
+
+    full = DrawDown(**SMALL, still_energy=1e-2).run(progress=False, watch=watch)
+    assert looks == sorted(looks) and looks[0] > 0
+    short = DrawDown(**SMALL, still_energy=1e-2, still_time=0.1).run(progress=False).criteria()
+    assert seen, "the default run was still for 0.1 s before it ended"
+    t, at = seen[0]
+    assert short["simulated_time_s"] - short["t_open_s"] == pytest.approx(t, abs=1e-9)
+    assert full.simulated_time_s > short["simulated_time_s"]  # the default waits on (here to t_max)
+    for k in ("beta_dd_deg", "phi_dd_deg", "m_dd_kg", "mdot_dd_kg_s", "mdot_2s_kg_s", "falling_mass_kg"):
+        assert np.array_equal(short[k], at[k], equal_nan=True), (k, short[k], at[k])
+    with pytest.raises(demcal.ParameterError) as e:
+        DrawDown(still_time=0.0)
+    assert e.value.parameter == "still_time"
+
+
 def test_one_seed_reproduces_bit_for_bit(small_runs):
     (_, a), (_, b) = small_runs
     ka, kb = a.criteria(), b.criteria()
