@@ -93,6 +93,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--truths", nargs="+", type=int, default=[0, 1, 2], help="indices into TRUTHS")
     ap.add_argument("--budget", type=int, default=15)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--fill", default="deposit", choices=["pour", "stream", "deposit"],
+                    help="the trials' fill on their cached beds (the targets are rained); deposit is the fastest")
     args = ap.parse_args(argv)
     out = Path(args.out)
     from demcal.calibrate import calibrate
@@ -108,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
                                  [str(tdir / "targets" / f"seed{s}") for s in TARGET_SEEDS]))
         targets = targets_for(runs)
         unit = statistics.fmean(r["particle_steps"] for r in runs)
-        cfg = {"scene": "drawdown", "scene_options": {**_scene(args.scale), "fill": "pour", "bed_cache": True},
+        cfg = {"scene": "drawdown", "scene_options": {**_scene(args.scale), "fill": args.fill, "bed_cache": True},
                "parameters": PARAMETERS, "targets": targets, "budget": args.budget, "replicates": 2, "seed": 0,
                "executor": {"kind": "local", "workers": args.workers}}
         cdir = tdir / "calibration"
