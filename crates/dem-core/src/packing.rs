@@ -64,13 +64,11 @@ struct Container {
 }
 
 impl Container {
-    fn confine(&self, p: &mut [f64; 3], r: f64) -> bool {
-        let before = *p;
+    fn confine(&self, p: &mut [f64; 3], r: f64) {
         for (a, v) in p.iter_mut().take(2).enumerate() {
             *v = v.clamp(self.lo[a] + r, self.hi[a] - r);
         }
         p[2] = p[2].max(self.lo[2] + r);
-        *p != before
     }
 }
 
@@ -85,58 +83,51 @@ struct Bed {
 }
 
 impl Bed {
+    /// The rest height of a sphere of radius `r` dropped at (x, y): on the floor, or on the highest
+    /// sphere it meets on the way down.
     fn drop_height(&self, r: f64, x: f64, y: f64) -> f64 {
-        drop_height(&self.cols, &self.placed, &self.radii, r, self.r_max, x, y)
-    }
-
-    fn nearby(&self, r: f64, p: [f64; 3], travel: f64, out: &mut Vec<([f64; 3], f64)>) {
-        nearby(&self.cols, &self.placed, &self.radii, r, self.r_max, [p[0], p[1], p[2], travel], out)
-    }
-}
-
-/// The rest height of a sphere of radius `r` dropped at (x, y): on the floor, or on the highest
-/// sphere it meets on the way down.
-fn drop_height(cols: &Columns, placed: &[[f64; 3]], radii: &[f64], r: f64, r_max: f64, x: f64, y: f64) -> f64 {
-    let mut z = cols.floor + r;
-    let reach = r + r_max;
-    let top = cols.around(x, y, reach).map(|c| cols.layers[c].len()).max().unwrap_or(0);
-    // From the top layer down; a sphere in layer l is below (l + 1) cell + floor, so it cannot
-    // lift the drop above that height plus `reach`.
-    for l in (0..top).rev() {
-        if cols.floor + (l + 1) as f64 * cols.cell + reach <= z {
-            break;
-        }
-        for c in cols.around(x, y, reach) {
-            let Some(layer) = cols.layers[c].get(l) else { continue };
-            for &j in layer {
-                let q = placed[j as usize];
-                let (dx, dy) = (x - q[0], y - q[1]);
-                let touch = r + radii[j as usize];
-                let h2 = touch * touch - dx * dx - dy * dy;
-                if h2 > 0.0 {
-                    z = z.max(q[2] + h2.sqrt());
+        let Bed { cols, placed, radii, r_max, .. } = self;
+        let mut z = cols.floor + r;
+        let reach = r + r_max;
+        let top = cols.around(x, y, reach).map(|c| cols.layers[c].len()).max().unwrap_or(0);
+        // From the top layer down; a sphere in layer l is below (l + 1) cell + floor, so it cannot
+        // lift the drop above that height plus `reach`.
+        for l in (0..top).rev() {
+            if cols.floor + (l + 1) as f64 * cols.cell + reach <= z {
+                break;
+            }
+            for c in cols.around(x, y, reach) {
+                let Some(layer) = cols.layers[c].get(l) else { continue };
+                for &j in layer {
+                    let q = placed[j as usize];
+                    let (dx, dy) = (x - q[0], y - q[1]);
+                    let touch = r + radii[j as usize];
+                    let h2 = touch * touch - dx * dx - dy * dy;
+                    if h2 > 0.0 {
+                        z = z.max(q[2] + h2.sqrt());
+                    }
                 }
             }
         }
+        z
     }
-    z
-}
 
-/// The placed spheres (centre, radius) that a sphere of radius `r` near `p` could touch while it
-/// rolls up to `travel` from there (`[x, y, z, travel]`).
-fn nearby(cols: &Columns, placed: &[[f64; 3]], radii: &[f64], r: f64, r_max: f64, [x, y, z, travel]: [f64; 4], out: &mut Vec<([f64; 3], f64)>) {
-    out.clear();
-    let p = [x, y, z];
-    let reach = r + r_max + travel;
-    let (l0, l1) = (cols.layer(p[2] - reach), cols.layer(p[2] + reach));
-    for c in cols.around(p[0], p[1], reach) {
-        let col = &cols.layers[c];
-        for layer in col.iter().take(l1 + 1).skip(l0) {
-            for &j in layer {
-                let q = placed[j as usize];
-                let d2 = (0..3).map(|a| (p[a] - q[a]).powi(2)).sum::<f64>();
-                if d2 < reach * reach {
-                    out.push((q, radii[j as usize]));
+    /// The placed spheres (centre, radius) that a sphere of radius `r` near `p` could touch while it
+    /// rolls up to `travel` from there.
+    fn nearby(&self, r: f64, p: [f64; 3], travel: f64, out: &mut Vec<([f64; 3], f64)>) {
+        let Bed { cols, placed, radii, r_max, .. } = self;
+        out.clear();
+        let reach = r + r_max + travel;
+        let (l0, l1) = (cols.layer(p[2] - reach), cols.layer(p[2] + reach));
+        for c in cols.around(p[0], p[1], reach) {
+            let col = &cols.layers[c];
+            for layer in col.iter().take(l1 + 1).skip(l0) {
+                for &j in layer {
+                    let q = placed[j as usize];
+                    let d2 = (0..3).map(|a| (p[a] - q[a]).powi(2)).sum::<f64>();
+                    if d2 < reach * reach {
+                        out.push((q, radii[j as usize]));
+                    }
                 }
             }
         }

@@ -1,10 +1,8 @@
 //! Geometric packings (no dynamics): sequential deposition.
 
-use numpy::ndarray::Array2;
-use numpy::IntoPyArray;
 use pyo3::prelude::*;
 
-use crate::convert::{float_array, vec3};
+use crate::convert::{float_array, vec3, vec3_array};
 use crate::error::{param_err, Error, Res};
 
 /// Sequential deposition with rolling (`dem_core::packing::deposit`): each sphere of `radii` in
@@ -43,6 +41,5 @@ pub(crate) fn deposit<'py>(
         _ => return Err(param_err("resting", "one of resting, resting_radii", "give both or neither")),
     };
     let placed = py.allow_threads(|| dem_core::packing::deposit_onto(&radii, &cand, k, [lo.x, lo.y, lo.z], [hi[0], hi[1]], &rest)).map_err(Error::from)?;
-    let a = Array2::from_shape_vec((placed.len(), 3), placed.into_iter().flatten().collect()).expect("n×3");
-    Ok(a.into_pyarray(py).into_any())
+    Ok(vec3_array(py, placed.into_iter().map(dem_core::Vec3::from)))
 }
