@@ -7,14 +7,17 @@ For each truth (μ_r as a length, μ_s):
    in with the truth's own friction, no shortcut, so the shortcuts the calibration takes are judged
    against the physics they stand in for. Each criterion's target is the mean of the three, its
    sd their spread, floored at the seed's lab scatter (``demcal.scenes.drawdown.LAB_SCATTER``).
-   Target runs are not counted in the calibration's time.
+   Target runs are not counted in the calibration's time. ``--target-fill deposit`` fills the
+   target beds by deposition instead (still in place, at the truth's friction; 3-4x faster): the
+   calibration is then judged against the deposited physics, and the deposit's bias against rain
+   is the separate table of docs/drawdown.md. Results go to ``OUT/truth<i>-targets-deposit``.
 2. **Calibration**: ``demcal.calibrate`` from nothing, two workers, the poured fill with the bed
    cached per packing seed (the fill's friction fixed at the box's middle, each trial's applied
    after loading, then 0.5 s of re-settling), the early noise replicates and the final ones.
 3. **Report**: wall time; the full-size-equivalent runs (every trial's and replicate's particle
    steps, a cached bed's fill not counted for the trials that loaded it but counted once when
    built, over one target run's particle steps; at ``--scale`` below 1 the unit is a target run
-   at that scale); the best point against the truth in resolution steps; whether the truth lies
+   at that scale, filled as the targets were); the best point against the truth in resolution steps; whether the truth lies
    in the reported acceptable region and the region's share of the box.
 
     python benchmarks/calibration_seed_size.py --out out/calib_seed                  # seed size
@@ -49,15 +52,16 @@ def _scene(scale: float) -> dict[str, Any]:
     return {"rig": "seed", "convention": "seed", "scale": scale}
 
 
-def target_run(mu_r: float, mu_s: float, seed: int, scale: float, where: str) -> dict[str, Any]:
-    """One lab stand-in: a full run at the truth (rain fill, the truth's friction)."""
+def target_run(mu_r: float, mu_s: float, seed: int, scale: float, where: str, fill: str = "rain") -> dict[str, Any]:
+    """One lab stand-in: a full run at the truth (its bed filled in place with the truth's friction)."""
     from demcal.scenes import DrawDown
 
     warnings.simplefilter("ignore")
     path = Path(where)
     if (path / "criteria.json").exists():
-        return json.loads((path / "criteria.json").read_text())
-    scene = DrawDown(mu_r=mu_r, mu_s=mu_s, seed=seed, threads=1, **_scene(scale))
+        crit: dict[str, Any] = json.loads((path / "criteria.json").read_text())
+        return crit
+    scene = DrawDown(mu_r=mu_r, mu_s=mu_s, seed=seed, threads=1, fill=fill, **_scene(scale))
     res = scene.run(progress=False)
     path.mkdir(parents=True, exist_ok=True)
     crit = res.criteria()
@@ -94,7 +98,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=int, default=15)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--fill", default="deposit", choices=["pour", "stream", "deposit"],
-                    help="the trials' fill on their cached beds (the targets are rained); deposit is the fastest")
+                    help="the trials' fill on their cached beds; deposit is the fastest")
+    ap.add_argument("--target-fill", default="rain", choices=["rain", "pour", "stream", "deposit"],
+                    help="the target runs' fill, in place at the truth's friction (rain: the reference physics; "
+                         "deposit: 3-4x faster, its bias against rain is in docs/drawdown.md)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     from demcal.calibrate import calibrate
@@ -104,10 +111,10 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for ti in args.truths:
         mu_r, mu_s = TRUTHS[ti]
-        tdir = out / f"truth{ti}"
+        tdir = out / f"truth{ti}" if args.target_fill == "rain" else out / f"truth{ti}-targets-{args.target_fill}"
         with ProcessPoolExecutor(args.workers) as pool:
             runs = list(pool.map(target_run, [mu_r] * 3, [mu_s] * 3, TARGET_SEEDS, [args.scale] * 3,
-                                 [str(tdir / "targets" / f"seed{s}") for s in TARGET_SEEDS]))
+                                 [str(tdir / "targets" / f"seed{s}") for s in TARGET_SEEDS], [args.target_fill] * 3))
         targets = targets_for(runs)
         unit = statistics.fmean(r["particle_steps"] for r in runs)
         cfg = {"scene": "drawdown", "scene_options": {**_scene(args.scale), "fill": args.fill, "bed_cache": True},
@@ -130,10 +137,11 @@ def main(argv: list[str] | None = None) -> int:
         off = {k: abs(best[k] - v) / PARAMETERS[k]["resolution"] for k, v in (("mu_r", mu_r), ("mu_s", mu_s))}
         with open(cdir / "acceptable_region.csv", newline="") as f:
             region = {(round(float(r["mu_r"]), 9), round(float(r["mu_s"]), 9)) for r in csv.DictReader(f)}
-        rows.append({"truth": (mu_r, mu_s), "targets": targets, "wall_min": wall / 60, "runs": res.runs, "equivalent_runs": steps / unit,
+        rows.append({"truth": (mu_r, mu_s), "target_fill": args.target_fill, "targets": targets, "wall_min": wall / 60, "runs": res.runs, "equivalent_runs": steps / unit,
                      "best": best, "steps_off": off, "truth_in_region": (round(mu_r, 9), round(mu_s, 9)) in region,
                      "region_fraction": res.acceptable_region.get("fraction", math.nan), "within_scatter": res.within_scatter})
-    lines = [f"Calibration from nothing at scale {args.scale:g} ({args.workers} workers, budget {args.budget}):", "",
+    lines = [f"Calibration from nothing at scale {args.scale:g} ({args.workers} workers, budget {args.budget}, "
+             f"targets filled by {args.target_fill}, trials on cached {args.fill} beds):", "",
              "| truth (μ_r m; μ_s) | wall time | runs | full-size-equivalent runs | best (μ_r; μ_s) | off (steps) | truth in region | region share | best within scatter |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
