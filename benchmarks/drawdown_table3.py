@@ -57,6 +57,13 @@ READINGS: dict[str, dict[str, Any]] = {
     # The bed placed at rest by sequential deposition with rolling, then settled (`deposit`).
     "seed-length-deposit": dict(rig="seed", mu_r_unit="m", fill="deposit"),
     "seed-length-cached": dict(rig="seed", mu_r_unit="m", fill="pour", fill_mu_s=0.65, fill_mu_r=0.0003, bed_cache=True),
+    # The study's remaining factors, one at a time against `seed-length-deposit` (the deposit
+    # makes a seed-sized run a few minutes): Hooke's linear spring (its stiffness matched to
+    # Hertz's peak overlap at 2 m/s), a pellet's density, and the other rigs.
+    "seed-length-deposit-hooke": dict(rig="seed", mu_r_unit="m", fill="deposit", normal="hooke"),
+    "seed-length-deposit-rho3800": dict(rig="seed", mu_r_unit="m", fill="deposit", density=3800.0),
+    "seed-filled-length-deposit": dict(rig="seed-filled", mu_r_unit="m", fill="deposit"),
+    "magdeburg-length-deposit": dict(rig="magdeburg", mu_r_unit="m", fill="deposit"),
 }
 
 

@@ -97,11 +97,35 @@ def test_one_seed_reproduces_bit_for_bit(small_runs):
     (dict(mu_s=-0.1), "mu_s"),
     (dict(skin_steps=0), "skin_steps"),
     (dict(skin_steps=2.5), "skin_steps"),
+    (dict(normal="hook"), "normal"),
+    (dict(normal="hooke", characteristic_velocity=0.0), "characteristic_velocity"),
 ])
 def test_bad_scene_input_is_refused_before_running(kw, name):
     with pytest.raises(demcal.ParameterError) as e:
         DrawDown(**kw)
     assert e.value.parameter == name
+
+
+@pytest.mark.parametrize("normal", ["hertz", "hooke"])
+def test_a_pellet_resting_on_the_floor_has_the_static_overlap_of_the_normal_law(normal):
+    # One pellet on the lower box's steel floor (rigid: E* = E / (1 - nu^2), R* = R, m* = m):
+    # Hertz's m g = 4/3 E* sqrt(R) d^1.5, or Hooke's m g = k_n d with k_n matched to Hertz's
+    # peak overlap at the characteristic velocity. Both to 1e-8 relative after 1 s of settling.
+    scene = DrawDown(quick=True, normal=normal)
+    sim = scene.build()
+    r = 0.006
+    sim.add_particles(np.array([[0.05, 0.0, r]]), np.array([r]), scene.material)
+    sim.run(1.0)
+    k = scene.params
+    m = k.density * 4.0 / 3.0 * np.pi * r**3
+    e = k.youngs_modulus / (1.0 - k.poisson_ratio**2)
+    if normal == "hertz":
+        expected = (3.0 * m * 9.81 / (4.0 * e * np.sqrt(r))) ** (2.0 / 3.0)
+    else:
+        a = np.sqrt(r) * e
+        k_n = 16.0 / 15.0 * a * (15.0 * m * k.characteristic_velocity**2 / (16.0 * a)) ** 0.2
+        expected = m * 9.81 / k_n
+    assert r - sim.positions[0, 2] == pytest.approx(expected, rel=1e-8)
 
 
 def test_cli_writes_every_file(tmp_path):

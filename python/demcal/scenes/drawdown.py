@@ -51,6 +51,13 @@ __all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "FILLS", 
 #: the fall of the one before (at 1.5 m/s by default); ``deposit``, the whole bed placed at rest
 #: by sequential deposition, then settled (docs/drawdown.md, "Filling").
 FILLS = ("rain", "pour", "stream", "deposit")
+#: The normal contact laws (``normal=``): Hertz at the material's E, or Hooke's linear spring
+#: whose stiffness gives Hertz's peak overlap at ``characteristic_velocity`` (LIGGGHTS' rule for
+#: ``model hooke``; ``Simulation.set_interaction(normal="hooke", characteristic_velocity=...)``).
+NORMALS = ("hertz", "hooke")
+#: The impact speed Hooke's stiffness is matched at (m/s): a pellet falling the seed rig's 0.18 m
+#: from the outlet to the lower box's floor lands at √(2 g 0.18) = 1.9 m/s.
+CHARACTERISTIC_VELOCITY = 2.0
 #: The fill speed of each fill that pours (m/s; ``fill_speed`` overrides it; unused by ``deposit``).
 FILL_SPEEDS = {"rain": 0.5, "pour": 0.5, "stream": 1.5, "deposit": 0.0}
 #: The ``deposit`` fill builds the bed in this many parts, each deposited onto the bed as it is and
@@ -198,6 +205,8 @@ class DrawDownParams:
     skin_steps: int | None
     still_time: float
     still_energy: float
+    normal: str
+    characteristic_velocity: float
 
 
 class DrawDown:
@@ -213,7 +222,8 @@ class DrawDown:
     def __init__(self, *, rig: Rig | str | Mapping[str, Any] | None = None, mu_r: float = 0.0007, mu_s: float = 0.75,
                  rolling: str = "C-modified", convention: str = "seed", mu_r_unit: str | None = None, mu_s_wall: float | None = None, mu_r_wall: float | None = None,
                  eta_r: float = 0.3, j_n: float = 0.4, psd: PSD = SEED_PELLETS, n_particles: int | None = None, density: float = 7860.0,
-                 youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25, restitution: float = 0.75, dt: float = 1.7e-4,
+                 youngs_modulus: float = 0.24e6, poisson_ratio: float = 0.25, restitution: float = 0.75, normal: str = "hertz",
+                 characteristic_velocity: float = CHARACTERISTIC_VELOCITY, dt: float = 1.7e-4,
                  scale: float = 1.0, t_open: float | None = None, t_max: float = 40.0, settle_time: float = 3.0, seed: int = 0,
                  fill: str = "rain", fill_speed: float | None = None, fill_mu_s: float | None = None, fill_mu_r: float | None = None,
                  resettle_time: float = 0.5, bed_cache: str | Path | None = None, skin: float = 0.5,
@@ -225,7 +235,7 @@ class DrawDown:
             t_max = self.QUICK["t_max"] if t_max == 40.0 else t_max
             settle_time = self.QUICK["settle_time"] if settle_time == 3.0 else settle_time
         for name, v in (("scale", scale), ("density", density), ("youngs_modulus", youngs_modulus), ("dt", dt), ("t_max", t_max), ("skin", skin),
-                        ("still_time", still_time), ("still_energy", still_energy)):
+                        ("still_time", still_time), ("still_energy", still_energy), ("characteristic_velocity", characteristic_velocity)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise _error(name, v, "must be finite and > 0")
         optional: tuple[tuple[str, float | None], ...] = (("mu_r", mu_r), ("mu_s", mu_s), ("fill_mu_s", fill_mu_s), ("fill_mu_r", fill_mu_r),
@@ -234,6 +244,8 @@ class DrawDown:
         for name, w in optional:
             if w is not None and not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
                 raise _error(name, w, "must be finite and >= 0")
+        if normal not in NORMALS:
+            raise _error("normal", normal, f"valid: {', '.join(NORMALS)}")
         if fill not in FILLS:
             raise _error("fill", fill, f"valid: {', '.join(FILLS)}")
         fill_speed = FILL_SPEEDS[fill] if fill_speed is None else fill_speed
@@ -255,7 +267,7 @@ class DrawDown:
             t_max=float(t_max), settle_time=float(settle_time), seed=int(seed), n_particles=self.n_particles, fill=fill, fill_speed=float(fill_speed),
             fill_mu_s=float(mu_s if fill_mu_s is None else fill_mu_s), fill_mu_r=float(mu_r if fill_mu_r is None else fill_mu_r),
             resettle_time=float(resettle_time), skin=float(skin), skin_steps=skin_steps, still_time=float(still_time),
-            still_energy=float(still_energy))
+            still_energy=float(still_energy), normal=normal, characteristic_velocity=float(characteristic_velocity))
         # Walls whose friction is not given follow the particles' (in the fill too).
         self._wall_follows = (mu_s_wall is None, mu_r_wall is None)
         self.bed_cache = BedCache(bed_cache) if bed_cache is not None else None
@@ -287,8 +299,11 @@ class DrawDown:
         assert self.sim is not None
         k = self.params
         pel, steel = self.material, self.steel
-        self.sim.set_interaction(pel, pel, restitution=k.restitution, sliding_friction=f["mu_s"], rolling=self._model(k.rolling, f["mu_r"]))
-        self.sim.set_interaction(pel, steel, restitution=k.restitution, sliding_friction=f["mu_s_wall"],
+        law: dict[str, Any] = {"normal": k.normal}
+        if k.normal == "hooke":
+            law["characteristic_velocity"] = k.characteristic_velocity
+        self.sim.set_interaction(pel, pel, restitution=k.restitution, sliding_friction=f["mu_s"], rolling=self._model(k.rolling, f["mu_r"]), **law)
+        self.sim.set_interaction(pel, steel, restitution=k.restitution, sliding_friction=f["mu_s_wall"], **law,
                                  rolling=self._model(k.rolling, f["mu_r_wall"]))
 
     def bed_inputs(self) -> dict[str, Any]:
@@ -300,6 +315,8 @@ class DrawDown:
         out["friction"] = self.friction("fill")
         if k.fill == "deposit":
             out["deposit"] = {"chunks": DEPOSIT_CHUNKS, "pause": DEPOSIT_PAUSE}
+        if k.normal != "hertz":  # keyed only when used, so the Hertz beds keep their keys
+            out["normal"] = {"law": k.normal, "characteristic_velocity": k.characteristic_velocity}
         out["psd"] = {"diameters": list(self.psd.diameters), "number_fractions": list(self.psd.number_fractions), "spread": self.psd.spread}
         return out
 
