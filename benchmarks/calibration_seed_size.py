@@ -37,7 +37,6 @@ import statistics
 import sys
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -52,17 +51,18 @@ def _scene(scale: float) -> dict[str, Any]:
     return {"rig": "seed", "convention": "seed", "scale": scale}
 
 
-def target_run(mu_r: float, mu_s: float, seed: int, scale: float, where: str, fill: str = "rain") -> dict[str, Any]:
+def target_run(mu_r: float, mu_s: float, seed: int, scale: float, where: str, fill: str = "rain", threads: int = 1) -> dict[str, Any]:
     """One lab stand-in: a full run at the truth (its bed filled in place with the truth's friction)."""
     from demcal.scenes import DrawDown
 
-    warnings.simplefilter("ignore")
     path = Path(where)
     if (path / "criteria.json").exists():
         crit: dict[str, Any] = json.loads((path / "criteria.json").read_text())
         return crit
-    scene = DrawDown(mu_r=mu_r, mu_s=mu_s, seed=seed, threads=1, fill=fill, **_scene(scale))
-    res = scene.run(progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = DrawDown(mu_r=mu_r, mu_s=mu_s, seed=seed, threads=threads, fill=fill, **_scene(scale))
+        res = scene.run(progress=False)
     path.mkdir(parents=True, exist_ok=True)
     crit = res.criteria()
     crit["particle_steps"] = res.n_particles * round(res.simulated_time_s / scene.params.dt)
@@ -112,9 +112,10 @@ def main(argv: list[str] | None = None) -> int:
     for ti in args.truths:
         mu_r, mu_s = TRUTHS[ti]
         tdir = out / f"truth{ti}" if args.target_fill == "rain" else out / f"truth{ti}-targets-{args.target_fill}"
-        with ProcessPoolExecutor(args.workers) as pool:
-            runs = list(pool.map(target_run, [mu_r] * 3, [mu_s] * 3, TARGET_SEEDS, [args.scale] * 3,
-                                 [str(tdir / "targets" / f"seed{s}") for s in TARGET_SEEDS], [args.target_fill] * 3))
+        # One after the other, each on every worker's core (the same bits on any thread count):
+        # three runs on two single-thread workers would leave a core idle for the third.
+        runs = [target_run(mu_r, mu_s, s, args.scale, str(tdir / "targets" / f"seed{s}"), args.target_fill, args.workers)
+                for s in TARGET_SEEDS]
         targets = targets_for(runs)
         unit = statistics.fmean(r["particle_steps"] for r in runs)
         cfg = {"scene": "drawdown", "scene_options": {**_scene(args.scale), "fill": args.fill, "bed_cache": True},
