@@ -80,6 +80,39 @@ def test_a_shorter_still_time_stops_where_the_default_run_first_was_still_that_l
     assert e.value.parameter == "still_time"
 
 
+def test_a_pellet_thrown_out_of_the_rig_is_removed_and_counted():
+    # A pellet moved out of the rig at the first look after the opening (as the seed rig's
+    # slide flap can shoot one out) falls for ever unless it is taken out: it would keep the bed
+    # from being still and stretch the neighbour grid. The escape sinks remove it within
+    # ESCAPE_EVERY steps of its leaving the footprint by ESCAPE_MARGIN (here 0.05 m at 3 m/s:
+    # before the next look, 0.05 s on); its mass is lost, not vanished.
+    from demcal.scenes.drawdown import ESCAPE_MARGIN
+
+    warnings.simplefilter("ignore")
+    scene = DrawDown(**SMALL)
+    thrown = []
+    counts = []
+
+    def watch(t, still_for, measure):
+        counts.append(scene.sim.n_particles)
+        if thrown:
+            return
+        sim = scene.sim
+        top = int(np.argmax(sim.positions[:, 2]))
+        thrown.append(float(sim.masses[top]))
+        y = scene.rig.lower.depth / 2 + 0.5 * ESCAPE_MARGIN  # outside, not yet beyond the margin
+        sim.set_positions([int(sim.ids[top])], [[0.0, y, scene.rig.plate_top + 0.3]])
+        sim.set_velocities([int(sim.ids[top])], [[0.0, 3.0, 0.0]])
+
+    r = scene.run(progress=False, watch=watch)
+    assert thrown
+    assert scene.sim.removed == (1, pytest.approx(thrown[0], rel=1e-15))
+    assert r.mass_lost_kg == pytest.approx(thrown[0], rel=1e-12)
+    assert r.mass_upper_kg + r.m_dd_kg + r.mass_lost_kg == pytest.approx(r.mass_inserted_kg, rel=1e-12)
+    assert counts[:2] == [SMALL["n_particles"], SMALL["n_particles"] - 1], counts[:3]
+    assert any("removed once" in w for w in r.warnings)
+
+
 def test_one_seed_reproduces_bit_for_bit(small_runs):
     (_, a), (_, b) = small_runs
     ka, kb = a.criteria(), b.criteria()

@@ -23,7 +23,7 @@ __all__ = ["canonical", "fingerprint", "results_version", "RESULTS_FORMAT"]
 #: Bumped by any change that alters a result for the same inputs (the contact law, the
 #: integrator, a scene's fill or measurement, a default): runs of another results format are
 #: never mixed with this one's (calibration tables) or reused (cached beds).
-RESULTS_FORMAT = 3  # 3: a mesh contact keeps its side when a soft sphere's centre crosses the face
+RESULTS_FORMAT = 4  # 4: a draw-down removes pellets thrown out of the rig (escape sinks); 3: mesh sides
 
 
 def _plain(obj: Any, where: str) -> Any:

@@ -51,6 +51,10 @@ __all__ = ["DrawDown", "DrawDownResult", "LAB_SCATTER", "CONVENTIONS", "FILLS", 
 #: the fall of the one before (at 1.5 m/s by default); ``deposit``, the whole bed placed at rest
 #: by sequential deposition, then settled (docs/drawdown.md, "Filling").
 FILLS = ("rain", "pour", "stream", "deposit")
+#: How far beyond the rig's footprint (or below its floor) a pellet is taken out of a run, m, and
+#: how often the escape sinks look, steps (`DrawDown._escape_sinks`).
+ESCAPE_MARGIN = 0.1
+ESCAPE_EVERY = 100
 #: The normal contact laws (``normal=``): Hertz at the material's E, or Hooke's linear spring
 #: whose stiffness gives Hertz's peak overlap at ``characteristic_velocity`` (LIGGGHTS' rule for
 #: ``model hooke``; ``Simulation.set_interaction(normal="hooke", characteristic_velocity=...)``).
@@ -346,10 +350,27 @@ class DrawDown:
         return sim
 
     def _open(self, t_open: float) -> None:
-        """Gives the flap its motion from `t_open` on."""
+        """Gives the flap its motion from `t_open` on, and puts the escape sinks in place."""
         assert self.sim is not None
         for name, motion in self.rig.flap_motions(t_open).items():
             self.sim.set_wall_motion(self.walls[name], motion)
+        self._escape_sinks()
+
+    def _escape_sinks(self) -> None:
+        """Sinks that remove a pellet once it is `ESCAPE_MARGIN` beyond the rig's footprint or
+        below the lower floor, counted in ``mass_lost_kg``. A pellet thrown out of the rig
+        (the seed rig's slide flap can squeeze a soft pellet into the zero gap under the upper
+        box's wall and shoot it out: docs/drawdown.md) would otherwise fall for ever, keep the
+        bed from ever being still and stretch the engine's neighbour grid after it."""
+        assert self.sim is not None
+        rig = self.rig
+        m = ESCAPE_MARGIN
+        wx = max(rig.lower.width, rig.upper.width) / 2 + m
+        wy = max(rig.lower.depth, rig.upper.depth) / 2 + m
+        for point, normal in (((wx, 0.0, 0.0), (1.0, 0.0, 0.0)), ((-wx, 0.0, 0.0), (-1.0, 0.0, 0.0)),
+                              ((0.0, wy, 0.0), (0.0, 1.0, 0.0)), ((0.0, -wy, 0.0), (0.0, -1.0, 0.0)),
+                              ((0.0, 0.0, -m), (0.0, 0.0, -1.0))):
+            self.sim.add_sink(beyond=(np.array(point), np.array(normal)), every=ESCAPE_EVERY)
 
     # ---- running ----------------------------------------------------------------------------
     def run(self, progress: bool = True, vtk: Any = None, vtk_every: float = 0.5,
@@ -406,6 +427,7 @@ class DrawDown:
         masses = sim.masses
         wall_open, steps_open = time.perf_counter(), sim.steps
         inserted = float(masses.sum())
+        m_min = float(masses.min())
         z_out = rig.plate_bottom
         series: list[tuple[float, float]] = []
         falling: list[tuple[float, float]] = []
@@ -417,13 +439,15 @@ class DrawDown:
             if sim.time < t_open:
                 continue
             pos = sim.positions
+            if len(pos) != len(masses):  # an escape sink removed some
+                masses = sim.masses
             below = pos[:, 2] < z_out
             lower = float(masses[below].sum())
             series.append((sim.time - t_open, lower))
             # The falling stream: below the plates and moving down faster than 0.25 m/s.
             falling.append((sim.time - t_open, float(masses[below & (sim.velocities[:, 2] < -0.25)].sum())))
             ke = sum(sim.kinetic_energy()) / inserted
-            if abs(lower - last_mass) < 0.5 * masses.min() and ke < k.still_energy and sim.time - t_open > rig.opening_time:
+            if abs(lower - last_mass) < 0.5 * m_min and ke < k.still_energy and sim.time - t_open > rig.opening_time:
                 still_since = sim.time if still_since is None else still_since
             else:
                 still_since = None
@@ -502,7 +526,8 @@ class DrawDown:
         upper = (pos[:, 2] >= z_out) & (np.abs(pos[:, 0]) <= max(wu, wl) + 1e-9) & (np.abs(pos[:, 1]) <= max(du, dl) + 1e-9)
         m_lower = float(m[lower].sum())
         m_upper = float(m[upper].sum())
-        lost = float(m[~(lower | upper)].sum())
+        n_removed, m_removed = sim.removed
+        lost = float(m[~(lower | upper)].sum()) + m_removed
         notes = []
         sel_l = lower & (np.abs(pos[:, 1]) < dl - dmax)
         prof_l = measure.surface_profile(pos, rad, dmed, (-wl, wl), sel_l)
@@ -541,7 +566,8 @@ class DrawDown:
         if not settled:
             notes.append("the filled bed had not come to rest when the flap opened")
         if lost > 0:
-            notes.append(f"{lost:.3f} kg of particles left the boxes")
+            gone = f" ({n_removed} removed once {ESCAPE_MARGIN} m out of the rig)" if n_removed else ""
+            notes.append(f"{lost:.3f} kg of particles left the boxes{gone}")
         for n in notes:
             warnings.warn(n, RuntimeWarning, stacklevel=3)
         return DrawDownResult(
