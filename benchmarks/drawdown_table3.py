@@ -64,6 +64,10 @@ READINGS: dict[str, dict[str, Any]] = {
     "seed-length-deposit-rho3800": dict(rig="seed", mu_r_unit="m", fill="deposit", density=3800.0),
     "seed-filled-length-deposit": dict(rig="seed-filled", mu_r_unit="m", fill="deposit"),
     "magdeburg-length-deposit": dict(rig="magdeburg", mu_r_unit="m", fill="deposit"),
+    # Speed against error at seed size: the time step 1.5 and 2 times the scene's 1.7e-4 s
+    # (docs/speed_vs_error.md measured it on the quick scene only).
+    "seed-length-deposit-dt1.5x": dict(rig="seed", mu_r_unit="m", fill="deposit", dt=2.55e-4),
+    "seed-length-deposit-dt2x": dict(rig="seed", mu_r_unit="m", fill="deposit", dt=3.4e-4),
 }
 
 

@@ -161,9 +161,11 @@ def run_demcal_child(args: argparse.Namespace) -> None:
     print("RESULT " + json.dumps(res), flush=True)
 
 
-def run_demcal(scene_file: Path, steps: int, cores: int, work: Path) -> dict:
+def run_demcal(scene_file: Path, steps: int, cores: int, work: Path, env: dict[str, str] | None = None) -> dict:
+    """One demcal run of the scene in a child process (`env`: its environment, e.g. a
+    PYTHONPATH naming another build; default this one's)."""
     cmd = [sys.executable, __file__, "--_child", str(scene_file), "--steps", str(steps), "--threads", str(cores)]
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
+    out = subprocess.run(cmd, capture_output=True, text=True, cwd=work, env=env)
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")]
     if out.returncode != 0 or not line:
         raise RuntimeError(f"demcal failed:\n{out.stderr[-2000:]}")
