@@ -61,6 +61,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", type=Path, default=Path("out/peers_ab"))
     args = ap.parse_args()
+    args.out = args.out.resolve()  # the children run in their own folders
     args.out.mkdir(parents=True, exist_ok=True)
     scene = peers.lattice(args.n, args.seed)
     root = Path(tempfile.mkdtemp(prefix=f"ab{args.n}_", dir=args.out))
