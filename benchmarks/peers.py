@@ -132,13 +132,13 @@ def cross_check(x: np.ndarray, r: np.ndarray, v: np.ndarray, w: np.ndarray) -> d
 
 # ---------------------------------------------------------------- demcal
 
-def run_demcal_child(args: argparse.Namespace) -> None:
-    """Runs the scene in this process and prints one JSON line (called in a subprocess)."""
+def demcal_scene(scene_file: Path, threads: int):  # -> demcal.Simulation
+    """The scene of `scene_file` as a demcal simulation, before its first step."""
     import demcal
 
-    data = np.load(args.scene_file)
+    data = np.load(scene_file)
     pos = data["positions"]
-    sim = demcal.Simulation(dt=DT, gravity=(0.0, 0.0, -9.81), threads=args.threads)
+    sim = demcal.Simulation(dt=DT, gravity=(0.0, 0.0, -9.81), threads=threads)
     mat = sim.add_material(density=RHO, youngs_modulus=E, poisson_ratio=NU)
     sim.set_interaction(mat, mat, restitution=REST, sliding_friction=MU_S,
                         rolling=demcal.rolling.model("C", mu_r=MU_R, stiffness="iwashita", eta_r=0.0))
@@ -147,6 +147,12 @@ def run_demcal_child(args: argparse.Namespace) -> None:
     # Nothing here reads pair forces (the cross-check uses positions and velocities), and the
     # peers' decks keep none either (LIGGGHTS and LAMMPS compute them only for a `compute pair/local`).
     sim.keep_pair_forces = False
+    return sim
+
+
+def run_demcal_child(args: argparse.Namespace) -> None:
+    """Runs the scene in this process and prints one JSON line (called in a subprocess)."""
+    sim = demcal_scene(args.scene_file, args.threads)
     sim.step(1)  # compile the interactions, first neighbour list
     sim.timings(reset=True)
     t0 = time.perf_counter()

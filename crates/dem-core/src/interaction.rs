@@ -88,7 +88,7 @@ impl InteractionTable {
     pub fn compile(&self, materials: &MaterialSet) -> CompiledInteractions {
         let n = materials.len();
         let mut pairs = vec![None; n * n];
-        let mut sticky = false;
+        let (mut sticky, mut cohesive) = (false, false);
         for (&(a, b), p) in &self.table {
             let (Ok(ma), Ok(mb)) = (materials.get(a, "material"), materials.get(b, "material")) else {
                 continue;
@@ -106,10 +106,11 @@ impl InteractionTable {
                 cohesion: p.cohesion,
             };
             sticky |= p.cohesion.is_jkr();
+            cohesive |= !matches!(p.cohesion, Cohesion::None);
             pairs[a.0 as usize * n + b.0 as usize] = Some(pp);
             pairs[b.0 as usize * n + a.0 as usize] = Some(pp);
         }
-        CompiledInteractions { n, pairs, sticky }
+        CompiledInteractions { n, pairs, sticky, cohesive }
     }
 }
 
@@ -120,6 +121,8 @@ pub struct CompiledInteractions {
     pairs: Vec<Option<PairParams>>,
     /// Whether a pair's contacts outlive the overlap (JKR).
     sticky: bool,
+    /// Whether some pair adheres (any cohesion model).
+    cohesive: bool,
 }
 
 impl CompiledInteractions {
@@ -134,5 +137,12 @@ impl CompiledInteractions {
     #[inline(always)]
     pub fn sticky(&self) -> bool {
         self.sticky
+    }
+
+    /// Whether some pair adheres (any cohesion model): the loops without it are compiled
+    /// without the adhesive law.
+    #[inline(always)]
+    pub fn cohesive(&self) -> bool {
+        self.cohesive
     }
 }

@@ -133,8 +133,20 @@ pub fn resolve<R: RollingModel>(p: &PairParams, c: &ContactInput, hist: &mut Con
 /// state is read as model `R`'s and written back only where `R` applies to this pair.
 #[inline(always)]
 pub fn resolve_history<R: RollingModel, const E: bool>(p: &PairParams, c: &ContactInput, hist: &mut ContactHistory, dt: f64) -> (ContactForces, ContactDetail) {
+    resolve_history_in::<R, E, true>(p, c, hist, dt)
+}
+
+/// [`resolve_history`] in a loop that knows whether any pair of its scene adheres (`C`; see
+/// [`law_in`]).
+#[inline(always)]
+pub(crate) fn resolve_history_in<R: RollingModel, const E: bool, const C: bool>(
+    p: &PairParams,
+    c: &ContactInput,
+    hist: &mut ContactHistory,
+    dt: f64,
+) -> (ContactForces, ContactDetail) {
     let mut rolling = R::load(&hist.rolling);
-    let out = resolve_detailed::<R, E>(p, c, &mut hist.tangential, &mut rolling, dt);
+    let out = resolve_detailed_in::<R, E, C>(p, c, &mut hist.tangential, &mut rolling, dt);
     if R::params(&p.rolling).is_some() {
         hist.rolling = R::store(rolling);
     }
@@ -184,9 +196,25 @@ pub fn law<T: Real, R: RollingModel>(
     rolling: &mut <R::History as Springs>::Regs<T>,
     dt: T,
 ) -> LawOutput<T> {
-    // Two copies of the law, so the one without adhesion carries none of its code. The lanes
-    // take only pairs without adhesion and call that copy (`pair::resolve`).
-    if matches!(p.each[0].cohesion, Cohesion::None) {
+    law_in::<T, R, true>(p, rp, c, spring, rolling, dt)
+}
+
+/// [`law`] in a loop that knows whether any pair of its scene adheres (`C`): without, only the
+/// copy without adhesion is compiled into it. Two copies of the law, so the one without
+/// adhesion carries none of its code (the lanes take only pairs without adhesion and call that
+/// copy, `pair::resolve`). Both copies inlined in one loop cost it registers: the wall loop of
+/// the peers' benchmark scene, which has no adhesion, ran about 13 % more instructions.
+#[inline(always)]
+pub(crate) fn law_in<T: Real, R: RollingModel, const C: bool>(
+    p: &Coef<'_, T, PairParams>,
+    rp: Option<&Coef<'_, T, R::Params>>,
+    c: &ContactInput<T>,
+    spring: &T::V,
+    rolling: &mut <R::History as Springs>::Regs<T>,
+    dt: T,
+) -> LawOutput<T> {
+    debug_assert!(C || matches!(p.each[0].cohesion, Cohesion::None), "an adhesive pair in a loop compiled without adhesion");
+    if !C || matches!(p.each[0].cohesion, Cohesion::None) {
         law_with::<T, R, false>(p, rp, c, spring, rolling, dt)
     } else {
         law_with::<T, R, true>(p, rp, c, spring, rolling, dt)
@@ -343,9 +371,22 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
     rolling: &mut R::History,
     dt: f64,
 ) -> (ContactForces, ContactDetail) {
+    resolve_detailed_in::<R, E, true>(p, c, tangential, rolling, dt)
+}
+
+/// [`resolve_detailed`] in a loop that knows whether any pair of its scene adheres (`C`; see
+/// [`law_in`]).
+#[inline(always)]
+pub(crate) fn resolve_detailed_in<R: RollingModel, const E: bool, const C: bool>(
+    p: &PairParams,
+    c: &ContactInput,
+    tangential: &mut TangentialHistory,
+    rolling: &mut R::History,
+    dt: f64,
+) -> (ContactForces, ContactDetail) {
     let rp = R::params(&p.rolling).map(Coef::of);
     let mut springs = R::History::gather::<f64>([&*rolling]);
-    let out = law::<f64, R>(&Coef::of(p), rp.as_ref(), c, &tangential.spring, &mut springs, dt);
+    let out = law_in::<f64, R, C>(&Coef::of(p), rp.as_ref(), c, &tangential.spring, &mut springs, dt);
     if rp.is_some() {
         R::History::scatter::<f64>(springs, &mut [&mut *rolling]);
     }

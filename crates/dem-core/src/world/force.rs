@@ -32,4 +32,15 @@ impl ForceContext<'_> {
         // `prepare` has checked every pair in use.
         self.params.get(a, b).expect("interaction checked in prepare")
     }
+
+    /// The periodic boundaries in a loop compiled with (`P`) or without them: without, `None`
+    /// whatever the scene, so the image code is not in that loop at all.
+    #[inline(always)]
+    pub(super) fn periodic_if<const P: bool>(&self) -> Option<&Periodic> {
+        if P {
+            self.periodic.as_ref()
+        } else {
+            None
+        }
+    }
 }

@@ -344,12 +344,12 @@ macro_rules! pair_piece_with {
         #[doc = $doc]
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $features)]
-        unsafe fn $name<R: RollingModel, const E: bool, const K: bool>(
+        unsafe fn $name<R: RollingModel, const E: bool, const K: bool, const P: bool>(
             &self,
             input: &PieceInput<'_, (TangentialHistory, R::History)>,
             piece: Piece<'_, (TangentialHistory, R::History)>,
         ) {
-            self.pair_piece::<R, E, K, $lanes>(input, piece)
+            self.pair_piece::<R, E, K, P, $lanes>(input, piece)
         }
     };
 }
@@ -527,9 +527,25 @@ impl ForceContext<'_> {
     }
 
     /// [`ForceContext::pair_piece`], compiled for the widest vector extension the processor
-    /// has (see [`SIMD_DISPATCH`]).
+    /// has (see [`SIMD_DISPATCH`]), with or without periodic images: chosen here, once per
+    /// piece, so a scene without periodic axes runs a loop that has none of their code (inlined,
+    /// the image test cost the peers' benchmark scene about 2 % of its pair loop).
     #[inline(always)]
     pub(super) fn run_piece<R: RollingModel, const E: bool, const K: bool>(
+        &self,
+        input: &PieceInput<'_, (TangentialHistory, R::History)>,
+        piece: Piece<'_, (TangentialHistory, R::History)>,
+    ) {
+        if self.periodic.is_some() {
+            self.run_piece_in::<R, E, K, true>(input, piece)
+        } else {
+            self.run_piece_in::<R, E, K, false>(input, piece)
+        }
+    }
+
+    /// [`ForceContext::run_piece`] with (`P`) or without periodic images.
+    #[inline(always)]
+    fn run_piece_in<R: RollingModel, const E: bool, const K: bool, const P: bool>(
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         piece: Piece<'_, (TangentialHistory, R::History)>,
@@ -538,16 +554,16 @@ impl ForceContext<'_> {
         if SIMD_DISPATCH.load(std::sync::atomic::Ordering::Relaxed) {
             if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
                 // SAFETY: the processor has these extensions (checked just above).
-                unsafe { self.pair_piece_avx512::<R, E, K>(input, piece) };
+                unsafe { self.pair_piece_avx512::<R, E, K, P>(input, piece) };
                 return;
             }
             if std::arch::is_x86_feature_detected!("avx") {
                 // SAFETY: as above.
-                unsafe { self.pair_piece_avx::<R, E, K>(input, piece) };
+                unsafe { self.pair_piece_avx::<R, E, K, P>(input, piece) };
                 return;
             }
         }
-        self.pair_piece::<R, E, K, 2>(input, piece)
+        self.pair_piece::<R, E, K, P, 2>(input, piece)
     }
 
     /// One piece of the pair loop: contacts `start..start + hs.len()`, whose list indices are
@@ -555,7 +571,7 @@ impl ForceContext<'_> {
     /// where they can be (4 only in a copy compiled for AVX); see
     /// [`ForceContext::evaluate_pairs`].
     #[inline(always)]
-    pub(super) fn pair_piece<R: RollingModel, const E: bool, const K: bool, const LANES: usize>(
+    pub(super) fn pair_piece<R: RollingModel, const E: bool, const K: bool, const P: bool, const LANES: usize>(
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         piece: Piece<'_, (TangentialHistory, R::History)>,
@@ -567,7 +583,7 @@ impl ForceContext<'_> {
         // into `fs` and the sums, or false.
         macro_rules! side_by_side {
             ($n:literal) => {
-                if let Some(pfs) = self.pair_lanes::<R, $n>(input, start + o, &ks[o..o + $n], &mut at, &mut hs[o..o + $n]) {
+                if let Some(pfs) = self.pair_lanes::<R, P, $n>(input, start + o, &ks[o..o + $n], &mut at, &mut hs[o..o + $n]) {
                     for (l, pf) in pfs.iter().enumerate() {
                         if K {
                             fs[o + l] = *pf;
@@ -596,7 +612,7 @@ impl ForceContext<'_> {
             let h = &mut hs[o];
             *h = if slot == NONE { Default::default() } else { input.prev_hist[slot as usize] };
             let (i, j) = input.pairs[k];
-            let (pf, e) = self.pair::<R, E>(i as usize, j as usize, input.dist(&mut at, start + o), &mut h.0, &mut h.1, slot == NONE);
+            let (pf, e) = self.pair::<R, E, P>(i as usize, j as usize, input.dist(&mut at, start + o), &mut h.0, &mut h.1, slot == NONE);
             if K {
                 fs[o] = pf;
             }
@@ -609,9 +625,10 @@ impl ForceContext<'_> {
     }
 
     /// The contacts `c..c + N` side by side ([`pair::resolve`]), their histories into `hs`;
-    /// `None` (touching nothing) if their laws cannot share the lanes ([`pair::lane_coefs`]).
+    /// `None` (touching nothing) if their laws cannot share the lanes ([`pair::lane_coefs`]). `P`:
+    /// compiled with periodic images ([`ForceContext::periodic_if`]).
     #[inline(always)]
-    pub(super) fn pair_lanes<R: RollingModel, const N: usize>(
+    pub(super) fn pair_lanes<R: RollingModel, const P: bool, const N: usize>(
         &self,
         input: &PieceInput<'_, (TangentialHistory, R::History)>,
         c: usize,
@@ -655,7 +672,7 @@ impl ForceContext<'_> {
             F::from_fn(|l| v[ends[l]])
         }
         let bodies = PairBodies {
-            position: [vec(s.position, &a), partners::<N>(s.position, &a, &b, self.periodic.as_ref())],
+            position: [vec(s.position, &a), partners::<N>(s.position, &a, &b, self.periodic_if::<P>())],
             dist: {
                 let d = input.dists::<N>(at, c);
                 F::from_fn(|l| d[l])
@@ -674,7 +691,7 @@ impl ForceContext<'_> {
     /// `history` (`fresh`: a contact new in this evaluation); and its energy terms when `E`
     /// (else zeros, computing nothing extra).
     #[inline(always)]
-    pub(super) fn pair<R: RollingModel, const E: bool>(
+    pub(super) fn pair<R: RollingModel, const E: bool, const P: bool>(
         &self,
         i: usize,
         j: usize,
@@ -685,7 +702,7 @@ impl ForceContext<'_> {
     ) -> (PairForces, ContactEnergy) {
         let (p, s) = (self.parts, self.state);
         let bodies = PairBodies::<f64> {
-            position: [s.position[i], partner(s.position, i, j, self.periodic.as_ref())],
+            position: [s.position[i], partner(s.position, i, j, self.periodic_if::<P>())],
             dist,
             velocity: [s.velocity[i], s.velocity[j]],
             angular_velocity: [s.angular_velocity[i], s.angular_velocity[j]],

@@ -34,16 +34,29 @@ impl ForceContext<'_> {
         let all_masked = self.walls.len() <= 64 && self.masked & every == every;
         let nb = blocks.len();
         let all = Disjoint::new(blocks);
-        pass(nb.div_ceil(BLOCKS_PER_PIECE), &|piece| {
-            for b in piece_range(piece, BLOCKS_PER_PIECE, nb) {
-                // SAFETY: each piece alone touches its blocks.
-                self.wall_block::<R>(b, unsafe { all.at(b) }, mask, all_masked);
-            }
-        })
+        // Energy tracking and adhesion are chosen here, once per step: the loop of a scene
+        // without them carries none of their code.
+        macro_rules! run {
+            ($e:literal, $c:literal) => {
+                pass(nb.div_ceil(BLOCKS_PER_PIECE), &|piece| {
+                    for b in piece_range(piece, BLOCKS_PER_PIECE, nb) {
+                        // SAFETY: each piece alone touches its blocks.
+                        self.wall_block::<R, $e, $c>(b, unsafe { all.at(b) }, mask, all_masked);
+                    }
+                })
+            };
+        }
+        match (self.track_energy, self.params.cohesive()) {
+            (false, false) => run!(false, false),
+            (false, true) => run!(false, true),
+            (true, false) => run!(true, false),
+            (true, true) => run!(true, true),
+        }
     }
 
-    /// The wall contacts of the particles of block `b` (see [`ForceContext::evaluate_walls`]).
-    pub(super) fn wall_block<R: RollingModel>(&self, b: usize, block: &mut WallBlock, mask: &[u64], all_masked: bool) {
+    /// The wall contacts of the particles of block `b` (see [`ForceContext::evaluate_walls`]),
+    /// with their energy terms if `E`, with adhesion if `C`.
+    pub(super) fn wall_block<R: RollingModel, const E: bool, const C: bool>(&self, b: usize, block: &mut WallBlock, mask: &[u64], all_masked: bool) {
         let n = self.parts.len();
         block.records.clear();
         block.energy.clear();
@@ -69,7 +82,7 @@ impl ForceContext<'_> {
                 cursor += 1;
             }
             let mine = prev[cursor..].iter().take_while(|r| r.a as usize == a).count();
-            self.walls_of::<R>(a, mask[a], &prev[cursor..cursor + mine], block);
+            self.walls_of::<R, E, C>(a, mask[a], &prev[cursor..cursor + mine], block);
         }
         block.sum_loads();
         // A block keeps its buffer between steps, but not the peak of a past flow through it.
@@ -166,9 +179,11 @@ impl ForceContext<'_> {
     }
 
     /// Contacts of particle `a` with the walls, appended to `block.records` (`prev`: its accepted
-    /// wall contacts). Masked walls are tested only if their bit is set in `candidates`.
+    /// wall contacts), with their energy terms if `E`, with adhesion if `C` (see
+    /// [`ForceContext::evaluate_walls`]). Masked walls are tested only if their bit is set in
+    /// `candidates`.
     #[inline(never)]
-    pub(super) fn walls_of<R: RollingModel>(&self, a: usize, candidates: u64, prev: &[WallRecord], block: &mut WallBlock) {
+    pub(super) fn walls_of<R: RollingModel, const E: bool, const C: bool>(&self, a: usize, candidates: u64, prev: &[WallRecord], block: &mut WallBlock) {
         let (p, s) = (self.parts, self.state);
         let x = s.position[a];
         let r = p.radius[a];
@@ -180,7 +195,7 @@ impl ForceContext<'_> {
             block.scratch.clear();
             // A JKR contact holds while stretched less than its reach δ_c: the wall is searched
             // that much further, and a contact not touching kept only if it was accepted.
-            let sticky = self.params.sticky();
+            let sticky = C && self.params.sticky();
             let reach = if sticky { self.wall_reach(a, wall) } else { 0.0 };
             wall.contacts(&x, if sticky { r + reach } else { r }, &mut block.scratch);
             let mut taken = [false; 8];
@@ -219,8 +234,8 @@ impl ForceContext<'_> {
                     continue;
                 }
                 let params = self.params(p.material[a], wall.material);
-                let forces = if self.track_energy {
-                    let (forces, detail) = contact::resolve_history::<R, true>(params, &input, &mut history, self.dt);
+                let forces = if E {
+                    let (forces, detail) = contact::resolve_history_in::<R, true, C>(params, &input, &mut history, self.dt);
                     let mut e = ContactEnergy::of(&detail, &forces, &s.angular_velocity[a], &wall_omega, Some(&wall_velocity), self.dt);
                     if !found {
                         e.adhesion = params.cohesion.formation_loss(r, params.moduli.youngs);
@@ -228,7 +243,7 @@ impl ForceContext<'_> {
                     block.energy.push(e);
                     forces
                 } else {
-                    contact::resolve::<R>(params, &input, &mut history, self.dt)
+                    contact::resolve_history_in::<R, false, C>(params, &input, &mut history, self.dt).0
                 };
                 block.records.push(WallRecord {
                     a: a as u32,
