@@ -137,7 +137,7 @@ pub fn resolve_history<R: RollingModel, const E: bool>(p: &PairParams, c: &Conta
 }
 
 /// [`resolve_history`] in a loop that knows whether any pair of its scene adheres (`C`; see
-/// [`law_in`]).
+/// [`law`]).
 #[inline(always)]
 pub(crate) fn resolve_history_in<R: RollingModel, const E: bool, const C: bool>(
     p: &PairParams,
@@ -187,25 +187,15 @@ pub struct LawOutput<T: Real> {
 /// the Mindlin spring with its Coulomb slider from `spring`, then rolling with model `R` and
 /// its springs `rolling` where `rp` is given (the coefficients of `R` in every lane). Written
 /// once: the one-contact path and the lanes are this function.
+///
+/// `C` says whether any pair of the caller's scene may adhere: with `C` false only the copy
+/// without adhesion is compiled in (a pair with cohesion must not reach it). Two copies of the
+/// law, so the one without adhesion carries none of its code (the lanes take only pairs
+/// without adhesion and call that copy, `pair::resolve`). Both copies inlined in one loop cost
+/// it registers: the wall loop of the peers' benchmark scene, which has no adhesion, ran about
+/// 13 % more instructions.
 #[inline(always)]
-pub fn law<T: Real, R: RollingModel>(
-    p: &Coef<'_, T, PairParams>,
-    rp: Option<&Coef<'_, T, R::Params>>,
-    c: &ContactInput<T>,
-    spring: &T::V,
-    rolling: &mut <R::History as Springs>::Regs<T>,
-    dt: T,
-) -> LawOutput<T> {
-    law_in::<T, R, true>(p, rp, c, spring, rolling, dt)
-}
-
-/// [`law`] in a loop that knows whether any pair of its scene adheres (`C`): without, only the
-/// copy without adhesion is compiled into it. Two copies of the law, so the one without
-/// adhesion carries none of its code (the lanes take only pairs without adhesion and call that
-/// copy, `pair::resolve`). Both copies inlined in one loop cost it registers: the wall loop of
-/// the peers' benchmark scene, which has no adhesion, ran about 13 % more instructions.
-#[inline(always)]
-pub(crate) fn law_in<T: Real, R: RollingModel, const C: bool>(
+pub fn law<T: Real, R: RollingModel, const C: bool>(
     p: &Coef<'_, T, PairParams>,
     rp: Option<&Coef<'_, T, R::Params>>,
     c: &ContactInput<T>,
@@ -375,7 +365,7 @@ pub fn resolve_detailed<R: RollingModel, const E: bool>(
 }
 
 /// [`resolve_detailed`] in a loop that knows whether any pair of its scene adheres (`C`; see
-/// [`law_in`]).
+/// [`law`]).
 #[inline(always)]
 pub(crate) fn resolve_detailed_in<R: RollingModel, const E: bool, const C: bool>(
     p: &PairParams,
@@ -386,7 +376,7 @@ pub(crate) fn resolve_detailed_in<R: RollingModel, const E: bool, const C: bool>
 ) -> (ContactForces, ContactDetail) {
     let rp = R::params(&p.rolling).map(Coef::of);
     let mut springs = R::History::gather::<f64>([&*rolling]);
-    let out = law_in::<f64, R, C>(&Coef::of(p), rp.as_ref(), c, &tangential.spring, &mut springs, dt);
+    let out = law::<f64, R, C>(&Coef::of(p), rp.as_ref(), c, &tangential.spring, &mut springs, dt);
     if rp.is_some() {
         R::History::scatter::<f64>(springs, &mut [&mut *rolling]);
     }
